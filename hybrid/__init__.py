@@ -1,0 +1,25 @@
+"""Generic hybrid-automaton engine.
+
+Declare automata (`Location`, `Edge`, `Automaton`, `System`) with guards built
+from atomic predicates (`below`, `above`), and `simulate` them under
+`Continuous` (event-detecting ``solve_ivp`` with exact Filippov sliding) or
+`Sampled` (zero-order hold) semantics. The result is a `Trace`; its switching
+is judged by `analyze_switching`, and `zeno_candidates` inspects the graph.
+
+This package knows nothing about robots.
+"""
+
+from .automaton import Automaton, DeclarationError, Edge, Location, System
+from .guards import Atom, Guard, above, always, below
+from .semantics import Continuous, Sampled
+from .simulate import simulate
+from .trace import STATUSES, Event, SlidingInterval, Trace, TraceFormatError
+from .zeno import AgentSwitching, SwitchingReport, analyze_switching, geometric_tail, zeno_candidates
+
+__all__ = [
+    "Automaton", "Location", "Edge", "System", "DeclarationError",
+    "Guard", "Atom", "below", "above", "always",
+    "Continuous", "Sampled", "simulate",
+    "Trace", "Event", "SlidingInterval", "TraceFormatError", "STATUSES",
+    "analyze_switching", "zeno_candidates", "geometric_tail", "SwitchingReport", "AgentSwitching",
+]

@@ -1,0 +1,312 @@
+"""Declaration of hybrid automata: locations, edges, automata and systems.
+
+An `Automaton` is a set of locations (modes) with flows and a set of edges
+with guards, resets and priorities. A `System` puts several automata (one per
+agent, or a *family* of identical agents) over one shared continuous state.
+
+Rules of the extension contract (what the engine assumes of callbacks):
+
+1. ``flow(t, x, p[, sigma])`` returns ``dx/dt`` as an array of the state's
+   shape. With several agents and no system-level flow, the contributions
+   of all agents' current locations are **added** (each agent writes its own
+   components, the rest are zero).
+2. With discontinuity surfaces ``s_j(t, x, p)``, the flow (or control law)
+   takes ``sigma``: ``+1``/``-1`` for the side of each surface, the
+   equivalent value in ``(-1, 1)`` while sliding (Filippov). The flow must be
+   affine in ``sigma`` on the surface for the equivalent dynamics to be exact.
+3. ``control(t, x, p[, sigma]) -> u`` with ``flow(t, x, p, u)`` splits a
+   location into a control law and a plant: continuous semantics evaluates
+   both at every instant, sampled semantics holds ``u`` between samples.
+4. ``reset(t, x, p) -> x+`` (``reset(t, x, p, k)`` for copy ``k`` of a family).
+5. Callbacks never modify ``x`` or ``p`` in place.
+"""
+
+import inspect
+
+import networkx as nx
+import numpy as np
+
+from .guards import Guard
+
+__all__ = ["Location", "Edge", "Automaton", "System", "DeclarationError"]
+
+
+class DeclarationError(ValueError):
+    """An automaton or system declaration that cannot be simulated."""
+
+
+class Location:
+    """A mode of an automaton.
+
+    Parameters
+    ----------
+    name : str
+        Unique within the automaton.
+    flow : callable, optional
+        ``flow(t, x, p)`` or, with surfaces, ``flow(t, x, p, sigma)``; with a
+        ``control``, the plant ``flow(t, x, p, u)``. May be omitted when the
+        `System` gives a vectorized flow.
+    control : callable, optional
+        ``control(t, x, p)`` or ``control(t, x, p, sigma)`` returning ``u``.
+    surfaces : sequence of callables, optional
+        Discontinuity surfaces ``s_j(t, x, p)`` of the ``sign()`` terms.
+    surface_names : sequence of str, optional
+        Names of the surfaces for the trace (default ``s0, s1, ...``).
+    """
+
+    def __init__(self, name, flow=None, control=None, surfaces=(), surface_names=None):
+        if not isinstance(name, str) or not name:
+            raise DeclarationError(f"Location name: {name!r} must be a non-empty string")
+        self.name = name
+        self.flow = flow
+        self.control = control
+        self.surfaces = list(surfaces)
+        if surface_names is None:
+            surface_names = [f"s{j}" for j in range(len(self.surfaces))]
+        if len(surface_names) != len(self.surfaces):
+            raise DeclarationError(
+                f"Location {name!r} surface_names: {len(surface_names)} names for "
+                f"{len(self.surfaces)} surfaces; they must match")
+        self.surface_names = list(surface_names)
+        if control is not None and flow is None:
+            raise DeclarationError(f"Location {name!r}: a control law needs a plant flow(t, x, p, u)")
+
+    def __repr__(self):
+        return f"Location({self.name!r})"
+
+
+class Edge:
+    """A discrete transition.
+
+    Parameters
+    ----------
+    source, target : str
+        Location names.
+    guard : Guard
+        Built from `below` / `above` atoms; the edge is urgent: it fires as
+        soon as the guard holds.
+    reset : callable, optional
+        ``reset(t, x, p) -> x+``; identity when omitted.
+    priority : int, optional
+        Among enabled edges of one agent, the highest priority fires first;
+        ties go to declaration order.
+    name : str, optional
+        Defaults to ``"source->target"``.
+    """
+
+    def __init__(self, source, target, guard, reset=None, priority=0, name=None):
+        if not isinstance(guard, Guard):
+            raise DeclarationError(
+                f"Edge {source!r}->{target!r} guard: {guard!r} is not a Guard (use below/above)")
+        self.source = source
+        self.target = target
+        self.guard = guard
+        self.reset = reset
+        self.priority = int(priority)
+        self.name = name or f"{source}->{target}"
+
+    def __repr__(self):
+        return f"Edge({self.name!r}: {self.source!r} -> {self.target!r})"
+
+
+class Automaton:
+    """A hybrid automaton, or a family of identical ones.
+
+    Parameters
+    ----------
+    name : str
+    locations : sequence of Location
+    edges : sequence of Edge
+    copies : int, optional
+        Number of agents sharing this declaration. With ``copies > 1`` every
+        atom and surface function returns an array of shape ``(copies,)`` and
+        the `System` must give the flow.
+
+    Attributes
+    ----------
+    graph : networkx.MultiDiGraph
+        Locations as nodes, edges as edges keyed by edge name, with the guard
+        text as ``label`` and the `Edge` object as ``edge``.
+    """
+
+    def __init__(self, name, locations, edges=(), copies=1):
+        self.name = name
+        self.locations = list(locations)
+        self.edges = list(edges)
+        self.copies = int(copies)
+        if self.copies < 1:
+            raise DeclarationError(f"Automaton {name!r} copies: {copies!r} must be >= 1")
+        names = [loc.name for loc in self.locations]
+        if not names:
+            raise DeclarationError(f"Automaton {name!r} locations: at least one location is needed")
+        if len(set(names)) != len(names):
+            raise DeclarationError(f"Automaton {name!r} locations: duplicate names in {names}")
+        self.location_names = names
+        self._index = {n: i for i, n in enumerate(names)}
+        seen = set()
+        for e in self.edges:
+            for end in (e.source, e.target):
+                if end not in self._index:
+                    raise DeclarationError(
+                        f"Automaton {name!r} edge {e.name!r}: location {end!r} is not one of {names}")
+            if e.name in seen:
+                raise DeclarationError(f"Automaton {name!r} edges: duplicate edge name {e.name!r}")
+            seen.add(e.name)
+        # Outgoing edges per location, highest priority first, then declaration order.
+        self.outgoing = [
+            sorted((e for e in self.edges if e.source == n), key=lambda e: -e.priority)
+            for n in names
+        ]
+        self.n_surfaces = max(len(loc.surfaces) for loc in self.locations)
+        self.graph = self._build_graph()
+
+    def index(self, location):
+        """Index of a location name."""
+        try:
+            return self._index[location]
+        except KeyError:
+            raise DeclarationError(
+                f"Automaton {self.name!r}: location {location!r} is not one of {self.location_names}"
+            ) from None
+
+    def _build_graph(self):
+        g = nx.MultiDiGraph(name=self.name)
+        for loc in self.locations:
+            g.add_node(loc.name, location=loc, surfaces=list(loc.surface_names))
+        for e in self.edges:
+            g.add_edge(e.source, e.target, key=e.name, label=str(e.guard),
+                       priority=e.priority, reset=e.reset is not None, edge=e)
+        return g
+
+    def __repr__(self):
+        return f"Automaton({self.name!r}, locations={self.location_names}, copies={self.copies})"
+
+
+def _arity(fn):
+    try:
+        params = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):
+        return None
+    if any(q.kind == q.VAR_POSITIONAL for q in params):
+        return None
+    return sum(q.kind in (q.POSITIONAL_ONLY, q.POSITIONAL_OR_KEYWORD) for q in params)
+
+
+class System:
+    """Several automata over one shared continuous state vector.
+
+    Parameters
+    ----------
+    automata : Automaton or sequence of Automaton
+        Agents are the automata's copies in order; agent labels are the
+        automaton name, or ``name[k]`` for copy ``k`` of a family.
+    flow : callable, optional
+        Vectorized ``flow(t, x, p, modes, sigma) -> dx`` where ``modes`` is an
+        int array ``(n_agents,)`` of location indices and ``sigma`` a float
+        array ``(n_agents, n_slots)`` (surface sides of each agent's current
+        location, unused slots 0).
+    control, plant : callable, optional
+        Vectorized split: ``control(t, x, p, modes, sigma) -> u`` and
+        ``plant(t, x, p, modes, u) -> dx``.
+    """
+
+    def __init__(self, automata, flow=None, control=None, plant=None):
+        if isinstance(automata, Automaton):
+            automata = [automata]
+        self.automata = list(automata)
+        if not self.automata:
+            raise DeclarationError("System automata: at least one automaton is needed")
+        if (control is None) != (plant is None):
+            raise DeclarationError("System control/plant: give both or neither")
+        if flow is not None and control is not None:
+            raise DeclarationError("System: give either flow or control+plant, not both")
+        self.flow, self.control, self.plant = flow, control, plant
+        self.agents = []          # (label, automaton, copy index)
+        for a in self.automata:
+            for k in range(a.copies):
+                self.agents.append((a.name if a.copies == 1 else f"{a.name}[{k}]", a, k))
+        self.n_agents = len(self.agents)
+        labels = [lab for lab, _, _ in self.agents]
+        if len(set(labels)) != len(labels):
+            raise DeclarationError(f"System: agent labels must be unique, got {labels}")
+        self.n_slots = max(a.n_surfaces for a in self.automata)
+        self.vectorized = flow is not None or control is not None
+        if not self.vectorized:
+            for a in self.automata:
+                if a.copies > 1:
+                    raise DeclarationError(
+                        f"System: automaton {a.name!r} is a family (copies={a.copies}); "
+                        "give the System a vectorized flow or control+plant")
+                for loc in a.locations:
+                    if loc.flow is None:
+                        raise DeclarationError(
+                            f"System: location {loc.name!r} of {a.name!r} has no flow and "
+                            "the System gives none")
+
+    @property
+    def labels(self):
+        """Agent labels in order."""
+        return [lab for lab, _, _ in self.agents]
+
+    def has_control(self):
+        """True when the dynamics are split into a control law and a plant."""
+        if self.vectorized:
+            return self.control is not None
+        return any(loc.control is not None for a in self.automata for loc in a.locations)
+
+    # -- evaluation helpers used by the engines ---------------------------------
+
+    def location(self, agent, mode):
+        """The `Location` object of ``agent`` in location index ``mode``."""
+        return self.agents[agent][1].locations[mode]
+
+    def compute_control(self, t, x, p, modes, sigma):
+        """Control values ``u`` (vectorized) or a list of per-agent ``u``."""
+        if self.vectorized:
+            return self.control(t, x, p, modes, sigma) if self.control else None
+        us = []
+        for i, (_, a, _) in enumerate(self.agents):
+            loc = a.locations[modes[i]]
+            if loc.control is None:
+                us.append(None)
+            elif loc.surfaces:
+                us.append(loc.control(t, x, p, sigma[i, :len(loc.surfaces)]))
+            else:
+                us.append(loc.control(t, x, p))
+        return us
+
+    def compute_plant(self, t, x, p, modes, u, sigma):
+        """``dx/dt`` for a held control ``u`` (and held ``sigma`` for plain flows)."""
+        if self.vectorized:
+            if self.control is not None:
+                return np.asarray(self.plant(t, x, p, modes, u), dtype=float)
+            return np.asarray(self.flow(t, x, p, modes, sigma), dtype=float)
+        dx = np.zeros_like(x, dtype=float)
+        for i, (_, a, _) in enumerate(self.agents):
+            loc = a.locations[modes[i]]
+            if loc.control is not None:
+                dx = dx + np.asarray(loc.flow(t, x, p, u[i]), dtype=float)
+            elif loc.surfaces:
+                dx = dx + np.asarray(loc.flow(t, x, p, sigma[i, :len(loc.surfaces)]), dtype=float)
+            else:
+                dx = dx + np.asarray(loc.flow(t, x, p), dtype=float)
+        return dx
+
+    def rhs(self, t, x, p, modes, sigma):
+        """Continuous-time right-hand side: control and plant at the same instant."""
+        if self.vectorized and self.flow is not None:
+            return np.asarray(self.flow(t, x, p, modes, sigma), dtype=float)
+        return self.compute_plant(t, x, p, modes, self.compute_control(t, x, p, modes, sigma), sigma)
+
+    def surface_values(self, t, x, p, agent, mode):
+        """Values of the surfaces of ``agent``'s location ``mode`` (array)."""
+        _, a, k = self.agents[agent]
+        loc = a.locations[mode]
+        out = np.empty(len(loc.surfaces))
+        for j, s in enumerate(loc.surfaces):
+            v = s(t, x, p)
+            out[j] = v[k] if a.copies > 1 else v
+        return out
+
+    def __repr__(self):
+        return f"System({[a.name for a in self.automata]}, n_agents={self.n_agents})"

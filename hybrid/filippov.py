@@ -1,0 +1,99 @@
+"""Filippov sliding on discontinuity surfaces.
+
+For a flow affine in the side vector ``sigma`` the Filippov convex
+combination on a set ``S`` of surfaces equals Utkin's equivalent control:
+the ``sigma_S`` that solves ``ds_S/dt = 0``. The engine obtains the affine
+decomposition ``f(sigma) = f_0 + sum_k sigma_k f_k`` from flow evaluations at
+interior points (``sigma_k = 0`` and ``0.5``: the flow may switch terms on only
+strictly inside the sliding region, like the paper's "``v_i`` if
+``eps_f = 0``") and ``ds/dt`` from central differences of ``s`` along those
+vectors, then solves the small linear system.
+
+References
+----------
+P. T. Piiroinen and Yu. A. Kuznetsov, "An event-driven method to simulate
+Filippov systems with accurate computing of sliding motions", ACM TOMS 34(3),
+2008.
+"""
+
+import numpy as np
+
+__all__ = ["surface_rate", "side_rates", "equivalent_sigma"]
+
+
+def _surface(system, p, agent, mode, slot):
+    _, a, k = system.agents[agent]
+    fn = a.locations[mode].surfaces[slot]
+    if a.copies > 1:
+        return lambda t, x: fn(t, x, p)[k]
+    return lambda t, x: fn(t, x, p)
+
+
+def surface_rate(system, p, t, x, agent, mode, slot, v, with_time=True):
+    """Directional derivative ``ds/dt`` of one surface along ``dx/dt = v``.
+
+    Central difference ``(s(t+h, x+h v) - s(t-h, x-h v)) / 2h`` with ``h``
+    scaled to the state and the direction.
+    """
+    s = _surface(system, p, agent, mode, slot)
+    h = 1e-6 * max(1.0, float(np.max(np.abs(x)))) / max(1.0, float(np.max(np.abs(v))))
+    dt = h if with_time else 0.0
+    return (s(t + dt, x + h * v) - s(t - dt, x - h * v)) / (2.0 * h)
+
+
+def side_rates(system, p, rhs, t, x, modes, sigma, agent, slot):
+    """``ds/dt`` on the ``+1`` and ``-1`` sides of one surface.
+
+    Returns
+    -------
+    (float, float)
+        Rates with ``sigma_slot = +1`` and ``-1`` (other entries as given).
+    """
+    out = []
+    for side in (1.0, -1.0):
+        sg = sigma.copy()
+        sg[agent, slot] = side
+        out.append(surface_rate(system, p, t, x, agent, modes[agent], slot, rhs(t, x, modes, sg)))
+    return out[0], out[1]
+
+
+def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding):
+    """Equivalent side values on the sliding set and the sliding vector field.
+
+    Parameters
+    ----------
+    sliding : list of (agent, slot)
+        Surfaces currently slid on.
+
+    Returns
+    -------
+    sigma_eq : ndarray, shape (len(sliding),)
+        Solution of ``ds_S/dt = 0``; the motion is a Filippov sliding motion
+        while every entry lies in ``[-1, 1]``.
+    f : ndarray
+        The sliding vector field ``f_0 + sum_k sigma_eq_k f_k``.
+    ok : bool
+        False when ``ds_S/dt`` does not depend on ``sigma_S`` (no sliding).
+    """
+    base = sigma.copy()
+    for a, j in sliding:
+        base[a, j] = 0.0
+    f0 = rhs(t, x, modes, base)
+    cols = []
+    for a, j in sliding:
+        sg = base.copy()
+        sg[a, j] = 0.5
+        cols.append((rhs(t, x, modes, sg) - f0) / 0.5)
+    m = len(sliding)
+    avec = np.empty(m)
+    bmat = np.empty((m, m))
+    for i, (a, j) in enumerate(sliding):
+        avec[i] = surface_rate(system, p, t, x, a, modes[a], j, f0, with_time=True)
+        for k in range(m):
+            bmat[i, k] = surface_rate(system, p, t, x, a, modes[a], j, cols[k], with_time=False)
+    scale = max(1.0, float(np.max(np.abs(avec))))
+    if np.linalg.matrix_rank(bmat, tol=1e-12 * scale) < m:
+        return np.zeros(m), f0, False
+    seq = np.linalg.solve(bmat, -avec)
+    f = f0 + sum(seq[k] * cols[k] for k in range(m))
+    return seq, f, True

@@ -1,0 +1,220 @@
+"""Atomic predicates and the guards built from them.
+
+A guard is a boolean formula over *atomic predicates* ``fn(t, x, p) <= level``
+(`below`) or ``fn(t, x, p) >= level`` (`above`). Keeping the atoms explicit is
+what lets the engine watch their zero crossings as integration events and
+lets the static analysis compare thresholds of hysteresis pairs.
+
+Every atom is reduced to a *violation* ``g(t, x, p)`` that is ``<= 0`` exactly
+when the atom holds: ``g = fn - level`` for `below`, ``g = level - fn`` for
+`above`. For a family of agents (``Automaton(copies=n)``) ``fn`` returns an
+array of shape ``(n,)`` and so does ``g``.
+"""
+
+import numpy as np
+
+__all__ = ["Guard", "Atom", "below", "above", "always"]
+
+
+class Guard:
+    """Base class of guard formulas; combine with ``&``, ``|`` and ``~``."""
+
+    def __and__(self, other):
+        return _And(self, _as_guard(other))
+
+    def __or__(self, other):
+        return _Or(self, _as_guard(other))
+
+    def __invert__(self):
+        return _Not(self)
+
+    def atoms(self):
+        """Return the distinct atoms of the formula, in order of appearance."""
+        seen, out = set(), []
+        for atom in self._atoms():
+            if id(atom) not in seen:
+                seen.add(id(atom))
+                out.append(atom)
+        return out
+
+    def holds(self, t, x, p, tol=0.0, cache=None):
+        """Evaluate the guard.
+
+        Parameters
+        ----------
+        t : float
+            Time.
+        x : ndarray, shape (n_state,)
+            State.
+        p : dict
+            Parameters.
+        tol : float, optional
+            An atom counts as holding when its violation is ``<= tol``. The
+            engine uses a small positive value at event instants, where the
+            atom that stopped the integration sits at zero up to the root
+            finder's accuracy.
+        cache : dict, optional
+            ``id(atom) -> violation`` values already computed at ``(t, x)``.
+
+        Returns
+        -------
+        bool or ndarray of bool
+            One value per copy for a family of agents.
+        """
+        cache = {} if cache is None else cache
+        return self._holds(t, x, p, tol, cache)
+
+    def conjuncts(self):
+        """Atoms of a pure conjunction, or None if the formula has ``|``/``~``."""
+        return None
+
+
+def _as_guard(g):
+    if not isinstance(g, Guard):
+        raise TypeError(f"guard: expected a Guard built with below()/above(), got {g!r}")
+    return g
+
+
+class Atom(Guard):
+    """Atomic predicate ``fn(t, x, p) <= level`` or ``>= level``.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(t, x, p) -> float`` (or array of shape ``(copies,)``).
+    level : float, array_like or callable
+        Threshold; a callable is evaluated as ``level(p)``.
+    sense : {'below', 'above'}
+    name : str, optional
+        Text used in labels and event tables; defaults to ``fn.__name__``.
+    """
+
+    def __init__(self, fn, level, sense, name=None):
+        if not callable(fn):
+            raise TypeError(f"atom fn: expected a callable fn(t, x, p), got {fn!r}")
+        if sense not in ("below", "above"):
+            raise ValueError(f"atom sense: {sense!r} is not 'below' or 'above'")
+        self.fn = fn
+        self.level = level
+        self.sense = sense
+        fname = getattr(fn, "__name__", "g")
+        self.name = name or ("g" if fname == "<lambda>" else fname)
+
+    def level_value(self, p):
+        """Threshold for parameters ``p`` (float or array)."""
+        lev = self.level(p) if callable(self.level) else self.level
+        return np.asarray(lev, dtype=float) if np.ndim(lev) else float(lev)
+
+    def violation(self, t, x, p):
+        """``g(t, x, p)``: non-positive exactly when the atom holds."""
+        val = self.fn(t, x, p)
+        lev = self.level_value(p)
+        return val - lev if self.sense == "below" else lev - val
+
+    def _atoms(self):
+        yield self
+
+    def _holds(self, t, x, p, tol, cache):
+        key = id(self)
+        if key not in cache:
+            cache[key] = self.violation(t, x, p)
+        return cache[key] <= tol
+
+    def conjuncts(self):
+        return [self]
+
+    def __str__(self):
+        op = "<=" if self.sense == "below" else ">="
+        lev = self.level
+        if callable(lev):
+            lev = getattr(lev, "__name__", "level")
+            lev = "level" if lev == "<lambda>" else lev
+        elif np.ndim(lev):
+            lev = "[" + ", ".join(f"{v:g}" for v in np.ravel(lev)) + "]"
+        else:
+            lev = f"{lev:g}"
+        return f"{self.name} {op} {lev}"
+
+
+class _And(Guard):
+    def __init__(self, a, b):
+        self.a, self.b = a, b
+
+    def _atoms(self):
+        yield from self.a._atoms()
+        yield from self.b._atoms()
+
+    def _holds(self, t, x, p, tol, cache):
+        return np.logical_and(self.a._holds(t, x, p, tol, cache), self.b._holds(t, x, p, tol, cache))
+
+    def conjuncts(self):
+        a, b = self.a.conjuncts(), self.b.conjuncts()
+        return None if a is None or b is None else a + b
+
+    def __str__(self):
+        return f"({self.a}) & ({self.b})"
+
+
+class _Or(Guard):
+    def __init__(self, a, b):
+        self.a, self.b = a, b
+
+    def _atoms(self):
+        yield from self.a._atoms()
+        yield from self.b._atoms()
+
+    def _holds(self, t, x, p, tol, cache):
+        return np.logical_or(self.a._holds(t, x, p, tol, cache), self.b._holds(t, x, p, tol, cache))
+
+    def __str__(self):
+        return f"({self.a}) | ({self.b})"
+
+
+class _Not(Guard):
+    def __init__(self, a):
+        self.a = a
+
+    def _atoms(self):
+        yield from self.a._atoms()
+
+    def _holds(self, t, x, p, tol, cache):
+        # The tolerance widens the inner atoms; negating keeps the edge
+        # conservative (an atom at zero is "held", so its negation is not).
+        return np.logical_not(self.a._holds(t, x, p, tol, cache))
+
+    def __str__(self):
+        return f"~({self.a})"
+
+
+class _Always(Guard):
+    def _atoms(self):
+        return iter(())
+
+    def _holds(self, t, x, p, tol, cache):
+        return True
+
+    def conjuncts(self):
+        return []
+
+    def __str__(self):
+        return "true"
+
+
+def below(fn, level=0.0, name=None):
+    """Atomic predicate ``fn(t, x, p) <= level``.
+
+    Examples
+    --------
+    >>> g = below(lambda t, x, p: x[0], 0.0) & below(lambda t, x, p: x[1], 0.0)
+    """
+    return Atom(fn, level, "below", name)
+
+
+def above(fn, level=0.0, name=None):
+    """Atomic predicate ``fn(t, x, p) >= level``."""
+    return Atom(fn, level, "above", name)
+
+
+def always():
+    """A guard that always holds (an edge taken as soon as its source is entered)."""
+    return _Always()

@@ -1,0 +1,144 @@
+"""The two execution semantics of a hybrid system declaration.
+
+One declaration serves both: `Continuous` integrates with event location and
+Filippov sliding, `Sampled` evaluates guards and control laws at the samples
+``t_k = t0 + k ts`` only and holds the control between them.
+"""
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+__all__ = ["Continuous", "Sampled", "SLIDING_TREATMENTS"]
+
+SLIDING_TREATMENTS = ("filippov", "boundary_layer", "none")
+_IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+def _positive(name, value, owner):
+    if not np.isfinite(value) or value <= 0:
+        raise ValueError(f"{owner}.{name}: {value!r} must be a finite number > 0")
+
+
+@dataclass(frozen=True)
+class Continuous:
+    """Continuous-time semantics on `scipy.integrate.solve_ivp` with events.
+
+    Parameters
+    ----------
+    rtol, atol : float
+        Integration tolerances passed to ``solve_ivp``.
+    method : str
+        A ``solve_ivp`` method name.
+    sliding : {'filippov', 'boundary_layer', 'none'}
+        Treatment of the ``sign()`` discontinuity surfaces: exact Filippov
+        sliding (equivalent dynamics, Piiroinen & Kuznetsov 2008), a
+        saturation ``clip(s / boundary_width, -1, 1)``, or plain
+        ``sign(s)`` integrated as is (the chattering baseline).
+    boundary_width : float
+        Width of the boundary layer, in the surface's units.
+    max_step : float
+        Largest solver step, s.
+    event_tol : float
+        At an event instant an atom counts as holding when its violation is
+        ``<= event_tol * (1 + |level|)``: the root finder leaves the crossing
+        atom at zero only up to its accuracy.
+    max_jumps_per_instant : int
+        Cap on edges fired at one instant; beyond it the run ends with
+        status ``'instantaneous_loop'``.
+    zeno_tail : int
+        Number of consecutive shrinking inter-event intervals that, once the
+        last one is shorter than ``zeno_dwell``, end the run as ``'zeno'``.
+    zeno_dwell : float or None
+        Interval length below which a geometric tail is taken as Zeno;
+        default ``1e-4 * (t_end - t0)``.
+    solve_ivp_kwargs : dict
+        Further options passed through to ``solve_ivp``.
+    """
+
+    rtol: float = 1e-9
+    atol: float = 1e-11
+    method: str = "RK45"
+    sliding: str = "filippov"
+    boundary_width: float = 1e-3
+    max_step: float = np.inf
+    event_tol: float = 1e-9
+    max_jumps_per_instant: int = 100
+    zeno_tail: int = 10
+    zeno_dwell: float | None = None
+    solve_ivp_kwargs: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.sliding not in SLIDING_TREATMENTS:
+            raise ValueError(f"Continuous.sliding: {self.sliding!r} is not one of {SLIDING_TREATMENTS}")
+        if self.method not in _IVP_METHODS:
+            raise ValueError(f"Continuous.method: {self.method!r} is not one of {_IVP_METHODS}")
+        for name in ("rtol", "atol", "boundary_width", "max_step", "event_tol"):
+            value = getattr(self, name)
+            if not (value == np.inf and name == "max_step"):
+                _positive(name, value, "Continuous")
+        if self.max_jumps_per_instant < 1:
+            raise ValueError(f"Continuous.max_jumps_per_instant: {self.max_jumps_per_instant!r} must be >= 1")
+        if self.zeno_tail < 3:
+            raise ValueError(f"Continuous.zeno_tail: {self.zeno_tail!r} must be >= 3")
+        if self.zeno_dwell is not None:
+            _positive("zeno_dwell", self.zeno_dwell, "Continuous")
+
+    name = "continuous"
+
+    def to_dict(self):
+        """JSON-able description recorded in every trace."""
+        d = asdict(self)
+        d["max_step"] = None if self.max_step == np.inf else self.max_step
+        return {"name": "continuous", **d}
+
+
+@dataclass(frozen=True)
+class Sampled:
+    """Sampled-data semantics with zero-order hold.
+
+    Parameters
+    ----------
+    ts : float
+        Sampling time, s. Guards and control laws are evaluated at
+        ``t_k = t0 + k ts`` only.
+    surface_tol : float
+        At a sample, ``|s_j| <= surface_tol`` counts as being on the surface
+        (``sigma_j = 0``); elsewhere ``sigma_j = sign(s_j)``. This is the
+        stated tolerance that replaces "``s = 0``" of the continuous model.
+    plant_method : str
+        ``'rk4'`` (fixed-step classical Runge-Kutta, ``substeps`` per sample)
+        or a ``solve_ivp`` method name (adaptive, with ``rtol``/``atol``).
+    substeps : int
+        RK4 steps per sampling interval.
+    rtol, atol : float
+        Tolerances of an adaptive ``plant_method``.
+    max_jumps_per_instant : int
+        Cap on edges fired at one sample.
+    """
+
+    ts: float = 0.01
+    surface_tol: float = 1e-3
+    plant_method: str = "rk4"
+    substeps: int = 1
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_jumps_per_instant: int = 100
+
+    def __post_init__(self):
+        _positive("ts", self.ts, "Sampled")
+        if self.surface_tol < 0 or not np.isfinite(self.surface_tol):
+            raise ValueError(f"Sampled.surface_tol: {self.surface_tol!r} must be a finite number >= 0")
+        if self.plant_method != "rk4" and self.plant_method not in _IVP_METHODS:
+            raise ValueError(
+                f"Sampled.plant_method: {self.plant_method!r} is not 'rk4' or one of {_IVP_METHODS}")
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"Sampled.substeps: {self.substeps!r} must be an integer >= 1")
+        if self.max_jumps_per_instant < 1:
+            raise ValueError(f"Sampled.max_jumps_per_instant: {self.max_jumps_per_instant!r} must be >= 1")
+
+    name = "sampled"
+
+    def to_dict(self):
+        """JSON-able description recorded in every trace."""
+        return {"name": "sampled", **asdict(self)}
