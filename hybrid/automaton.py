@@ -21,8 +21,6 @@ Rules of the extension contract (what the engine assumes of callbacks):
 5. Callbacks never modify ``x`` or ``p`` in place.
 """
 
-import inspect
-
 import networkx as nx
 import numpy as np
 
@@ -182,14 +180,9 @@ class Automaton:
         return f"Automaton({self.name!r}, locations={self.location_names}, copies={self.copies})"
 
 
-def _arity(fn):
-    try:
-        params = inspect.signature(fn).parameters.values()
-    except (TypeError, ValueError):
-        return None
-    if any(q.kind == q.VAR_POSITIONAL for q in params):
-        return None
-    return sum(q.kind in (q.POSITIONAL_ONLY, q.POSITIONAL_OR_KEYWORD) for q in params)
+def pick(value, k):
+    """Entry ``k`` of a per-copy value as a float (a scalar is every copy's)."""
+    return float(np.ravel(value)[k]) if np.ndim(value) else float(value)
 
 
 class System:
@@ -298,15 +291,39 @@ class System:
             return np.asarray(self.flow(t, x, p, modes, sigma), dtype=float)
         return self.compute_plant(t, x, p, modes, self.compute_control(t, x, p, modes, sigma), sigma)
 
+    def surface_matrix(self, t, x, p, modes):
+        """Surface values of every agent's current location.
+
+        Each surface function of a family is evaluated once (vectorized over
+        its copies), not once per agent.
+
+        Returns
+        -------
+        values : ndarray, shape (n_agents, n_slots)
+        used : ndarray of bool, same shape
+            False for slots the agent's location does not have.
+        """
+        values = np.zeros((self.n_agents, max(1, self.n_slots)))
+        used = np.zeros_like(values, dtype=bool)
+        base = 0
+        for a in self.automata:
+            m = np.asarray(modes[base:base + a.copies])
+            for li, loc in enumerate(a.locations):
+                here = np.flatnonzero(m == li)
+                if here.size == 0:
+                    continue
+                for j, s in enumerate(loc.surfaces):
+                    v = np.ravel(s(t, x, p))
+                    values[base + here, j] = v[here] if v.size > 1 else v[0]
+                    used[base + here, j] = True
+            base += a.copies
+        return values, used
+
     def surface_values(self, t, x, p, agent, mode):
         """Values of the surfaces of ``agent``'s location ``mode`` (array)."""
         _, a, k = self.agents[agent]
         loc = a.locations[mode]
-        out = np.empty(len(loc.surfaces))
-        for j, s in enumerate(loc.surfaces):
-            v = s(t, x, p)
-            out[j] = v[k] if a.copies > 1 else v
-        return out
+        return np.array([pick(s(t, x, p), k) for s in loc.surfaces], dtype=float)
 
     def __repr__(self):
         return f"System({[a.name for a in self.automata]}, n_agents={self.n_agents})"

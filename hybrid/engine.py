@@ -23,6 +23,7 @@ import time as _time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .automaton import pick
 from .filippov import equivalent_sigma, side_rates
 from .trace import Event, SlidingInterval, Trace, jsonable
 
@@ -97,7 +98,7 @@ class _Run:
         _, a, k = self.sys.agents[i]
         for e in a.outgoing[self.modes[i]]:
             h = e.guard.holds(t, x, self.p, tol, cache)
-            if (h[k] if np.ndim(h) else h):
+            if (np.ravel(h)[k] if np.ndim(h) else h):
                 return e
         return None
 
@@ -241,14 +242,10 @@ class _Continuous:
         return r.rhs_raw(t, x, r.modes, r.sigma)
 
     def _smooth_sigma(self, t, x):
-        sigma = np.zeros_like(self.r.sigma)
-        for i in range(self.sys.n_agents):
-            s = self.sys.surface_values(t, x, self.r.p, i, self.r.modes[i])
-            if self.sem.sliding == "none":
-                sigma[i, :s.size] = np.sign(s)
-            else:
-                sigma[i, :s.size] = np.clip(s / self.sem.boundary_width, -1.0, 1.0)
-        return sigma
+        values, used = self.sys.surface_matrix(t, x, self.r.p, self.r.modes)
+        if self.sem.sliding == "none":
+            return np.where(used, np.sign(values), 0.0)
+        return np.where(used, np.clip(values / self.sem.boundary_width, -1.0, 1.0), 0.0)
 
     def _slide(self, t, x):
         m = self._memo
@@ -267,16 +264,17 @@ class _Continuous:
         if self.sem.sliding != "filippov":
             return
         r = self.r
+        values, used = self.sys.surface_matrix(t, x, r.p, r.modes)
         for i in agents:
             for key in [k for k in self.sliding if k[0] == i]:
                 self._leave(key, t)
             r.sigma[i, :] = 0.0
-            s = self.sys.surface_values(t, x, r.p, i, r.modes[i])
-            for jj, v in enumerate(s):
+            for jj in np.flatnonzero(used[i]):
+                v = values[i, jj]
                 if abs(v) > self.sem.event_tol:
                     r.sigma[i, jj] = np.sign(v)
                 else:
-                    self.decide(t, x, i, jj)
+                    self.decide(t, x, i, int(jj))
 
     def decide(self, t, x, i, jj):
         """At ``s = 0``: cross, or enter sliding when both sides point to the surface."""
@@ -304,12 +302,15 @@ class _Continuous:
     # -- event functions ------------------------------------------------------------------
 
     def _disarmed(self, g, t0, x0, f0):
-        """Wrap ``g`` so that a zero value at the segment start does not count."""
+        """Wrap ``g`` so that its value at the segment start does not count
+        when it sits at zero (right after a reset or a crossing) or when the
+        function jumps there: the sign just after the start is used instead,
+        so a crossing inside the segment is needed to stop again."""
         g0 = g(t0, x0)
-        if abs(g0) > self.sem.event_tol:
-            return g
         h = 1e-7 * max(1.0, abs(t0))
         ahead = g(t0 + h, x0 + h * f0)
+        if abs(g0) > self.sem.event_tol and np.sign(g0) == np.sign(ahead):
+            return g
         sentinel = ahead if ahead != 0 else 1.0
 
         def wrapped(t, y):
@@ -320,6 +321,7 @@ class _Continuous:
         r, sys = self.r, self.sys
         f0 = self.rhs(t0, x0)
         fns, kinds = [], []
+        memos = {}
         for i, (_, a, k) in enumerate(sys.agents):
             seen = set()
             for e in a.outgoing[r.modes[i]]:
@@ -327,7 +329,7 @@ class _Continuous:
                     if id(atom) in seen:
                         continue
                     seen.add(id(atom))
-                    g = _member(atom.violation, r.p, k if a.copies > 1 else None)
+                    g = _member(atom.violation, r.p, k, memos, id(atom))
                     fns.append(self._disarmed(g, t0, x0, f0))
                     kinds.append(("atom", i, str(atom)))
             if self.sem.sliding == "filippov":
@@ -335,7 +337,7 @@ class _Continuous:
                 for jj, s in enumerate(loc.surfaces):
                     if (i, jj) in self.sliding:
                         continue
-                    g = _member(lambda t, x, p, s=s: s(t, x, p), r.p, k if a.copies > 1 else None)
+                    g = _member(s, r.p, k, memos, id(s))
                     fns.append(self._disarmed(g, t0, x0, f0))
                     kinds.append(("surface", i, jj))
         for n, key in enumerate(self.sliding):
@@ -381,7 +383,16 @@ class _Continuous:
             for n in fired:
                 kind, i, jj = kinds[n]
                 if kind == "surface":
-                    self.decide(t, x, i, jj)
+                    v = self.sys.surface_values(t, x, r.p, i, r.modes[i])[jj]
+                    if abs(v) > self.sem.event_tol * 1e3:
+                        # the surface function jumped across zero: no sliding
+                        # decision, take the side it jumped to
+                        h = 1e-7 * max(1.0, abs(t))
+                        ahead = self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i,
+                                                        r.modes[i])[jj]
+                        r.sigma[i, jj] = 1.0 if ahead >= 0 else -1.0
+                    else:
+                        self.decide(t, x, i, jj)
                 elif kind == "exit":
                     seq = self._slide(t, x)[0][self.sliding.index((i, jj))]
                     self._leave((i, jj), t)
@@ -409,10 +420,11 @@ class _Continuous:
         r.record(t_end, sol.y[:, -1])
 
 
-def _member(fn, p, k):
-    """Scalar event function ``(t, y) -> fn(t, y, p)[k]`` with a one-entry memo,
-    so that the copies of a family share one vectorized evaluation."""
-    memo = [None, None, None]
+def _member(fn, p, k, memos, key):
+    """Scalar event function ``(t, y) -> fn(t, y, p)[k]`` with a one-entry memo
+    shared (through ``memos[key]``) by the copies of a family, so that they
+    share one vectorized evaluation per (t, y)."""
+    memo = memos.setdefault(key, [None, None, None])
 
     def g(t, y):
         if memo[0] == t and memo[1] is not None and np.array_equal(memo[1], y):
@@ -420,7 +432,7 @@ def _member(fn, p, k):
         else:
             v = fn(t, y, p)
             memo[0], memo[1], memo[2] = t, np.array(y, copy=True), v
-        return float(v[k]) if k is not None else float(v)
+        return pick(v, k)
     return g
 
 
@@ -434,13 +446,9 @@ class _Sampled:
         self.sem = run.sem
 
     def sigma(self, t, x):
-        r = self.r
-        sigma = np.zeros_like(r.sigma)
-        tol = self.sem.surface_tol
-        for i in range(self.sys.n_agents):
-            s = self.sys.surface_values(t, x, r.p, i, r.modes[i])
-            sigma[i, :s.size] = np.where(np.abs(s) <= tol, 0.0, np.sign(s))
-        return sigma
+        values, used = self.sys.surface_matrix(t, x, self.r.p, self.r.modes)
+        on = np.abs(values) <= self.sem.surface_tol
+        return np.where(used & ~on, np.sign(values), 0.0)
 
     def run(self, x0, t_eval):
         r, sem, sys = self.r, self.sem, self.sys

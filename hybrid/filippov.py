@@ -18,15 +18,15 @@ Filippov systems with accurate computing of sliding motions", ACM TOMS 34(3),
 
 import numpy as np
 
+from .automaton import pick
+
 __all__ = ["surface_rate", "side_rates", "equivalent_sigma"]
 
 
 def _surface(system, p, agent, mode, slot):
     _, a, k = system.agents[agent]
     fn = a.locations[mode].surfaces[slot]
-    if a.copies > 1:
-        return lambda t, x: fn(t, x, p)[k]
-    return lambda t, x: fn(t, x, p)
+    return lambda t, x: pick(fn(t, x, p), k)
 
 
 def surface_rate(system, p, t, x, agent, mode, slot, v, with_time=True):

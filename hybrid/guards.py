@@ -54,7 +54,8 @@ class Guard:
             atom that stopped the integration sits at zero up to the root
             finder's accuracy.
         cache : dict, optional
-            ``id(atom) -> violation`` values already computed at ``(t, x)``.
+            ``id(fn) -> fn(t, x, p)`` values already computed at ``(t, x)``;
+            atoms sharing a function (a hysteresis pair) evaluate it once.
 
         Returns
         -------
@@ -105,9 +106,15 @@ class Atom(Guard):
         lev = self.level(p) if callable(self.level) else self.level
         return np.asarray(lev, dtype=float) if np.ndim(lev) else float(lev)
 
-    def violation(self, t, x, p):
+    def violation(self, t, x, p, cache=None):
         """``g(t, x, p)``: non-positive exactly when the atom holds."""
-        val = self.fn(t, x, p)
+        if cache is None:
+            val = self.fn(t, x, p)
+        else:
+            key = id(self.fn)
+            if key not in cache:
+                cache[key] = self.fn(t, x, p)
+            val = cache[key]
         lev = self.level_value(p)
         return val - lev if self.sense == "below" else lev - val
 
@@ -115,10 +122,7 @@ class Atom(Guard):
         yield self
 
     def _holds(self, t, x, p, tol, cache):
-        key = id(self)
-        if key not in cache:
-            cache[key] = self.violation(t, x, p)
-        return cache[key] <= tol
+        return self.violation(t, x, p, cache) <= tol
 
     def conjuncts(self):
         return [self]

@@ -190,7 +190,10 @@ class Trace:
                  meta=np.array(json.dumps(self._meta())))
         folder = os.path.dirname(os.path.abspath(path))
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
+        umask = os.umask(0)
+        os.umask(umask)
         try:
+            os.chmod(tmp, 0o666 & ~umask)
             with os.fdopen(fd, "wb") as f:
                 f.write(buf.getvalue())
             os.replace(tmp, path)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import hybrid
-from conftest import rel_err
+from hybrid_systems import rel_err
 
 
 def impact_times(h, g, e, n):

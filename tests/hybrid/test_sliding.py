@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import brentq
 
 import hybrid
-from conftest import relay
+from hybrid_systems import relay
 
 
 def reaching_time(x0, a):
@@ -71,3 +71,13 @@ def test_two_surfaces_sliding_at_once():
     assert starts["x0"] == pytest.approx(1.0 / 0.5, rel=1e-8)     # x0' = -0.5
     assert starts["x1"] == pytest.approx(0.4 / 0.8, rel=1e-8)     # x1' = +0.8
     assert np.max(np.abs(tr.x[-1])) < 1e-9
+
+
+def test_surface_function_with_a_jump_is_crossed_not_stalled():
+    """s jumps from +1 to -1 at t = 1: x' = sigma gives x = t, then 2 - t."""
+    loc = hybrid.Location("on", flow=lambda t, x, p, s: [s[0]],
+                          surfaces=[lambda t, x, p: 1.0 if t < 1.0 else -1.0])
+    tr = hybrid.simulate(hybrid.Automaton("jump", [loc]), [0.0], "on", (0.0, 2.0))
+    assert tr.status == "finished"
+    assert tr.x[-1, 0] == pytest.approx(0.0, abs=1e-8)
+    assert tr.sliding == []

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import hybrid
-from conftest import rel_err, temperature, thermostat
+from hybrid_systems import rel_err, temperature, thermostat
 
 
 def expected_switches(x0, n):
@@ -94,3 +94,14 @@ def test_family_of_thermostats_with_array_levels():
     assert set(times) == {"th[0]", "th[1]"}       # th[2] needs ln(20/10) > 0.5
     assert times["th[0]"] == pytest.approx(math.log(20 / 18), rel=1e-8)
     assert times["th[1]"] == pytest.approx(math.log(20 / 19), rel=1e-8)
+
+
+def test_family_of_one_copy_with_array_functions():
+    """A family with copies=1 whose functions still return arrays of shape (1,)."""
+    fam = hybrid.Automaton("th", [
+        hybrid.Location("off", surfaces=[lambda t, x, p: x - 19.0]), hybrid.Location("on")],
+        [hybrid.Edge("off", "on", hybrid.below(lambda t, x, p: x, np.array([18.0])), name="heat")],
+        copies=1)
+    flow = lambda t, x, p, modes, sigma: np.where(modes == 1, 30.0 - x, -x)
+    tr = hybrid.simulate(hybrid.System(fam, flow=flow), [20.0], "off", (0.0, 0.2))
+    assert tr.events[0].t == pytest.approx(math.log(20 / 18), rel=1e-8)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import hybrid
-from conftest import relay, thermostat
+from hybrid_systems import relay, thermostat
 
 
 def test_round_trip_is_exact(tmp_path, ball):

@@ -1,0 +1,30 @@
+"""The paper's closed loop on the ``hybrid`` engine.
+
+Robots with input disturbances (eq. 1), a leader on a predefined path, the
+homogeneous differentiator of section 3.1, the controllers U1 (eq. 10-12),
+U2 (eq. 13-16) and U3 (eq. 19), and the supervisor of eq. 7-8 as one
+``hybrid`` automaton family; scenarios (built-in ``paper`` or TOML) and the
+``formation`` command line.
+
+>>> from formation_model import scenario, simulate_scenario, signals
+>>> sc = scenario.load("paper", overrides={"duration": 5.0})
+>>> trace = simulate_scenario(sc, semantics="sampled")
+>>> sig = signals(trace, sc)
+
+References
+----------
+M. Guerra, D. Efimov, G. Zheng, W. Perruquetti, "Robust Decentralized
+Supervisory Control in a Leader-Follower Configuration with Obstacle
+Avoidance", IFAC MICNON 2015.
+"""
+
+from . import scenario
+from .model import LOCATIONS, FormationModel
+from .scenario import Scenario, ScenarioError
+from .simulation import semantics_of, signals, simulate_scenario, summary
+from .supervisor import build_automaton, build_system, initial_modes
+from .variants import VARIANTS
+
+__all__ = ["scenario", "Scenario", "ScenarioError", "simulate_scenario", "semantics_of", "signals",
+           "summary", "FormationModel", "LOCATIONS", "build_automaton", "build_system",
+           "initial_modes", "VARIANTS"]

@@ -1,0 +1,323 @@
+"""The closed loop: state layout and the vectorized callbacks of the system.
+
+One :class:`FormationModel` is built from a *run record*, the flat JSON-able
+dict that :meth:`formation_model.scenario.Scenario.record` returns and that
+every trace stores as ``trace.params``: the paper parameters plus
+``variants``, ``seed``, ``duration``, ``leader``, ``robots``, ``obstacles``
+and ``solver``. The model therefore holds nothing a trace does not record.
+
+State vector (``n`` followers, ``9 n`` entries)::
+
+    x[0:n]      x_i          x[n:2n]   y_i          x[2n:3n]  theta_i
+    x[3n:6n]    xi_1 of the differentiator, channels (x_L, y_L, theta_L) x followers
+    x[6n:9n]    xi_2 of the differentiator, same layout
+
+The leader is a closed-form function of time (:mod:`formation_model.leader`)
+and has no slot. The callbacks follow the ``hybrid.System`` contract:
+
+- ``control(t, x, p, modes, sigma) -> u``, ``u`` of shape ``(2, n)``
+  (rows ``v_i``, ``omega_i``): U1, U2 and U3 evaluated with numpy over the
+  followers and selected by mode masks (U3 only for the followers in
+  ``avoidance``, since it needs neighbour queries);
+- ``plant(t, x, p, modes, u) -> dx``: eq. 1 with the disturbances, and the
+  differentiator of section 3.1 driven by the leader's pose;
+- atoms ``z1`` and ``clearance`` and the discontinuity surfaces of each
+  location, each returning an array ``(n,)``.
+
+Geometry shared by several callbacks at the same ``(t, x)`` is computed once:
+the engine evaluates many atoms and surfaces at one point (and, for families,
+once per agent), so each cache holds the last point, recognised by identity of
+the state array (kept alive by the cache, so its id cannot be reused) and
+then by value.
+
+References
+----------
+Guerra et al. 2015, eq. (1)-(3), (7)-(19), section 3.1.
+"""
+
+import math
+
+import numpy as np
+
+from .avoidance import avoidance_control
+from .differentiator import differentiator_rhs, leader_velocity_estimates
+from .disturbance import Disturbance
+from .following import following_control
+from .geometry import Neighbours, leader_relative, wrap
+from .leader import LeaderPath
+from .rendezvous import rendezvous_control
+from .robots import unicycle_rhs
+
+__all__ = ["FormationModel", "FOLLOWING", "RENDEZVOUS", "AVOIDANCE", "LOCATIONS"]
+
+#: Location names in automaton order; index ``p_i - 1`` of eq. 7.
+LOCATIONS = ("following", "rendezvous", "avoidance")
+FOLLOWING, RENDEZVOUS, AVOIDANCE = 0, 1, 2
+
+
+class _PointCache:
+    """One-entry memo of a function of ``(t, x)``.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(t, x)``.
+    by_value : bool
+        Also recognise an equal state in another array (costs a comparison
+        at every miss); otherwise identity only.
+    """
+
+    __slots__ = ("fn", "by_value", "t", "x", "value")
+
+    def __init__(self, fn, by_value=True):
+        self.fn = fn
+        self.by_value = by_value
+        self.t = None
+        self.x = None
+        self.value = None
+
+    def __call__(self, t, x):
+        if t == self.t and (x is self.x or (self.by_value and np.array_equal(x, self.x))):
+            return self.value
+        self.value = self.fn(t, x)
+        self.t, self.x = t, x
+        return self.value
+
+
+class FormationModel:
+    """The paper's closed loop for one run record.
+
+    Parameters
+    ----------
+    p : dict
+        Run record (see module docstring).
+
+    Attributes
+    ----------
+    n : int
+        Number of followers.
+    leader : LeaderPath
+    disturbance : Disturbance
+    neighbours : Neighbours
+    delta, Delta, lam, Lam, delta_tilde, r_exit : ndarray, shape (n,)
+        Per-follower thresholds [m]; ``r_exit`` is ``lambda`` or ``Lambda``
+        by the ``avoidance_exit`` variant.
+    """
+
+    def __init__(self, p):
+        self.p = p
+        robots = np.asarray(p["robots"], dtype=float).reshape(-1, 3)
+        self.n = n = len(robots)
+        self.robots = robots
+        self.leader = LeaderPath.from_dict(p["leader"])
+        self.obstacles = np.asarray(p["obstacles"], dtype=float).reshape(-1, 2)
+        self.neighbours = Neighbours(self.obstacles, n + 1)
+        self.disturbance = Disturbance(n, p["chi"], p["rand_amp"], p["rand_hold"], p["duration"], p["seed"])
+        per = lambda key: np.asarray(p[key], dtype=float).reshape(n)  # noqa: E731
+        self.delta, self.Delta, self.delta_tilde = per("delta"), per("Delta"), per("delta_tilde")
+        self.lam, self.Lam = per("lambda"), per("Lambda")
+        v = p["variants"]
+        self.variants = v
+        self.r_exit = self.Lam if v["avoidance_exit"] == "corrected" else self.lam
+        self.meeting_band = float(p["meeting_band"])
+        self.cos_kappa = math.cos(p["kappa"] * math.pi / 2.0)
+        self.cos_k = math.cos(p["k"] * math.pi)
+        self._u1 = dict(K_f=p["K_f"], rho_f=p["rho_f"], eta_bar=p["eta_bar"], d_min=p["d_min"],
+                        d_max=p["d_max"], delta=self.delta, delta_tilde=self.delta_tilde,
+                        variant=v["denominator"])
+        self._u2 = dict(rho_rdv=p["rho_rdv"], K_rdv=p["K_rdv"], eta_bar=p["eta_bar"], d_min=p["d_min"],
+                        d_max=p["d_max"], omega_max=p["omega_max"], variant=v["denominator"],
+                        omega_variant=v["rendezvous_omega"], eta_v_variant=v["eta_v"])
+        self._u3 = dict(v_max=p["v_max"], rho_2=p["rho_2"], d_min=p["d_min"], d_max=p["d_max"],
+                        omega_max=p["omega_max"], variant=v["denominator"])
+        self.alpha_gain, self.beta_gain = float(p["alpha"]), float(p["beta"])
+        self.eq14 = v["rendezvous_omega"] == "eq14"
+        self._geom = _PointCache(self._geometry)
+        self._clear = _PointCache(self._clearance)
+        self._avoid = _PointCache(self._avoid_geometry)
+        self._ang = _PointCache(self._angle_surfaces, by_value=False)
+
+    # -- state layout --------------------------------------------------------------
+
+    def initial_state(self):
+        """Initial state: robots from the record, differentiators at rest.
+
+        The differentiator starts at ``xi_1 = f(0)`` (the first measurement)
+        and ``xi_2 = 0`` (no velocity known), so ``v_L_hat`` starts at 0.
+
+        Returns
+        -------
+        ndarray, shape (9 n,)
+        """
+        n = self.n
+        x_L, y_L, th_L, _, _ = self.leader.state(0.0)
+        xi1 = np.repeat([[x_L], [y_L], [th_L]], n, axis=1)
+        return np.concatenate((self.robots[:, 0], self.robots[:, 1], self.robots[:, 2],
+                               xi1.ravel(), np.zeros(3 * n)))
+
+    def split(self, x):
+        """Views ``(X, Y, TH, XI1, XI2)`` of a state (``XI*`` of shape (3, n))."""
+        n = self.n
+        return x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:6 * n].reshape(3, n), x[6 * n:].reshape(3, n)
+
+    def positions(self, t, x):
+        """Robot positions ``(N, 2)`` with the leader in row 0 [m]."""
+        n = self.n
+        x_L, y_L = self.leader.state(t)[:2]
+        P = np.empty((n + 1, 2))
+        P[0] = x_L, y_L
+        P[1:, 0] = x[:n]
+        P[1:, 1] = x[n:2 * n]
+        return P
+
+    # -- geometry (cached per point) -------------------------------------------------
+
+    def _geometry(self, t, x):
+        X, Y, TH, _, XI2 = self.split(x)
+        x_L, y_L, th_L, _, _ = self.leader.state(t)
+        z1, alpha = leader_relative(X, Y, x_L, y_L)
+        v_hat, omega_hat = leader_velocity_estimates(XI2)
+        rel = alpha - th_L
+        return {"z1": z1, "alpha": alpha, "eps_f": wrap(th_L - TH), "eps_rdv": wrap(TH - alpha),
+                "C_alpha": np.cos(rel), "S_alpha": np.sin(rel), "v_hat": v_hat, "omega_hat": omega_hat}
+
+    def _clearance(self, t, x):
+        return self.neighbours.clearance(self.positions(t, x))
+
+    def _avoid_geometry(self, t, x):
+        """``gamma_i`` and ``d_ci`` (section 3.4) where somebody takes part.
+
+        Followers with nobody within ``r_exit`` cannot be in ``avoidance``
+        (they would have left it), so they get placeholders ``gamma = 0``,
+        ``d_c = inf`` instead of a neighbour query.
+        """
+        n = self.n
+        gamma = np.zeros(n)
+        d_c = np.full(n, np.inf)
+        idx = np.flatnonzero(self._clear(t, x) <= self.r_exit)
+        if idx.size:
+            P = self.positions(t, x)
+            c, _ = self.neighbours.meeting_points(P, idx, self.r_exit[idx], self.meeting_band)
+            rel = c - P[idx + 1]
+            d_c[idx] = np.hypot(rel[:, 0], rel[:, 1])
+            gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
+            gamma[idx] = wrap(x[2 * n + idx] - (gamma_bar + np.pi))
+        return gamma, d_c
+
+    # -- atoms of the guards (section 3 sets) ----------------------------------------
+
+    def z1(self, t, x, p):
+        """``z_1i`` of eq. 2 [m], shape (n,): ``q_i in X_delta`` iff ``z1 <= delta_i``."""
+        return self._geom(t, x)["z1"]
+
+    def clearance(self, t, x, p):
+        """Distance to the nearest other robot or obstacle [m], shape (n,):
+        ``q in X_lambda_i`` iff ``clearance <= lambda_i``."""
+        return self._clear(t, x)
+
+    # -- discontinuity surfaces --------------------------------------------------------
+    # Surfaces are evaluated far more often than anything else (Filippov
+    # side rates and equivalent values probe them at perturbed states), so
+    # the four angle surfaces are computed together from the positions
+    # alone, without wrapping (sin and cos do not depend on it), behind an
+    # identity-only memo (the sampled engine asks every agent of the family
+    # in turn, with the same state array).
+
+    def _angle_surfaces(self, t, x):
+        n = self.n
+        x_L, y_L, th_L, _, _ = self.leader.state(t)
+        th = x[2 * n:3 * n]
+        alpha = np.arctan2(y_L - x[n:2 * n], x_L - x[:n])
+        eps_rdv = th - alpha
+        return (np.sin(th_L - th), np.cos(alpha - th_L), np.sin(eps_rdv),
+                np.cos(eps_rdv) - self.cos_kappa)
+
+    def s_eps_f(self, t, x, p):
+        """``sin(eps_f)``: surface of ``sign(eps_f)`` in eq. 10."""
+        return self._ang(t, x)[0]
+
+    def s_C_alpha(self, t, x, p):
+        """``C_alpha``: surface of ``sign(C_alpha)`` in eq. 12."""
+        return self._ang(t, x)[1]
+
+    def s_eps_rdv(self, t, x, p):
+        """``sin(eps_rdv)``: surface of ``sign(eps_rdv)`` in eq. 14."""
+        return self._ang(t, x)[2]
+
+    def s_gate_rdv(self, t, x, p):
+        """``cos(eps_rdv) - cos(kappa pi/2)``: the gate of eq. 13."""
+        return self._ang(t, x)[3]
+
+    def s_gamma(self, t, x, p):
+        """``sin(gamma_i)``: surface of ``sign(gamma_i)`` in eq. 19."""
+        return np.sin(self._avoid(t, x)[0])
+
+    def s_gate_ca(self, t, x, p):
+        """``cos(gamma_i) - cos(k pi)``: the gate of eq. 19."""
+        return np.cos(self._avoid(t, x)[0]) - self.cos_k
+
+    # -- callbacks -------------------------------------------------------------------------
+
+    def control(self, t, x, p, modes, sigma):
+        """Supervisory control of eq. 7: ``u_i = U_{p_i}`` per follower.
+
+        Parameters
+        ----------
+        t : float
+        x : ndarray, shape (9 n,)
+        p : dict
+            Run record (the model already holds what it needs).
+        modes : ndarray of int, shape (n,)
+            Location indices (``p_i - 1``).
+        sigma : ndarray, shape (n, 2)
+            Surface sides of each follower's location: following
+            ``(eps_f, C_alpha)``, rendezvous ``(gate, eps_rdv)``, avoidance
+            ``(gamma, gate)``.
+
+        Returns
+        -------
+        ndarray, shape (2, n)
+            ``v_i`` [m/s] and ``omega_i`` [rad/s].
+        """
+        g = self._geom(t, x)
+        s0, s1 = sigma[:, 0], sigma[:, 1]
+        v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"], **self._u1)
+        v2, w2 = rendezvous_control(g["eps_rdv"], s1, s0, g["z1"], g["C_alpha"], g["S_alpha"],
+                                    g["v_hat"], **self._u2)
+        foll = modes == FOLLOWING
+        u = np.empty((2, self.n))
+        u[0] = np.where(foll, v1, v2)
+        u[1] = np.where(foll, w1, w2)
+        avoid = np.flatnonzero(modes == AVOIDANCE)
+        if avoid.size:
+            _, d_c = self._avoid(t, x)
+            v3, w3 = avoidance_control(s0[avoid], s1[avoid], d_c[avoid], **self._u3)
+            u[0, avoid] = v3
+            u[1, avoid] = w3
+        return u
+
+    def plant(self, t, x, p, modes, u):
+        """Eq. 1 with disturbances and the differentiator of section 3.1.
+
+        Parameters
+        ----------
+        t : float
+        x : ndarray, shape (9 n,)
+        p : dict
+        modes : ndarray of int, shape (n,)
+        u : ndarray, shape (2, n)
+            Held control (sampled) or the control at ``(t, x)`` (continuous).
+
+        Returns
+        -------
+        ndarray, shape (9 n,)
+        """
+        n = self.n
+        d = self.disturbance(t)
+        th = x[2 * n:3 * n]
+        dX, dY, dTH = unicycle_rhs(th, u[0], u[1], d[0], d[1])
+        x_L, y_L, th_L, _, _ = self.leader.state(t)
+        f = np.array([[x_L], [y_L], [th_L]])
+        dxi1, dxi2 = differentiator_rhs(x[3 * n:6 * n].reshape(3, n), x[6 * n:].reshape(3, n), f,
+                                        self.alpha_gain, self.beta_gain)
+        return np.concatenate((dX, dY, dTH, dxi1.ravel(), dxi2.ravel()))

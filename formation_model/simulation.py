@@ -1,0 +1,220 @@
+"""Running a scenario and reading its trace.
+
+:func:`simulate_scenario` builds the model and the supervisor of a scenario
+and runs ``hybrid.simulate`` in the chosen semantics; the run record
+(:meth:`Scenario.record`) is the trace's ``params``, so a trace alone says
+everything that made it. :func:`signals` recomputes the paper's outputs
+over a trace, :func:`summary` condenses it to the ``summary.json`` of
+``formation simulate``.
+
+References
+----------
+Guerra et al. 2015, eq. (2), (3), (9), sections 3.3-3.4.
+"""
+
+import hybrid
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .avoidance import z2 as z2_output
+from .geometry import DENSE_LIMIT, wrap
+from .model import LOCATIONS, FormationModel
+from .supervisor import build_system, initial_modes
+
+__all__ = ["simulate_scenario", "semantics_of", "signals", "summary", "min_pair_distances"]
+
+
+def semantics_of(sc, semantics=None):
+    """The ``hybrid`` semantics object of a scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+    semantics : {'continuous', 'sampled'}, hybrid.Continuous, hybrid.Sampled or None
+        ``None`` takes ``sc.semantics``. Names use the scenario's ``solver``
+        options (``rtol``, ``atol``; ``surface_tol``) and ``t_s``.
+
+    Returns
+    -------
+    hybrid.Continuous or hybrid.Sampled
+    """
+    if isinstance(semantics, (hybrid.Continuous, hybrid.Sampled)):
+        return semantics
+    name = sc.semantics if semantics is None else semantics
+    if name == "continuous":
+        return hybrid.Continuous(rtol=sc.solver["rtol"], atol=sc.solver["atol"])
+    if name == "sampled":
+        return hybrid.Sampled(ts=sc.params["t_s"], surface_tol=sc.solver["surface_tol"])
+    raise ValueError(f"semantics: {name!r} must be 'continuous' or 'sampled'")
+
+
+def simulate_scenario(sc, semantics=None, progress=False):
+    """Simulate a scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+    semantics : str, hybrid semantics object or None
+        See :func:`semantics_of`.
+    progress : bool
+        Show a tqdm progress bar.
+
+    Returns
+    -------
+    hybrid.Trace
+        ``trace.params`` is the run record; agents are ``follower[i]``. In
+        continuous time the state is stored on the grid ``k t_s`` (and at
+        every event), as in sampled time.
+    """
+    record = sc.record()
+    model = FormationModel(record)
+    sem = semantics_of(sc, semantics)
+    x0 = model.initial_state()
+    t_eval = None
+    if sem.name == "continuous":
+        n = int(np.floor(sc.duration / sc.params["t_s"] + 1e-9))
+        t_eval = np.minimum(np.arange(n + 1) * sc.params["t_s"], sc.duration)
+        t_eval = np.unique(np.append(t_eval, sc.duration))
+    return hybrid.simulate(build_system(model), x0, initial_modes(model, x0), (0.0, sc.duration),
+                           params=record, semantics=sem, t_eval=t_eval, progress=progress)
+
+
+def min_pair_distances(P):
+    """Closest distance between any two points, per sample.
+
+    Parameters
+    ----------
+    P : ndarray, shape (n_samples, N, 2)
+
+    Returns
+    -------
+    ndarray, shape (n_samples,)
+        [m]; ``inf`` for fewer than two points.
+    """
+    n_s, N, _ = P.shape
+    if N < 2:
+        return np.full(n_s, np.inf)
+    if N <= DENSE_LIMIT:
+        iu = np.triu_indices(N, 1)
+        diff = P[:, iu[0], :] - P[:, iu[1], :]
+        return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff).min(axis=1))
+    return np.array([cKDTree(Pk).query(Pk, k=2)[0][:, 1].min() for Pk in P])
+
+
+def signals(trace, sc=None):
+    """The paper's signals over a trace.
+
+    Parameters
+    ----------
+    trace : hybrid.Trace
+        From :func:`simulate_scenario` (its ``params`` is the run record).
+    sc : Scenario, optional
+        Accepted for symmetry with the reports; the trace's own record is
+        what is used, so signals always match the run.
+
+    Returns
+    -------
+    dict of ndarray
+        Over the ``n`` samples of ``trace.t``:
+
+        - ``t`` (n,);
+        - ``x``, ``y``, ``theta`` (n, N): column 0 the leader;
+        - ``z1`` (eq. 2), ``eps_f`` (eq. 9), ``eps_rdv`` (section 3.3),
+          ``gamma`` (section 3.4; NaN where nobody takes part), ``d_c``
+          (distance to the meeting point; ``inf`` where nobody takes part),
+          ``z2`` (eq. 3), ``clearance`` (distance to the nearest other robot
+          or obstacle), ``v_L_hat``, ``omega_L_hat``, ``d1``, ``d2``:
+          (n, n_followers);
+        - ``v_L``, ``omega_L`` (n,): the leader's true inputs;
+        - ``mode`` (n, n_followers): location names.
+    """
+    model = FormationModel(trace.params)
+    t = np.asarray(trace.t, dtype=float)
+    xs = np.asarray(trace.x, dtype=float)
+    n = model.n
+    L = model.leader.states(t)
+    X, Y, TH = xs[:, :n], xs[:, n:2 * n], xs[:, 2 * n:3 * n]
+    XI2 = xs[:, 6 * n:].reshape(-1, 3, n)
+    dx, dy = L[:, :1] - X, L[:, 1:2] - Y
+    alpha = np.arctan2(dy, dx)
+    gamma = np.empty((len(t), n))
+    d_c = np.empty((len(t), n))
+    clear = np.empty((len(t), n))
+    for s in range(len(t)):
+        clear[s] = model.clearance(t[s], xs[s], trace.params)
+        gamma[s], d_c[s] = model._avoid(t[s], xs[s])
+    gamma[~np.isfinite(d_c)] = np.nan
+    dist = model.disturbance.at(t)
+    modes = np.asarray(trace.modes)
+    return {
+        "t": t,
+        "x": np.column_stack((L[:, 0], X)), "y": np.column_stack((L[:, 1], Y)),
+        "theta": np.column_stack((L[:, 2], TH)),
+        "z1": np.hypot(dx, dy), "eps_f": wrap(L[:, 2:3] - TH), "eps_rdv": wrap(TH - alpha),
+        "gamma": gamma, "d_c": d_c, "z2": z2_output(d_c, model.Lam), "clearance": clear,
+        "v_L_hat": np.hypot(XI2[:, 0], XI2[:, 1]), "omega_L_hat": XI2[:, 2],
+        "v_L": L[:, 3], "omega_L": L[:, 4], "d1": dist[:, 0], "d2": dist[:, 1],
+        "mode": np.asarray(LOCATIONS)[modes],
+    }
+
+
+def summary(trace, wall_time_s=None):
+    """The ``summary.json`` document of ``formation simulate``.
+
+    Parameters
+    ----------
+    trace : hybrid.Trace
+    wall_time_s : float, optional
+        Defaults to the engine's ``trace.stats['wall_time_s']`` (simulation
+        only, imports and set-up excluded).
+
+    Returns
+    -------
+    dict
+        ``scenario``, ``status``, ``message``, ``semantics``, ``variants``,
+        ``seed``, ``duration``, ``switches`` and ``final_modes`` (per
+        follower), ``time_in_mode`` (per follower and mode, s),
+        ``min_separation`` (closest approach of any two robots, leader
+        included, m), ``min_obstacle_distance`` (m, ``None`` without
+        obstacles), ``rhs_evaluations``, ``events``, ``sliding_intervals``,
+        ``wall_time_s``.
+    """
+    rec = trace.params
+    model = FormationModel(rec)
+    t = np.asarray(trace.t, dtype=float)
+    xs = np.asarray(trace.x, dtype=float)
+    modes = np.asarray(trace.modes)
+    n = model.n
+    L = model.leader.states(t)
+    P = np.empty((len(t), n + 1, 2))
+    P[:, 0, 0], P[:, 0, 1] = L[:, 0], L[:, 1]
+    P[:, 1:, 0], P[:, 1:, 1] = xs[:, :n], xs[:, n:2 * n]
+    min_obs = None
+    if len(model.obstacles):
+        do = P[:, :, None, :] - model.obstacles[None, None, :, :]
+        min_obs = float(np.sqrt(np.einsum("...k,...k->...", do, do).min()))
+    dt = np.diff(t)
+    labels = list(trace.agents)
+    switches = {lab: 0 for lab in labels}
+    for ev in trace.events:
+        switches[ev.agent] += 1
+    time_in_mode = {lab: {name: float(dt[modes[:-1, i] == m].sum()) for m, name in enumerate(LOCATIONS)}
+                    for i, lab in enumerate(labels)}
+    return {
+        "scenario": rec.get("scenario"),
+        "status": trace.status,
+        "message": trace.message,
+        "semantics": trace.semantics,
+        "variants": rec["variants"],
+        "seed": rec["seed"],
+        "duration": rec["duration"],
+        "switches": switches,
+        "final_modes": {lab: LOCATIONS[modes[-1, i]] for i, lab in enumerate(labels)},
+        "time_in_mode": time_in_mode,
+        "min_separation": float(min_pair_distances(P).min()),
+        "min_obstacle_distance": min_obs,
+        "rhs_evaluations": int(trace.stats["nfev"]),
+        "events": len(trace.events),
+        "sliding_intervals": len(trace.sliding),
+        "wall_time_s": float(trace.stats["wall_time_s"] if wall_time_s is None else wall_time_s),
+    }

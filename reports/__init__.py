@@ -1,0 +1,34 @@
+"""Bound-versus-trace reports for the supervisory leader-follower controller.
+
+``build_report(scenario, trace, out_dir)`` checks a simulated trace against
+every analytical bound of the paper, each only where it applies, judges the
+switching, and writes ``report.html`` (self-contained), ``report.md`` with
+``figures/*.png`` and ``verdicts.json``.  The pieces are usable on their
+own: the bound checker (:func:`check_upper_bound`, :func:`check_deadline`)
+and the mode intervals work on plain numpy arrays; every figure has a
+``*_data`` function in :mod:`reports.figdata` that returns the numbers
+without drawing.  Only :mod:`reports.plots` imports matplotlib (Agg backend).
+
+References
+----------
+M. Guerra, D. Efimov, G. Zheng, W. Perruquetti, "Robust Decentralized
+Supervisory Control in a Leader-Follower Configuration with Obstacle
+Avoidance", IFAC MICNON 2015: eq. 11, 15, 17, 20, Lemma 2, section 3.4,
+Conjecture 5.
+"""
+
+from .atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
+from .bounds import BoundResult, check_deadline, check_parameter, check_upper_bound, interval_mask
+from .build import build_report
+from .checks import Check, Tolerances, run_checks, tolerances_for
+from .intervals import ModeInterval, activation_times, mode_intervals
+from .verdicts import SCHEMA_VERSION, VerdictsSchemaError, validate_verdicts, write_verdicts
+
+__all__ = [
+    "build_report",
+    "BoundResult", "check_upper_bound", "check_deadline", "check_parameter", "interval_mask",
+    "ModeInterval", "mode_intervals", "activation_times",
+    "Check", "Tolerances", "run_checks", "tolerances_for",
+    "SCHEMA_VERSION", "VerdictsSchemaError", "validate_verdicts", "write_verdicts",
+    "atomic_write_bytes", "atomic_write_text", "atomic_write_json",
+]

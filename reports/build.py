@@ -1,0 +1,211 @@
+"""``build_report``: from a scenario and its trace to the report folder.
+
+Steps: the admissibility conditions, derived quantities and lemma checks of
+:mod:`proofs` (parameters only); the signals of the trace
+(``formation_model.signals``); every bound of :mod:`reports.checks`; the
+switching analysis of :mod:`hybrid`; the figures; then the files, each
+written atomically: ``figures/*.png``, ``report.md``, ``report.html`` and
+last ``verdicts.json`` (so a folder with a ``verdicts.json`` newer than its
+other files holds a complete report).
+
+A run that ended early (status ``zeno``, ``solver_failed`` ...) is reported
+on the part that was simulated, with its status on top.  A simulation that
+raised before producing any trace is reported with status
+``simulation_error``, the error message, the parameter-level verdicts and no
+trace-level bound.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, is_dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import hybrid
+import proofs
+
+from .checks import run_checks, summary_numbers, tolerances_for
+from .figures import make_figures
+from .html import write_html
+from .markdown import write_markdown
+from .verdicts import SCHEMA_VERSION, write_verdicts
+
+__all__ = ["build_report", "supervisor_automaton", "to_jsonable"]
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Convert verdict material to JSON types.
+
+    numpy scalars and arrays become floats, ints, bools and lists;
+    non-finite floats become ``None`` (JSON has no ``NaN``); dataclasses and
+    objects with ``_asdict``/``to_dict`` become dicts; anything else that
+    is not a JSON type becomes its ``str``.
+    """
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, np.ndarray):
+        return [to_jsonable(v) for v in obj.tolist()]
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if is_dataclass(obj):
+        return to_jsonable(asdict(obj))
+    if hasattr(obj, "to_dict"):
+        return to_jsonable(obj.to_dict())
+    try:
+        f = float(obj)  # sympy numbers
+    except (TypeError, ValueError):
+        return str(obj)
+    return f if math.isfinite(f) else None
+
+
+def supervisor_automaton(params: dict):
+    """The supervisor automaton of a run, rebuilt from its parameters.
+
+    Parameters
+    ----------
+    params : dict
+        The run record stored as ``trace.params`` by
+        ``formation_model.simulate_scenario``.
+
+    Returns
+    -------
+    hybrid.Automaton
+    """
+    from formation_model.model import FormationModel
+    from formation_model.supervisor import build_automaton
+
+    return build_automaton(FormationModel(params))
+
+
+def _condition(c) -> dict:
+    d = to_jsonable(c)
+    d["holds"] = bool(d.get("holds"))
+    for key in ("id", "equation", "meaning", "detail"):
+        d[key] = "" if d.get(key) is None else str(d[key])
+    return d
+
+
+def _lemma(x) -> dict:
+    d = to_jsonable(x)
+    d["holds"] = bool(d.get("holds"))
+    for key in ("id", "equation"):
+        d[key] = str(d.get(key, ""))
+    return d
+
+
+def _scenario_name(scenario, name: str | None) -> str:
+    if name is not None:
+        return str(name)
+    return str(getattr(scenario, "name", None) or getattr(scenario, "source", None) or "scenario")
+
+
+def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics: str | None = None,
+                 error: str | None = None, feasibility: bool = True, progress: bool = False) -> dict:
+    """Check a trace against the paper's bounds and write the report folder.
+
+    Parameters
+    ----------
+    scenario : formation_model.scenario.Scenario
+        The scenario (``params``, ``variants``, ``obstacles``...).
+    trace : hybrid.Trace or None
+        Its simulation; ``None`` when the simulation raised, with the
+        message in ``error``.
+    out_dir : str or pathlib.Path
+        Report folder, created if missing.
+    name : str, optional
+        Scenario name shown in the report (default: the scenario's own).
+    semantics : str, optional
+        ``"continuous"`` or ``"sampled"``; default: that of the trace, else
+        of the scenario.
+    error : str, optional
+        Why there is no trace.
+    feasibility : bool, optional
+        Include the joint-feasibility search of ``proofs.check`` (whether
+        all admissibility conditions can hold at once for the scenario's
+        free parameters; takes seconds).
+    progress : bool, optional
+        Show a progress bar over the steps (on stderr).
+
+    Returns
+    -------
+    dict
+        The ``verdicts.json`` document that was written.
+
+    References
+    ----------
+    Guerra et al. 2015: eq. 11, 15, 17, 20, Lemma 2, section 3.4 and
+    Conjecture 5 for the bounds (see :mod:`reports.checks`).
+    """
+    from tqdm import tqdm
+
+    out_dir = Path(out_dir)
+    steps = tqdm(total=5, desc="report", unit="step", disable=not progress, leave=False)
+    params, variants = scenario.params, scenario.variants
+    res = proofs.check(params, variants, feasibility=feasibility)
+    derived = to_jsonable(res.derived)
+    steps.update()
+    if semantics is None:
+        semantics = (trace.semantics or {}).get("name") if trace is not None else None
+        semantics = semantics or getattr(scenario, "semantics", "continuous")
+    run_params = trace.params if trace is not None else None
+    automaton = supervisor_automaton(run_params) if run_params is not None else None
+    candidates = to_jsonable(hybrid.zeno_candidates(automaton)) if automaton is not None else []
+    doc = {
+        "schema_version": SCHEMA_VERSION,
+        "scenario": _scenario_name(scenario, name),
+        "semantics": semantics,
+        "variants": to_jsonable(dict(variants)),
+        "status": trace.status if trace is not None else "simulation_error",
+        "message": (trace.message if trace is not None else (error or "the simulation produced no trace")),
+        "admissible": None,
+        "admissibility": [_condition(c) for c in res.conditions],
+        "lemmas": [_lemma(x) for x in res.lemmas],
+        "derived": derived,
+        "bounds": [],
+        "zeno": {"accumulation_time": None, "agents": {}, "candidates": candidates},
+    }
+    doc["admissible"] = all(c["holds"] for c in doc["admissibility"]) if doc["admissibility"] else None
+    if feasibility and getattr(res, "feasibility", None) is not None:
+        doc["feasibility"] = to_jsonable(res.feasibility)
+    figures = []
+    if trace is not None and trace.t.size:
+        from formation_model import signals
+
+        sig = signals(trace, scenario)
+        labels = list(trace.agents)
+        obstacles = np.asarray(scenario.obstacles, float).reshape(-1, 2)
+        steps.update()
+        # The run record holds the parameters the trace was produced with.
+        checks = run_checks(trace.t, sig, labels, trace.params, res.derived, tolerances_for(trace.semantics))
+        doc["bounds"] = [c.result.to_dict() for c in checks]
+        steps.update()
+        zeno = to_jsonable(hybrid.analyze_switching(trace).to_dict())
+        zeno["candidates"] = candidates
+        doc["zeno"] = zeno
+        doc["summary"] = to_jsonable({
+            "t_start": float(trace.t[0]), "t_end": float(trace.t[-1]), "samples": int(trace.t.size),
+            "events": len(trace.events), **summary_numbers(trace.t, sig, obstacles),
+            "rhs_evaluations": trace.stats.get("nfev"), "wall_time_s": trace.stats.get("wall_time_s")})
+        figures = make_figures(trace.t, sig, labels, "leader", trace.params, res.derived, obstacles, checks,
+                               zeno, trace.events, automaton.graph if automaton is not None else None)
+    else:
+        steps.update(2)
+    steps.update()
+    write_markdown(out_dir, doc, figures)
+    write_html(out_dir / "report.html", doc, figures)
+    write_verdicts(out_dir / "verdicts.json", doc)
+    steps.update()
+    steps.close()
+    return doc

@@ -1,0 +1,209 @@
+"""What the report says, independent of its format.
+
+The HTML and Markdown writers render the same sections built here from the
+``verdicts.json`` document, so every number a reader sees in either format
+is the number in ``verdicts.json``, formatted by :func:`fmt`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["ReportFigure", "Table", "fmt", "verdict_lines", "tables"]
+
+
+@dataclass(frozen=True)
+class ReportFigure:
+    """One figure of the report.
+
+    Attributes
+    ----------
+    name : str
+        File stem, e.g. ``"fig2_distances"`` (Markdown writes ``figures/<name>.png``).
+    title : str
+        Heading shown above the figure.
+    caption : str
+        What the figure shows and how to read it.
+    png : bytes
+        The rendered image.
+    """
+
+    name: str
+    title: str
+    caption: str
+    png: bytes
+
+
+@dataclass(frozen=True)
+class Table:
+    """A titled table: a header row, rows of already formatted cells, and a note."""
+
+    title: str
+    header: list[str]
+    rows: list[list[str]]
+    note: str = ""
+    ok: list[bool | None] = field(default_factory=list)
+
+
+def fmt(x) -> str:
+    """Format a verdict value for a reader.
+
+    ``None`` becomes ``-``, booleans ``yes``/``no``, floats six significant
+    digits (enough to compare with ``verdicts.json`` to ``1e-5`` relative),
+    lists element-wise.
+    """
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return f"{x:.6g}"
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(fmt(v) for v in x) + "]"
+    if isinstance(x, dict):
+        return ", ".join(f"{k}={fmt(v)}" for k, v in x.items())
+    return str(x)
+
+
+def _holds_word(h) -> str:
+    return {True: "holds", False: "VIOLATED", None: "not applicable"}[h]
+
+
+def verdict_lines(doc: dict) -> list[tuple[str, str, bool | None]]:
+    """The verdict section on top of the report.
+
+    Parameters
+    ----------
+    doc : dict
+        The ``verdicts.json`` document.
+
+    Returns
+    -------
+    list of (str, str, bool or None)
+        ``(topic, sentence, ok)``; ``ok`` colours the line (``None``:
+        neutral).
+    """
+    lines = []
+    finished = doc["status"] == "finished"
+    no_trace = doc["status"] == "simulation_error"
+    msg = doc.get("message", "")
+    if finished:
+        tail = ""
+    elif no_trace:
+        tail = " - the simulation produced no trace; only the parameter-level verdicts below are available"
+    else:
+        tail = " - the run ended early; bounds are checked on the part that was simulated"
+    lines.append(("Run", f"status {doc['status']}" + (f": {msg}" if msg else "") + tail, finished))
+    conds = doc["admissibility"]
+    bad = [c for c in conds if not c["holds"]]
+    if not conds:
+        lines.append(("Admissibility", "not evaluated", None))
+    elif bad:
+        lines.append(("Admissibility", f"NOT admissible: {len(bad)} of {len(conds)} conditions fail: "
+                      + "; ".join(f"{c['id']} ({c['equation']}, margin {fmt(c['margin'])})" for c in bad), False))
+    else:
+        lines.append(("Admissibility", f"admissible: all {len(conds)} conditions hold", True))
+    feas = doc.get("feasibility")
+    if feas is not None:
+        if feas.get("feasible"):
+            lines.append(("Joint feasibility", "all conditions can hold at once, e.g. with "
+                          + fmt(feas.get("example") or {}), True))
+        else:
+            groups = ["{" + ", ".join(c.get("conditions", [])) + "}" + f" ({c.get('kind', '')})"
+                      for c in feas.get("contradictions", [])]
+            lines.append(("Joint feasibility", "no parameter set satisfying all conditions was found"
+                          + (": conflicting groups " + "; ".join(groups) if groups else "")
+                          + (f" [{feas['method']}]" if feas.get("method") else ""), False))
+    lem = doc["lemmas"]
+    badl = [x for x in lem if not x["holds"]]
+    if lem:
+        lines.append(("Lemmas", f"{len(lem) - len(badl)} of {len(lem)} hold"
+                      + (": fails " + "; ".join(f"{x['id']} ({x['equation']})" for x in badl) if badl else ""),
+                      not badl))
+    if no_trace:
+        lines.append(("Bounds", "not checked: no trace", None))
+        lines.append(("Zeno", "not analysed: no trace", None))
+        return lines
+    bounds = doc["bounds"]
+    nv = [b for b in bounds if b["holds"] is False]
+    nh = sum(b["holds"] is True for b in bounds)
+    nn = sum(b["holds"] is None for b in bounds)
+    text = f"{nh} hold, {len(nv)} violated, {nn} not applicable"
+    # A parameter inequality is violated "from t = 0" by construction; the
+    # reader wants the first thing that went wrong in the simulation.
+    on_trace = [b for b in nv if b.get("kind", "trace") != "parameter" and b["first_violation_t"] is not None]
+    if on_trace:
+        first = min(on_trace, key=lambda b: b["first_violation_t"])
+        text += (f"; earliest violation on the trace: {first['id']} ({first['equation']}) for "
+                 f"{first['robot'] or 'the group'} at t = {fmt(first['first_violation_t'])} s")
+    par = sorted({b["id"] for b in nv if b.get("kind") == "parameter"})
+    if par:
+        text += "; violated by the parameters: " + ", ".join(par)
+    lines.append(("Bounds", text, not nv))
+    z = doc["zeno"]
+    verdicts = {a: v.get("verdict", "none") for a, v in z.get("agents", {}).items()}
+    worst = [a for a, v in verdicts.items() if v in ("zeno", "chattering")]
+    ztext = ", ".join(f"{a}: {v}" for a, v in verdicts.items()) or "no follower"
+    if z.get("accumulation_time") is not None:
+        ztext += f"; accumulation time {fmt(z['accumulation_time'])} s"
+    lines.append(("Zeno", ztext, not worst))
+    return lines
+
+
+def tables(doc: dict) -> list[Table]:
+    """The detail tables, in report order.
+
+    Parameters
+    ----------
+    doc : dict
+        The ``verdicts.json`` document.
+
+    Returns
+    -------
+    list of Table
+        Bounds, derived quantities, admissibility, lemmas, switching.
+    """
+    out = []
+    b_rows = [[b["id"], b["equation"], b["robot"] or "all", _holds_word(b["holds"]), fmt(b["margin"]),
+               fmt(b["first_violation_t"]), fmt(b["applies_from"]), fmt(b["applies_to"]), b.get("detail", "")]
+              for b in doc["bounds"]]
+    out.append(Table("Bounds against the trace",
+                     ["id", "equation", "robot", "verdict", "margin", "first violation t [s]",
+                      "applies from [s]", "applies to [s]", "detail"],
+                     b_rows,
+                     "margin = bound - value at the worst checked sample (unit of the signal; seconds for "
+                     "deadlines); positive means the bound holds, and a negative margin smaller than the "
+                     "tolerance of the semantics (solver and event location in continuous time, the "
+                     "eps_f = 0 tolerance in sampled time) still holds. Each bound is checked only where it "
+                     "applies, jump instants included.",
+                     [b["holds"] for b in doc["bounds"]]))
+    derived = doc.get("derived", {})
+    if derived:
+        out.append(Table("Derived quantities", ["quantity", "value"],
+                         [[k, fmt(v)] for k, v in derived.items()]))
+    out.append(Table("Admissibility conditions",
+                     ["id", "equation", "meaning", "value", "bound", "margin", "holds", "detail"],
+                     [[c["id"], c["equation"], c.get("meaning", ""), fmt(c.get("value")), fmt(c.get("bound")),
+                       fmt(c["margin"]), fmt(c["holds"]), c.get("detail", "")] for c in doc["admissibility"]],
+                     "margin is the signed distance to the boundary of the condition; positive means it holds.",
+                     [c["holds"] for c in doc["admissibility"]]))
+    out.append(Table("Lemma inequalities",
+                     ["id", "equation", "claim", "holds", "counterexample", "violation", "argument"],
+                     [[x["id"], x["equation"], str(x.get("claim") or ""), fmt(x["holds"]),
+                       fmt(x.get("counterexample")), fmt(x.get("violation")), str(x.get("argument") or "")]
+                      for x in doc["lemmas"]],
+                     "each inequality is checked for every disturbance in [d_min, d_max] and every estimation "
+                     "error within eta_bar; a failure comes with a counterexample and the amount of violation.",
+                     ok=[x["holds"] for x in doc["lemmas"]]))
+    z = doc["zeno"]
+    z_rows = [[a, v.get("verdict", ""), fmt(v.get("switches")), fmt(v.get("dwell_min")),
+               fmt(v.get("dwell_median")), fmt(v.get("accumulation_time")),
+               fmt(v.get("per_edge", {}))] for a, v in z.get("agents", {}).items()]
+    cand = z.get("candidates", [])
+    note = ("static Zeno candidates of the automaton graph: "
+            + ("; ".join(f"{' -> '.join(c['cycle'])} ({c['reason']})" for c in cand) if cand else "none"))
+    out.append(Table("Switching and Zeno analysis",
+                     ["follower", "verdict", "switches", "min dwell [s]", "median dwell [s]",
+                      "accumulation time [s]", "per edge"], z_rows, note,
+                     [v.get("verdict") not in ("zeno", "chattering") for v in z.get("agents", {}).values()]))
+    return out
