@@ -62,6 +62,11 @@ class _Run:
         self.agent_edges = [[] for _ in range(system.n_agents)]
         self.zeno = None
         self.bar = None
+        for a in system.automata:
+            for e in a.edges:
+                for atom in e.guard.atoms():
+                    atom._level_cache = (None, None)   # the params may be a new dict
+        self.bar = None
         if progress:
             from tqdm.auto import tqdm
             self.bar = tqdm(total=self.t1 - self.t0, unit="s", desc="simulate", leave=False)

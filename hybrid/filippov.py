@@ -20,25 +20,46 @@ import numpy as np
 
 from .automaton import pick
 
-__all__ = ["surface_rate", "side_rates", "equivalent_sigma"]
+__all__ = ["surface_rates", "side_rates", "equivalent_sigma"]
 
 
-def _surface(system, p, agent, mode, slot):
-    _, a, k = system.agents[agent]
-    fn = a.locations[mode].surfaces[slot]
-    return lambda t, x: pick(fn(t, x, p), k)
+def _entries(system, modes, keys):
+    """(surface function, copy index) of each (agent, slot) key."""
+    out = []
+    for a, j in keys:
+        _, aut, k = system.agents[a]
+        out.append((aut.locations[modes[a]].surfaces[j], k))
+    return out
 
 
-def surface_rate(system, p, t, x, agent, mode, slot, v, with_time=True):
-    """Directional derivative ``ds/dt`` of one surface along ``dx/dt = v``.
+def surface_rates(system, p, t, x, modes, keys, v, with_time=True):
+    """Directional derivatives ``ds/dt`` of several surfaces along ``dx/dt = v``.
 
-    Central difference ``(s(t+h, x+h v) - s(t-h, x-h v)) / 2h`` with ``h``
-    scaled to the state and the direction.
+    Central differences ``(s(t+h, x+h v) - s(t-h, x-h v)) / 2h`` with ``h``
+    scaled to the state and the direction. Each distinct surface function is
+    evaluated once per point, so the copies of a family share the cost.
+
+    Parameters
+    ----------
+    keys : list of (agent, slot)
+    v : ndarray, shape (n_state,)
+
+    Returns
+    -------
+    ndarray, shape (len(keys),)
     """
-    s = _surface(system, p, agent, mode, slot)
     h = 1e-6 * max(1.0, float(np.max(np.abs(x)))) / max(1.0, float(np.max(np.abs(v))))
     dt = h if with_time else 0.0
-    return (s(t + dt, x + h * v) - s(t - dt, x - h * v)) / (2.0 * h)
+    entries = _entries(system, modes, keys)
+    plus, minus = {}, {}
+    out = np.empty(len(keys))
+    for n, (fn, k) in enumerate(entries):
+        key = id(fn)
+        if key not in plus:
+            plus[key] = fn(t + dt, x + h * v, p)
+            minus[key] = fn(t - dt, x - h * v, p)
+        out[n] = (pick(plus[key], k) - pick(minus[key], k)) / (2.0 * h)
+    return out
 
 
 def side_rates(system, p, rhs, t, x, modes, sigma, agent, slot):
@@ -53,7 +74,7 @@ def side_rates(system, p, rhs, t, x, modes, sigma, agent, slot):
     for side in (1.0, -1.0):
         sg = sigma.copy()
         sg[agent, slot] = side
-        out.append(surface_rate(system, p, t, x, agent, modes[agent], slot, rhs(t, x, modes, sg)))
+        out.append(surface_rates(system, p, t, x, modes, [(agent, slot)], rhs(t, x, modes, sg))[0])
     return out[0], out[1]
 
 
@@ -85,12 +106,9 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding):
         sg[a, j] = 0.5
         cols.append((rhs(t, x, modes, sg) - f0) / 0.5)
     m = len(sliding)
-    avec = np.empty(m)
-    bmat = np.empty((m, m))
-    for i, (a, j) in enumerate(sliding):
-        avec[i] = surface_rate(system, p, t, x, a, modes[a], j, f0, with_time=True)
-        for k in range(m):
-            bmat[i, k] = surface_rate(system, p, t, x, a, modes[a], j, cols[k], with_time=False)
+    avec = surface_rates(system, p, t, x, modes, sliding, f0, with_time=True)
+    bmat = np.column_stack([surface_rates(system, p, t, x, modes, sliding, c, with_time=False)
+                            for c in cols])
     scale = max(1.0, float(np.max(np.abs(avec))))
     if np.linalg.matrix_rank(bmat, tol=1e-12 * scale) < m:
         return np.zeros(m), f0, False

@@ -98,13 +98,20 @@ class Atom(Guard):
         self.fn = fn
         self.level = level
         self.sense = sense
+        # Thresholds are evaluated once per parameter dict: callbacks never
+        # modify p (rule 5 of the declaration contract).
+        self._level_cache = (None, None)
         fname = getattr(fn, "__name__", "g")
         self.name = name or ("g" if fname == "<lambda>" else fname)
 
     def level_value(self, p):
         """Threshold for parameters ``p`` (float or array)."""
+        if self._level_cache[0] is p:
+            return self._level_cache[1]
         lev = self.level(p) if callable(self.level) else self.level
-        return np.asarray(lev, dtype=float) if np.ndim(lev) else float(lev)
+        lev = np.asarray(lev, dtype=float) if np.ndim(lev) else float(lev)
+        self._level_cache = (p, lev)
+        return lev
 
     def violation(self, t, x, p, cache=None):
         """``g(t, x, p)``: non-positive exactly when the atom holds."""
