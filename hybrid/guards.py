@@ -147,7 +147,10 @@ class Atom(Guard):
         return f"{self.name} {op} {lev}"
 
 
-class _And(Guard):
+class _Binary(Guard):
+    op = None
+    symbol = ""
+
     def __init__(self, a, b):
         self.a, self.b = a, b
 
@@ -156,29 +159,24 @@ class _And(Guard):
         yield from self.b._atoms()
 
     def _holds(self, t, x, p, tol, cache):
-        return np.logical_and(self.a._holds(t, x, p, tol, cache), self.b._holds(t, x, p, tol, cache))
+        return self.op(self.a._holds(t, x, p, tol, cache), self.b._holds(t, x, p, tol, cache))
+
+    def __str__(self):
+        return f"({self.a}) {self.symbol} ({self.b})"
+
+
+class _And(_Binary):
+    op = staticmethod(np.logical_and)
+    symbol = "&"
 
     def conjuncts(self):
         a, b = self.a.conjuncts(), self.b.conjuncts()
         return None if a is None or b is None else a + b
 
-    def __str__(self):
-        return f"({self.a}) & ({self.b})"
 
-
-class _Or(Guard):
-    def __init__(self, a, b):
-        self.a, self.b = a, b
-
-    def _atoms(self):
-        yield from self.a._atoms()
-        yield from self.b._atoms()
-
-    def _holds(self, t, x, p, tol, cache):
-        return np.logical_or(self.a._holds(t, x, p, tol, cache), self.b._holds(t, x, p, tol, cache))
-
-    def __str__(self):
-        return f"({self.a}) | ({self.b})"
+class _Or(_Binary):
+    op = staticmethod(np.logical_or)
+    symbol = "|"
 
 
 class _Not(Guard):
