@@ -128,8 +128,7 @@ def derived(vp, variants, ns=None):
         "t_ca": _num(t_ca),
         "t_ca_v_max": _num(t_ca * vp["v_max"]),
         "Delta": _num(ns["Delta"]),
-        "Upsilon": _num(bounds.Upsilon(vp["Lambda"], vp["lambda"], vp["k"], vp["rho_2"],
-                                       vp["v_max"])),
+        "Upsilon": _upsilon(vp, t_ca),
         "rho_0": _num(bounds.rho_0(variants["denominator"])(w_max, vp["d_min"], vp["d_max"],
                                                              vp["eta_bar"])),
         "rho_0_needed": _num(bounds.rho_0_needed(w_max, vp["d_min"], vp["d_max"],
@@ -138,6 +137,17 @@ def derived(vp, variants, ns=None):
         "bracket": {f"M={m}": _num(br(m, vp["k"], vp["d_min"], vp["d_max"])) for m in M_values},
         "M": M_values,
     }
+
+
+def _upsilon(vp, t_ca):
+    """Upsilon_i per follower, None where Conjecture 5's denominator
+    ``1 + lambda_i - t_ca v_max`` is not positive (the formula then gives a
+    meaningless number, negative or infinite)."""
+    values = np.atleast_1d(np.asarray(bounds.Upsilon(vp["Lambda"], vp["lambda"], vp["k"],
+                                                     vp["rho_2"], vp["v_max"]), dtype=float))
+    lam = np.broadcast_to(np.asarray(vp["lambda"], dtype=float), values.shape)
+    ok = 1.0 + lam - t_ca * vp["v_max"] > 0
+    return [float(v) if good and np.isfinite(v) else None for v, good in zip(values, ok)]
 
 
 def check(params, variants=None, *, lemmas=True, feasibility=True):

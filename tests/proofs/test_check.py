@@ -23,8 +23,20 @@ def test_derived_hand(paper_result):
     assert d["T_rdv_bar"] == pytest.approx(math.log(1 + 10 * math.pi))
     assert d["t_ca"] == pytest.approx(math.pi)
     assert d["Delta"] == pytest.approx([x + 0.5 * T_f for x in (0.8, 0.9, 1.0)])
-    assert d["Upsilon"] == pytest.approx([2.5 / (1.5 - 2 * math.pi) - 1] * 3)
+    # 1 + lambda_i - t_ca v_max = 1.5 - 2 pi < 0: Conjecture 5's Upsilon_i is undefined
+    assert d["Upsilon"] == [None, None, None]
     assert d["M"] == [2, 3, 4, 5, 6]
+
+
+def test_upsilon_where_defined():
+    p = section4()
+    p.update({"lambda": [7.0, 7.0, 7.5], "Lambda": [8.0, 8.0, 9.0], "delta": [7.2, 7.3, 7.7],
+              "delta_tilde": [7.5, 7.6, 8.0], "delta_max": 10.0})
+    d = proofs.check(p, CORRECTED, lemmas=False, feasibility=False).derived
+    # t_ca v_max = (1 - k) pi / rho_2 * v_max = 0.1 pi / 0.1 * 2 = 2 pi
+    tcv = 2 * math.pi
+    assert d["Upsilon"] == pytest.approx([9.0 / (8.0 - tcv) - 1, 9.0 / (8.0 - tcv) - 1,
+                                          10.0 / (8.5 - tcv) - 1])
 
 
 def test_json_schema(paper_result):
