@@ -131,7 +131,8 @@ class FormationModel:
         self._u3 = dict(v_max=p["v_max"], rho_2=p["rho_2"], d_min=p["d_min"], d_max=p["d_max"],
                         omega_max=p["omega_max"], variant=v["denominator"])
         self.alpha_gain, self.beta_gain = float(p["alpha"]), float(p["beta"])
-        self.eq14 = v["rendezvous_omega"] == "eq14"
+        # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
+        self.rdv_sign = v["rendezvous_omega"] in ("eq14", "corrected")
         self._geom = _PointCache(self._geometry)
         self._clear = _PointCache(self._clearance)
         self._avoid = _PointCache(self._avoid_geometry)
@@ -241,7 +242,7 @@ class FormationModel:
         return self._ang(t, x)[1]
 
     def s_eps_rdv(self, t, x, p):
-        """``sin(eps_rdv)``: surface of ``sign(eps_rdv)`` in eq. 14."""
+        """``sin(eps_rdv)``: surface of ``sign(eps_rdv)`` in eq. 14 and its correction."""
         return self._ang(t, x)[2]
 
     def s_gate_rdv(self, t, x, p):

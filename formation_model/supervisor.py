@@ -68,8 +68,8 @@ def build_automaton(model):
     in_delta = hybrid.below(z1, model.delta, name="z1")
     out_delta = hybrid.above(z1, model.delta, name="z1")
     out_Delta = hybrid.above(z1, model.Delta, name="z1")
-    rdv_surfaces = [model.s_gate_rdv] + ([model.s_eps_rdv] if model.eq14 else [])
-    rdv_names = ["gate_rdv"] + (["eps_rdv"] if model.eq14 else [])
+    rdv_surfaces = [model.s_gate_rdv] + ([model.s_eps_rdv] if model.rdv_sign else [])
+    rdv_names = ["gate_rdv"] + (["eps_rdv"] if model.rdv_sign else [])
     locations = [
         hybrid.Location("following", surfaces=[model.s_eps_f, model.s_C_alpha],
                         surface_names=["eps_f", "C_alpha"]),

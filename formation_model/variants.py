@@ -23,6 +23,18 @@ reading is picked silently (DESIGN.md section 3).
     unbounded when ``v_i = 0`` (outside ``|eps_rdv| <= kappa pi/2``), so this
     reading saturates ``omega_i`` at ``+-omega_max``, the followers' angular
     speed bound of section 2.
+    ``corrected``: eq. 14 rewritten so that the claim of Lemma 2 (item 1),
+    ``V_rdv' <= -2 K_rdv V_rdv - rho_rdv sqrt(2 V_rdv)``, holds for every
+    disturbance in ``[d_min, d_max]`` and every ``|eta_v| <= eta_bar``. The
+    law is divided by ``1 + d_min``; ``sign(eps_rdv)`` multiplies
+    ``|S_alpha| eta_bar`` and ``rho_rdv``; and the gain ``[d_max -
+    d_min]|v_i|/z_1i`` becomes the robust term ``|S_alpha| v_L_hat [d_max -
+    d_min]/((1 + d_min) z_1i)``. It is the law that ``proofs`` checks under
+    the same name. Why: neither printed law satisfies the lemma (eq. 14
+    fails even without disturbance, eq. 16 near ``eps_rdv = 0``). The
+    derivation is in
+    :func:`formation_model.rendezvous.rendezvous_omega_corrected`. The
+    ``denominator`` variant still sets the denominator of ``v_i`` (eq. 13).
 ``eta_v`` (eq. 13)
     The law uses the unknown estimation error ``eta_v = v_L - v_L_hat``.
     ``zero``: replace it by 0 (use the estimate as if exact).
@@ -41,7 +53,8 @@ reading is picked silently (DESIGN.md section 3).
 
 References
 ----------
-Guerra et al. 2015, eq. (8), (10), (12)-(14), (16), (19); DESIGN.md section 3.
+Guerra et al. 2015, eq. (8), (10), (12)-(14), (16), (19), Lemma 2; DESIGN.md
+section 3.
 """
 
 __all__ = ["VARIANTS", "check_variants"]
@@ -49,7 +62,7 @@ __all__ = ["VARIANTS", "check_variants"]
 #: Allowed readings per variant key (a schema, not parameters).
 VARIANTS = {
     "denominator": ("literal", "corrected"),
-    "rendezvous_omega": ("eq14", "eq16"),
+    "rendezvous_omega": ("eq14", "eq16", "corrected"),
     "eta_v": ("zero", "bound"),
     "avoidance_exit": ("literal", "corrected"),
 }
