@@ -61,7 +61,6 @@ class _Run:
         self.agent_times = [[] for _ in range(system.n_agents)]
         self.agent_edges = [[] for _ in range(system.n_agents)]
         self.zeno = None
-        self.bar = None
         for a in system.automata:
             for e in a.edges:
                 for atom in e.guard.atoms():
@@ -183,9 +182,7 @@ class _Run:
         for key in sorted(self.slide_start):
             self.close_slide(key, t_last)
         sys = self.sys
-        names = []
-        for lab, a, k in sys.agents:
-            names.append(a.location_names)
+        names = [a.location_names for _, a, _ in sys.agents]
         x = np.array(self.rec_x) if self.rec_x else np.zeros((0, 0))
         return Trace(self.rec_t, self.rec_j, x, np.array(self.rec_m).reshape(-1, sys.n_agents),
                      sys.labels, names, self.events, self.sliding,

@@ -41,8 +41,10 @@ class Continuous:
         Largest solver step, s.
     event_tol : float
         At an event instant an atom counts as holding when its violation is
-        ``<= event_tol * (1 + |level|)``: the root finder leaves the crossing
-        atom at zero only up to its accuracy.
+        ``<= event_tol`` (absolute, in the units of the atom's function): the
+        root finder leaves the crossing atom at zero only up to its accuracy.
+        Surfaces closer to zero than this at a mode change are tested for
+        sliding.
     max_jumps_per_instant : int
         Cap on edges fired at one instant; beyond it the run ends with
         status ``'instantaneous_loop'``.

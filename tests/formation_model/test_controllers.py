@@ -7,7 +7,7 @@ import pytest
 
 from formation_model.avoidance import avoidance_control, z2
 from formation_model.following import following_control, rho_0, zeta
-from formation_model.rendezvous import rendezvous_control
+from formation_model.rendezvous import rendezvous_control, rendezvous_omega_corrected
 
 D_MIN, D_MAX, ETA = -0.1, 0.2, 0.05
 
@@ -57,6 +57,26 @@ def test_rendezvous_eq_13_14(eta_variant):
     v, _ = rendezvous_control(np.array([eps]), np.array([1.0]), np.array([-1.0]), np.array([z1]),
                               np.array([C]), np.array([S]), np.array([v_hat]), **kw)
     assert v[0] == 0.0
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_rendezvous_eq_14_corrected(sign):
+    # denominator literal: v uses 1 - d_min = 1.1, omega always 1 + d_min = 0.9
+    eps, z1, C, S, v_hat = 0.4 * sign, 1.6, 0.6, -0.8, 0.3
+    kw = dict(rho_rdv=0.1, K_rdv=1.0, eta_bar=ETA, d_min=D_MIN, d_max=D_MAX, omega_max=20.0,
+              variant="literal", omega_variant="corrected", eta_v_variant="bound")
+    v, w = rendezvous_control(np.array([eps]), np.array([sign]), np.array([1.0]), np.array([z1]),
+                              np.array([C]), np.array([S]), np.array([v_hat]), **kw)
+    v_ref = math.cos(eps) * (0.6 * 0.3 + 0.6 * 0.05 + 0.1) / 1.1
+    # robust term (|S| eta_bar + |S| v_hat (d_max - d_min)/(1 + d_min))/z + rho_rdv
+    robust = (0.8 * 0.05 + 0.8 * 0.3 * 0.3 / 0.9) / 1.6 + 0.1
+    w_ref = -(-0.8 * 0.3 / 1.6 + sign * robust + 1.2 * v_ref * math.sin(eps) / 1.6 + 1.0 * eps) / 0.9
+    assert v[0] == pytest.approx(v_ref) and w[0] == pytest.approx(w_ref)
+    # on the surface sin(eps_rdv) = 0 (sampled side 0) the sign term vanishes
+    w0 = rendezvous_omega_corrected(np.array([eps]), np.array([0.0]), np.array([z1]), np.array([S]),
+                                    np.array([v_hat]), np.array([v_ref]), rho_rdv=0.1, K_rdv=1.0,
+                                    eta_bar=ETA, d_min=D_MIN, d_max=D_MAX)
+    assert w0[0] == pytest.approx(-(-0.8 * 0.3 / 1.6 + 1.2 * v_ref * math.sin(eps) / 1.6 + eps) / 0.9)
 
 
 def test_rendezvous_eq_16_and_its_saturation():

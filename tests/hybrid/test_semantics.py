@@ -71,6 +71,7 @@ def test_non_finite_flow_ends_with_status():
     assert np.all(np.isfinite(tr.x)) and tr.t[-1] <= 0.5 + 1e-12
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 def test_blow_up_ends_with_status():
     aut = hybrid.Automaton("blow", [hybrid.Location("a", flow=lambda t, x, p: [x[0] ** 2])])
     tr = hybrid.simulate(aut, [1.0], "a", (0.0, 2.0))       # x = 1/(1-t) blows up at t = 1
