@@ -33,17 +33,19 @@ def differentiator_rhs(xi1, xi2, f, alpha, beta):
 
     Parameters
     ----------
-    xi1, xi2 : ndarray, shape (3, n)
-        Differentiator states; rows are the channels ``x_L, y_L, theta_L``,
-        columns the followers.
-    f : ndarray, shape (3, 1) or (3, n)
-        Measured signals ``(x_L, y_L, theta_L)`` [m, m, rad].
+    xi1, xi2 : ndarray
+        Differentiator states, e.g. of shape (3, n): rows the channels
+        ``x_L, y_L, theta_L``, columns the followers. The law is elementwise,
+        so any layout works.
+    f : ndarray
+        Measured signals ``(x_L, y_L, theta_L)`` [m, m, rad], broadcastable
+        to ``xi1`` (shape (3, 1) for the layout above).
     alpha, beta : float
         Gains [m^0.25/s, m^0.5/s^2 for the position channels].
 
     Returns
     -------
-    dxi1, dxi2 : ndarray, shape (3, n)
+    dxi1, dxi2 : ndarray, shape of ``xi1``
     """
     e = xi1 - f
     a = np.abs(e)

@@ -43,7 +43,9 @@ def zeta(z1, delta, delta_tilde):
     ndarray
         0 below ``delta``, 1 above ``delta_tilde``, linear in between.
     """
-    return np.clip((z1 - delta) / (delta_tilde - delta), 0.0, 1.0)
+    # maximum/minimum rather than np.clip, whose wrapper costs twice as much on
+    # the few-element arrays of a small formation (same values).
+    return np.minimum(np.maximum((z1 - delta) / (delta_tilde - delta), 0.0), 1.0)
 
 
 def denominator(d_min, variant):
@@ -88,7 +90,7 @@ def rho_0(omega_hat, d_min, d_max, eta_bar, variant):
 
 
 def following_control(eps_f, sigma_eps, sigma_C, z1, v_hat, omega_hat, *, K_f, rho_f, eta_bar,
-                      d_min, d_max, delta, delta_tilde, variant):
+                      d_min, d_max, delta, delta_tilde, variant, state_terms=None):
     """U1 of eq. 12 for many followers.
 
     Parameters
@@ -107,6 +109,12 @@ def following_control(eps_f, sigma_eps, sigma_C, z1, v_hat, omega_hat, *, K_f, r
         ``zeta`` thresholds [m].
     variant : {'literal', 'corrected'}
         The ``denominator`` variant.
+    state_terms : dict, optional
+        Scratch space shared by calls at one state. The parts of the law
+        that do not depend on the sides are stored there on the first call
+        and reused afterwards: the engine evaluates the control at one state
+        with several side vectors when it forms Filippov combinations.
+        ``None`` computes everything afresh.
 
     Returns
     -------
@@ -117,9 +125,16 @@ def following_control(eps_f, sigma_eps, sigma_C, z1, v_hat, omega_hat, *, K_f, r
     ----------
     Guerra et al. 2015, eq. (10) and (12).
     """
-    den = denominator(d_min, variant)
-    omega = (omega_hat + (K_f * np.abs(eps_f) + rho_f + rho_0(omega_hat, d_min, d_max, eta_bar, variant))
-             * sigma_eps) / den
-    v_on = zeta(z1, delta, delta_tilde) * sigma_C * ((eta_bar + d_max * v_hat) / den) + v_hat
+    terms = None if state_terms is None else state_terms.get("U1")
+    if terms is None:
+        den = denominator(d_min, variant)
+        # K_f |eps_f| + rho_f + rho_0 of eq. 10; zeta and the speed term of eq. 12
+        gain = K_f * np.abs(eps_f) + rho_f + rho_0(omega_hat, d_min, d_max, eta_bar, variant)
+        terms = (den, gain, zeta(z1, delta, delta_tilde), (eta_bar + d_max * v_hat) / den)
+        if state_terms is not None:
+            state_terms["U1"] = terms
+    den, gain, ramp, speed = terms
+    omega = (omega_hat + gain * sigma_eps) / den
+    v_on = ramp * sigma_C * speed + v_hat
     v = np.where(np.abs(sigma_eps) < 1.0, v_on, 0.0)
     return v, omega

@@ -76,32 +76,56 @@ class Neighbours:
         self.dense = n_robots <= DENSE_LIMIT
         # Obstacles never move: their tree is built once.
         self._otree = cKDTree(self.obstacles) if len(self.obstacles) and not self.dense else None
+        # Entries (i, i + 1) of the dense block: follower i and itself.
+        own = np.arange(n_robots - 1)
+        self._own = (own, own + 1)
 
-    def clearance(self, P):
+    def sq_distances(self, P, rows=None):
+        """Squared distances from followers to every robot and obstacle.
+
+        The dense block shared by :meth:`clearance` and
+        :meth:`meeting_points`, so that a caller needing both at one
+        instant computes it once.
+
+        Parameters
+        ----------
+        P : ndarray, shape (N, 2)
+            Robot positions, row 0 the leader [m].
+        rows : ndarray of int, optional
+            Follower indices (0-based among followers); all by default.
+
+        Returns
+        -------
+        ndarray, shape (len(rows), N + n_o)
+            [m^2]; columns are the robots (leader first) and then the
+            obstacles. The follower's own column (``i + 1``) is 0.
+        """
+        Q = np.concatenate((P, self.obstacles)) if len(self.obstacles) else P
+        F = P[1:] if rows is None else P[rows + 1]
+        diff = F[:, None, :] - Q[None, :, :]
+        return np.einsum("ijk,ijk->ij", diff, diff)
+
+    def clearance(self, P, sq=None):
         """Distance from every follower to its nearest other robot or obstacle.
 
         Parameters
         ----------
         P : ndarray, shape (N, 2)
             Robot positions, row 0 the leader [m].
+        sq : ndarray, optional
+            ``sq_distances(P)`` when the caller has it (dense case only).
 
         Returns
         -------
         ndarray, shape (N - 1,)
-            [m]; ``inf`` when there is nothing else.
+            [m].
         """
         F = P[1:]
         if self.dense:
-            diff = F[:, None, :] - P[None, :, :]
-            d2 = np.einsum("ijk,ijk->ij", diff, diff)
+            d2 = self.sq_distances(P) if sq is None else sq.copy()
             # The follower's own column (j = i + 1) must not count.
-            idx = np.arange(len(F))
-            d2[idx, idx + 1] = np.inf
-            best = d2.min(axis=1) if d2.shape[1] else np.full(len(F), np.inf)
-            if len(self.obstacles):
-                do = F[:, None, :] - self.obstacles[None, :, :]
-                best = np.minimum(best, np.einsum("ijk,ijk->ij", do, do).min(axis=1))
-            return np.sqrt(best)
+            d2[self._own] = np.inf
+            return np.sqrt(np.minimum.reduce(d2, axis=1))
         d, _ = cKDTree(P).query(F, k=2)
         # Column 0 is the robot itself (distance 0) unless two robots coincide,
         # in which case both columns are 0 and 0 is the right answer.
@@ -110,7 +134,7 @@ class Neighbours:
             best = np.minimum(best, self._otree.query(F, k=1)[0])
         return best
 
-    def meeting_points(self, P, idx, radius, band):
+    def meeting_points(self, P, idx, radius, band, sq=None):
         """Meeting points ``(x_c, y_c)`` of section 3.4 for some followers.
 
         Follower ``i`` has weight 1; every other robot and obstacle at
@@ -132,6 +156,9 @@ class Neighbours:
             Radius within which robots and obstacles take part [m].
         band : float
             Width of the fading band inside ``radius`` [m], ``>= 0``.
+        sq : ndarray, optional
+            ``sq_distances(P)`` (all followers) when the caller has it;
+            used in the dense case.
 
         Returns
         -------
@@ -140,19 +167,21 @@ class Neighbours:
         M : ndarray, shape (m,)
             ``1 + sum_j w_j`` (the number of participants when ``band = 0``).
         """
-        Fi = P[idx + 1]
-        r = radius[:, None]
         if self.dense or len(idx) * 8 < len(P):
             # Few participants: a dense block (m x N) is cheaper than a tree.
-            blocks = [P, self.obstacles] if len(self.obstacles) else [P]
+            sq_i = self.sq_distances(P, idx) if sq is None else sq[idx]
+            w = _weights(np.sqrt(sq_i), radius[:, None], band)
+            n_r = len(P)
+            # Robots, then obstacles, each summed on its own (the order of
+            # the sums is part of the result).
+            blocks = [(P, w[:, :n_r]), (self.obstacles, w[:, n_r:])] if len(self.obstacles) else [(P, w)]
             num = np.zeros((len(idx), 2))
             M = np.zeros(len(idx))
-            for Q in blocks:
-                diff = Q[None, :, :] - Fi[:, None, :]
-                w = _weights(np.sqrt(np.einsum("ijk,ijk->ij", diff, diff)), r, band)
-                num += w @ Q
-                M += w.sum(axis=1)
+            for Q, wq in blocks:
+                num += wq @ Q
+                M += wq.sum(axis=1)
             return num / M[:, None], M
+        Fi = P[idx + 1]
         tree = cKDTree(P)
         sources = [(tree, P)] + ([(self._otree, self.obstacles)] if self._otree is not None else [])
         num = np.zeros((len(idx), 2))
@@ -170,5 +199,7 @@ class Neighbours:
 def _weights(d, radius, band):
     """Participation weights of section 3.4 (see `Neighbours.meeting_points`)."""
     if band > 0:
-        return np.clip((radius - d) / band, 0.0, 1.0)
+        # maximum/minimum rather than np.clip: cheaper on small arrays, same
+        # values (the argument is never -0.0: radius > 0 and d >= 0)
+        return np.minimum(np.maximum((radius - d) / band, 0.0), 1.0)
     return (d <= radius).astype(float)

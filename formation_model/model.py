@@ -24,11 +24,18 @@ and has no slot. The callbacks follow the ``hybrid.System`` contract:
 - atoms ``z1`` and ``clearance`` and the discontinuity surfaces of each
   location, each returning an array ``(n,)``.
 
-Geometry shared by several callbacks at the same ``(t, x)`` is computed once:
-the engine evaluates many atoms and surfaces at one point (and, for families,
-once per agent), so each cache holds the last point, recognised by identity of
-the state array (kept alive by the cache, so its id cannot be reused) and
-then by value.
+What several callbacks need at the same ``(t, x)`` is computed once. At
+every sample the engine evaluates the atoms, then the surfaces, then the
+control at one state, and the plant's first RK4 stage there too. The
+Filippov combinations of continuous time evaluate the control and the
+plant at one state with several side vectors and controls, and probe the
+surfaces at perturbed states. Hence the memos (:class:`_Memo`): the
+bearing of the leader, the geometry of the laws, the clearance with its
+distance block, the meeting points, the side-independent terms of the
+laws, and the differentiator's derivative. The leader's pose and the
+disturbances are functions of time alone, and are remembered per instant
+for the plant. Memo hits return the very arrays computed before, so
+results do not depend on the memos.
 
 References
 ----------
@@ -55,33 +62,54 @@ LOCATIONS = ("following", "rendezvous", "avoidance")
 FOLLOWING, RENDEZVOUS, AVOIDANCE = 0, 1, 2
 
 
-class _PointCache:
-    """One-entry memo of a function of ``(t, x)``.
+class _Memo:
+    """The last few values of a function of ``(t, x)``, most recent first.
+
+    A point is recognised by the identity of its state array, then (with
+    ``by_value``) by the array's bytes. Identity is what the engine offers
+    within a sample: the atoms, the surfaces, the control and the first
+    plant stage all receive the same array. Bytes are for the Filippov
+    rates, which probe each surface function at its own copy of one
+    perturbed state and alternate between ``x + h v`` and ``x - h v``; that
+    is why the memos behind surfaces keep two points. Bytes rather than
+    ``==``, because ``0.0`` and ``-0.0`` compare equal yet may give different
+    results. Entries keep their arrays alive, so the id of a remembered
+    array cannot be reused by another one.
 
     Parameters
     ----------
     fn : callable
-        ``fn(t, x)``.
+        ``fn(t, x)``, a pure function of the point.
+    size : int
+        Number of points remembered.
     by_value : bool
-        Also recognise an equal state in another array (costs a comparison
-        at every miss); otherwise identity only.
+        Also recognise an equal state held in another array. Each miss then
+        costs an ``x.tobytes()``.
     """
 
-    __slots__ = ("fn", "by_value", "t", "x", "value")
+    __slots__ = ("fn", "size", "by_value", "entries")
 
-    def __init__(self, fn, by_value=True):
+    def __init__(self, fn, size=1, by_value=True):
         self.fn = fn
+        self.size = size
         self.by_value = by_value
-        self.t = None
-        self.x = None
-        self.value = None
+        self.entries = []            # (t, x, bytes of x or None, value)
 
     def __call__(self, t, x):
-        if t == self.t and (x is self.x or (self.by_value and np.array_equal(x, self.x))):
-            return self.value
-        self.value = self.fn(t, x)
-        self.t, self.x = t, x
-        return self.value
+        entries = self.entries
+        for e in entries:
+            if e[1] is x and e[0] == t:
+                return e[3]
+        key = None
+        if self.by_value:
+            key = x.tobytes()
+            for e in entries:
+                if e[0] == t and e[2] == key:
+                    return e[3]
+        value = self.fn(t, x)
+        entries.insert(0, (t, x, key, value))
+        del entries[self.size:]
+        return value
 
 
 class FormationModel:
@@ -133,10 +161,18 @@ class FormationModel:
         self.alpha_gain, self.beta_gain = float(p["alpha"]), float(p["beta"])
         # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
         self.rdv_sign = v["rendezvous_omega"] in ("eq14", "corrected")
-        self._geom = _PointCache(self._geometry)
-        self._clear = _PointCache(self._clearance)
-        self._avoid = _PointCache(self._avoid_geometry)
-        self._ang = _PointCache(self._angle_surfaces, by_value=False)
+        # Two points for what the surfaces read (see _Memo); one for the rest.
+        self._bear = _Memo(self._bearing, size=2)
+        self._geom = _Memo(self._geometry, size=2)
+        self._clear = _Memo(self._clearance, size=2)
+        self._avoid = _Memo(self._avoid_geometry, size=2)
+        # The engine evaluates the control at one (t, x) with several side
+        # vectors and the plant with several controls (Filippov combinations),
+        # always with the same array: the parts that depend on the state only
+        # are kept for that array.
+        self._terms = _Memo(lambda t, x: {}, by_value=False)
+        self._diff = _Memo(self._differentiator, by_value=False)
+        self._inputs_at = [(None, None), (None, None)]
 
     # -- state layout --------------------------------------------------------------
 
@@ -156,11 +192,6 @@ class FormationModel:
         return np.concatenate((self.robots[:, 0], self.robots[:, 1], self.robots[:, 2],
                                xi1.ravel(), np.zeros(3 * n)))
 
-    def split(self, x):
-        """Views ``(X, Y, TH, XI1, XI2)`` of a state (``XI*`` of shape (3, n))."""
-        n = self.n
-        return x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:6 * n].reshape(3, n), x[6 * n:].reshape(3, n)
-
     def positions(self, t, x):
         """Robot positions ``(N, 2)`` with the leader in row 0 [m]."""
         n = self.n
@@ -171,19 +202,58 @@ class FormationModel:
         P[1:, 1] = x[n:2 * n]
         return P
 
+    # -- time-only inputs ----------------------------------------------------------------
+
+    def _inputs(self, t):
+        """Disturbances and the leader's pose as the differentiator measures it.
+
+        Remembered for the last two instants: RK4 evaluates the plant twice
+        at the mid-point of a sample, and its last stage falls on the next
+        sample's first (``t + (t_next - t) == t_next`` exactly).
+
+        Returns
+        -------
+        d : ndarray, shape (2, n)
+            ``d_{1,i}(t)``, ``d_{2,i}(t)`` (eq. 1).
+        f : ndarray, shape (3 n,)
+            ``(x_L, y_L, theta_L)`` [m, m, rad], each repeated for the ``n``
+            followers: the layout of ``xi_1`` in the state.
+        """
+        c = self._inputs_at
+        if c[0][0] == t:
+            return c[0][1]
+        if c[1][0] == t:
+            return c[1][1]
+        x_L, y_L, th_L, _, _ = self.leader.state(t)
+        value = (self.disturbance(t), np.repeat((x_L, y_L, th_L), self.n))
+        c[1] = c[0]
+        c[0] = (t, value)
+        return value
+
     # -- geometry (cached per point) -------------------------------------------------
 
-    def _geometry(self, t, x):
-        X, Y, TH, _, XI2 = self.split(x)
+    def _bearing(self, t, x):
+        """``z_1i`` [m], the bearing ``alpha_i`` [rad] and ``theta_L`` [rad]."""
+        n = self.n
         x_L, y_L, th_L, _, _ = self.leader.state(t)
-        z1, alpha = leader_relative(X, Y, x_L, y_L)
-        v_hat, omega_hat = leader_velocity_estimates(XI2)
+        z1, alpha = leader_relative(x[:n], x[n:2 * n], x_L, y_L)
+        return z1, alpha, th_L
+
+    def _geometry(self, t, x):
+        n = self.n
+        z1, alpha, th_L = self._bear(t, x)
+        TH = x[2 * n:3 * n]
+        v_hat, omega_hat = leader_velocity_estimates(x[6 * n:].reshape(3, n))
         rel = alpha - th_L
-        return {"z1": z1, "alpha": alpha, "eps_f": wrap(th_L - TH), "eps_rdv": wrap(TH - alpha),
+        return {"z1": z1, "eps_f": wrap(th_L - TH), "eps_rdv": wrap(TH - alpha),
                 "C_alpha": np.cos(rel), "S_alpha": np.sin(rel), "v_hat": v_hat, "omega_hat": omega_hat}
 
     def _clearance(self, t, x):
-        return self.neighbours.clearance(self.positions(t, x))
+        """Clearance of every follower [m], the positions and (dense case) the
+        squared distances it was computed from, which the meeting points reuse."""
+        P = self.positions(t, x)
+        sq = self.neighbours.sq_distances(P) if self.neighbours.dense else None
+        return self.neighbours.clearance(P, sq), P, sq
 
     def _avoid_geometry(self, t, x):
         """``gamma_i`` and ``d_ci`` (section 3.4) where somebody takes part.
@@ -195,10 +265,10 @@ class FormationModel:
         n = self.n
         gamma = np.zeros(n)
         d_c = np.full(n, np.inf)
-        idx = np.flatnonzero(self._clear(t, x) <= self.r_exit)
+        clear, P, sq = self._clear(t, x)
+        idx = np.flatnonzero(clear <= self.r_exit)
         if idx.size:
-            P = self.positions(t, x)
-            c, _ = self.neighbours.meeting_points(P, idx, self.r_exit[idx], self.meeting_band)
+            c, _ = self.neighbours.meeting_points(P, idx, self.r_exit[idx], self.meeting_band, sq)
             rel = c - P[idx + 1]
             d_c[idx] = np.hypot(rel[:, 0], rel[:, 1])
             gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
@@ -209,45 +279,37 @@ class FormationModel:
 
     def z1(self, t, x, p):
         """``z_1i`` of eq. 2 [m], shape (n,): ``q_i in X_delta`` iff ``z1 <= delta_i``."""
-        return self._geom(t, x)["z1"]
+        return self._bear(t, x)[0]
 
     def clearance(self, t, x, p):
         """Distance to the nearest other robot or obstacle [m], shape (n,):
         ``q in X_lambda_i`` iff ``clearance <= lambda_i``."""
-        return self._clear(t, x)
+        return self._clear(t, x)[0]
 
     # -- discontinuity surfaces --------------------------------------------------------
     # Surfaces are evaluated far more often than anything else (Filippov
     # side rates and equivalent values probe them at perturbed states), so
-    # the four angle surfaces are computed together from the positions
-    # alone, without wrapping (sin and cos do not depend on it), behind an
-    # identity-only memo (the sampled engine asks every agent of the family
-    # in turn, with the same state array).
-
-    def _angle_surfaces(self, t, x):
-        n = self.n
-        x_L, y_L, th_L, _, _ = self.leader.state(t)
-        th = x[2 * n:3 * n]
-        alpha = np.arctan2(y_L - x[n:2 * n], x_L - x[:n])
-        eps_rdv = th - alpha
-        return (np.sin(th_L - th), np.cos(alpha - th_L), np.sin(eps_rdv),
-                np.cos(eps_rdv) - self.cos_kappa)
+    # each one computes only what it needs, from the unwrapped angles (sin
+    # and cos do not depend on the wrapping).
 
     def s_eps_f(self, t, x, p):
         """``sin(eps_f)``: surface of ``sign(eps_f)`` in eq. 10."""
-        return self._ang(t, x)[0]
+        n = self.n
+        return np.sin(self.leader.state(t)[2] - x[2 * n:3 * n])
 
     def s_C_alpha(self, t, x, p):
         """``C_alpha``: surface of ``sign(C_alpha)`` in eq. 12."""
-        return self._ang(t, x)[1]
+        return self._geom(t, x)["C_alpha"]
 
     def s_eps_rdv(self, t, x, p):
         """``sin(eps_rdv)``: surface of ``sign(eps_rdv)`` in eq. 14 and its correction."""
-        return self._ang(t, x)[2]
+        n = self.n
+        return np.sin(x[2 * n:3 * n] - self._bear(t, x)[1])
 
     def s_gate_rdv(self, t, x, p):
         """``cos(eps_rdv) - cos(kappa pi/2)``: the gate of eq. 13."""
-        return self._ang(t, x)[3]
+        n = self.n
+        return np.cos(x[2 * n:3 * n] - self._bear(t, x)[1]) - self.cos_kappa
 
     def s_gamma(self, t, x, p):
         """``sin(gamma_i)``: surface of ``sign(gamma_i)`` in eq. 19."""
@@ -261,6 +323,11 @@ class FormationModel:
 
     def control(self, t, x, p, modes, sigma):
         """Supervisory control of eq. 7: ``u_i = U_{p_i}`` per follower.
+
+        Each law is evaluated over all followers (vectorized) when at least
+        one follower is in its location, and selected by mode masks (U3
+        only for the followers in ``avoidance``, since it needs neighbour
+        queries).
 
         Parameters
         ----------
@@ -281,21 +348,37 @@ class FormationModel:
             ``v_i`` [m/s] and ``omega_i`` [rad/s].
         """
         g = self._geom(t, x)
+        terms = self._terms(t, x)
         s0, s1 = sigma[:, 0], sigma[:, 1]
-        v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"], **self._u1)
-        v2, w2 = rendezvous_control(g["eps_rdv"], s1, s0, g["z1"], g["C_alpha"], g["S_alpha"],
-                                    g["v_hat"], **self._u2)
-        foll = modes == FOLLOWING
+        n_foll, n_rdv, n_avoid = np.bincount(modes, minlength=3).tolist()
         u = np.empty((2, self.n))
-        u[0] = np.where(foll, v1, v2)
-        u[1] = np.where(foll, w1, w2)
-        avoid = np.flatnonzero(modes == AVOIDANCE)
-        if avoid.size:
+        if n_foll:
+            v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"],
+                                       state_terms=terms, **self._u1)
+        if n_rdv:
+            v2, w2 = rendezvous_control(g["eps_rdv"], s1, s0, g["z1"], g["C_alpha"], g["S_alpha"],
+                                        g["v_hat"], state_terms=terms, **self._u2)
+        if n_foll and n_rdv:
+            foll = modes == FOLLOWING
+            u[0] = np.where(foll, v1, v2)
+            u[1] = np.where(foll, w1, w2)
+        elif n_foll:
+            u[0], u[1] = v1, w1
+        elif n_rdv:
+            u[0], u[1] = v2, w2
+        if n_avoid:
+            avoid = np.flatnonzero(modes == AVOIDANCE)
             _, d_c = self._avoid(t, x)
             v3, w3 = avoidance_control(s0[avoid], s1[avoid], d_c[avoid], **self._u3)
             u[0, avoid] = v3
             u[1, avoid] = w3
         return u
+
+    def _differentiator(self, t, x):
+        """``xi_1'`` and ``xi_2'`` of section 3.1, each of shape (3 n,) in the state layout."""
+        n = self.n
+        return differentiator_rhs(x[3 * n:6 * n], x[6 * n:], self._inputs(t)[1], self.alpha_gain,
+                                  self.beta_gain)
 
     def plant(self, t, x, p, modes, u):
         """Eq. 1 with disturbances and the differentiator of section 3.1.
@@ -314,11 +397,7 @@ class FormationModel:
         ndarray, shape (9 n,)
         """
         n = self.n
-        d = self.disturbance(t)
-        th = x[2 * n:3 * n]
-        dX, dY, dTH = unicycle_rhs(th, u[0], u[1], d[0], d[1])
-        x_L, y_L, th_L, _, _ = self.leader.state(t)
-        f = np.array([[x_L], [y_L], [th_L]])
-        dxi1, dxi2 = differentiator_rhs(x[3 * n:6 * n].reshape(3, n), x[6 * n:].reshape(3, n), f,
-                                        self.alpha_gain, self.beta_gain)
-        return np.concatenate((dX, dY, dTH, dxi1.ravel(), dxi2.ravel()))
+        d = self._inputs(t)[0]
+        dX, dY, dTH = unicycle_rhs(x[2 * n:3 * n], u[0], u[1], d[0], d[1])
+        dxi1, dxi2 = self._diff(t, x)
+        return np.concatenate((dX, dY, dTH, dxi1, dxi2))

@@ -43,7 +43,7 @@ __all__ = ["rendezvous_control", "rendezvous_omega_corrected"]
 
 def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_hat, *, rho_rdv,
                        K_rdv, eta_bar, d_min, d_max, omega_max, variant, omega_variant,
-                       eta_v_variant):
+                       eta_v_variant, state_terms=None):
     """U2 for many followers.
 
     Parameters
@@ -70,6 +70,10 @@ def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_h
         d_min`` whatever the ``denominator`` variant (which still sets
         ``den`` in ``v_i``), as :func:`rendezvous_omega_corrected` explains.
     eta_v_variant : {'zero', 'bound'}
+    state_terms : dict, optional
+        Scratch space shared by calls at one state, as in
+        :func:`formation_model.following.following_control`: the parts that
+        do not depend on the sides are computed on the first call and reused.
 
     Returns
     -------
@@ -80,12 +84,21 @@ def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_h
     ----------
     Guerra et al. 2015, eq. (13), (14), (16).
     """
-    den = denominator(d_min, variant)
-    lead = C_alpha * v_hat
-    if eta_v_variant == "bound":
-        lead = lead + np.abs(C_alpha) * eta_bar
-    v = (0.5 * (1.0 + sigma_gate)) * (np.cos(eps_rdv) * (lead + rho_rdv) / den)
-    comp = -(S_alpha * v_hat + np.abs(S_alpha) * eta_bar + np.sin(eps_rdv) * (1.0 + d_max) * v) / z1
+    terms = None if state_terms is None else state_terms.get("U2")
+    if terms is None:
+        den = denominator(d_min, variant)
+        lead = C_alpha * v_hat
+        if eta_v_variant == "bound":
+            lead = lead + np.abs(C_alpha) * eta_bar
+        # v_i of eq. 13 with the gate open; the leader's part of the
+        # compensation of eq. 14/16; the factor of v_i in it
+        terms = (np.cos(eps_rdv) * (lead + rho_rdv) / den, S_alpha * v_hat + np.abs(S_alpha) * eta_bar,
+                 np.sin(eps_rdv) * (1.0 + d_max))
+        if state_terms is not None:
+            state_terms["U2"] = terms
+    v_open, head, sin_gain = terms
+    v = (0.5 * (1.0 + sigma_gate)) * v_open
+    comp = -(head + sin_gain * v) / z1
     if omega_variant == "eq14":
         omega = comp - rho_rdv * sigma_eps - (K_rdv + (d_max - d_min) * np.abs(v) / z1) * eps_rdv
         return v, omega
