@@ -182,6 +182,8 @@ class Automaton:
 
 def pick(value, k):
     """Entry ``k`` of a per-copy value as a float (a scalar is every copy's)."""
+    if isinstance(value, np.ndarray):
+        return float(value.flat[k]) if value.ndim else float(value)
     return float(np.ravel(value)[k]) if np.ndim(value) else float(value)
 
 
@@ -223,6 +225,7 @@ class System:
         if len(set(labels)) != len(labels):
             raise DeclarationError(f"System: agent labels must be unique, got {labels}")
         self.n_slots = max(a.n_surfaces for a in self.automata)
+        self._occupancy = (None, None)
         self.vectorized = flow is not None or control is not None
         if not self.vectorized:
             for a in self.automata:
@@ -305,19 +308,32 @@ class System:
         """
         values = np.zeros((self.n_agents, max(1, self.n_slots)))
         used = np.zeros_like(values, dtype=bool)
+        for a, base, li, here, _ in self.occupancy(modes):
+            for j, s in enumerate(a.locations[li].surfaces):
+                v = np.ravel(s(t, x, p))
+                values[base + here, j] = v[here] if v.size > 1 else v[0]
+                used[base + here, j] = True
+        return values, used
+
+    def occupancy(self, modes):
+        """Occupied locations: ``(automaton, first agent index, location index,
+        copy indices there, boolean mask of them)`` for every pair with at
+        least one agent. Cached while the modes do not change, which is most
+        samples of a run."""
+        key = np.asarray(modes).tobytes()
+        if self._occupancy[0] == key:
+            return self._occupancy[1]
+        out = []
         base = 0
         for a in self.automata:
             m = np.asarray(modes[base:base + a.copies])
-            for li, loc in enumerate(a.locations):
-                here = np.flatnonzero(m == li)
-                if here.size == 0:
-                    continue
-                for j, s in enumerate(loc.surfaces):
-                    v = np.ravel(s(t, x, p))
-                    values[base + here, j] = v[here] if v.size > 1 else v[0]
-                    used[base + here, j] = True
+            for li in range(len(a.locations)):
+                mask = m == li
+                if mask.any():
+                    out.append((a, base, li, np.flatnonzero(mask), mask))
             base += a.copies
-        return values, used
+        self._occupancy = (key, out)
+        return out
 
     def surface_values(self, t, x, p, agent, mode):
         """Values of the surfaces of ``agent``'s location ``mode`` (array)."""

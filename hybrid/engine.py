@@ -109,21 +109,12 @@ class _Run:
     def _candidates(self, t, x, tol, cache):
         """Agents that may have an enabled edge, found with one vectorized
         guard evaluation per (automaton, location, edge)."""
-        out = []
-        base = 0
-        for a in self.sys.automata:
-            modes = self.modes[base:base + a.copies]
-            mask = np.zeros(a.copies, dtype=bool)
-            for li, edges in enumerate(a.outgoing):
-                here = modes == li
-                if not edges or not here.any():
-                    continue
-                for e in edges:
-                    h = e.guard.holds(t, x, self.p, tol, cache)
-                    mask |= here & np.broadcast_to(h, (a.copies,))
-            out.extend(base + np.flatnonzero(mask))
-            base += a.copies
-        return out
+        mask = np.zeros(self.sys.n_agents, dtype=bool)
+        for a, base, li, _, here in self.sys.occupancy(self.modes):
+            for e in a.outgoing[li]:
+                h = e.guard.holds(t, x, self.p, tol, cache)
+                mask[base:base + a.copies] |= here & h
+        return np.flatnonzero(mask).tolist()
 
     def fire(self, t, x, tol, predicate):
         """Apply urgent edges at instant ``t``; return the new state and the

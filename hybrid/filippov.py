@@ -50,14 +50,16 @@ def surface_rates(system, p, t, x, modes, keys, v, with_time=True):
     """
     h = 1e-6 * max(1.0, float(np.max(np.abs(x)))) / max(1.0, float(np.max(np.abs(v))))
     dt = h if with_time else 0.0
-    entries = _entries(system, modes, keys)
+    # one pair of probe points for all surfaces, so that a model caching on
+    # the state shares its work between them
+    xp, xm = x + h * v, x - h * v
     plus, minus = {}, {}
     out = np.empty(len(keys))
-    for n, (fn, k) in enumerate(entries):
+    for n, (fn, k) in enumerate(_entries(system, modes, keys)):
         key = id(fn)
         if key not in plus:
-            plus[key] = fn(t + dt, x + h * v, p)
-            minus[key] = fn(t - dt, x - h * v, p)
+            plus[key] = fn(t + dt, xp, p)
+            minus[key] = fn(t - dt, xm, p)
         out[n] = (pick(plus[key], k) - pick(minus[key], k)) / (2.0 * h)
     return out
 
@@ -110,8 +112,16 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding):
     bmat = np.column_stack([surface_rates(system, p, t, x, modes, sliding, c, with_time=False)
                             for c in cols])
     scale = max(1.0, float(np.max(np.abs(avec))))
-    if np.linalg.matrix_rank(bmat, tol=1e-12 * scale) < m:
-        return np.zeros(m), f0, False
-    seq = np.linalg.solve(bmat, -avec)
+    if m == 1:
+        if abs(bmat[0, 0]) <= 1e-12 * scale:
+            return np.zeros(1), f0, False
+        seq = -avec / bmat[0, 0]
+    else:
+        # Hadamard ratio |det B| / prod(row norms) measures how far B is from
+        # singular at the cost of one LU factorisation (no SVD)
+        norms = np.prod(np.linalg.norm(bmat, axis=1))
+        if norms == 0.0 or abs(np.linalg.det(bmat)) <= 1e-12 * norms:
+            return np.zeros(m), f0, False
+        seq = np.linalg.solve(bmat, -avec)
     f = f0 + sum(seq[k] * cols[k] for k in range(m))
     return seq, f, True
