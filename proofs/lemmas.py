@@ -152,7 +152,7 @@ def _omega_rdv(variants, S, eps):
     Sabs = c
     if variants["rendezvous_omega"] == "eq14":
         return (-(S * v_hat + Sabs * eta_bar + sp.sin(eps) * (1 + d_max) * v) / z
-                - rho_rdv * s - (K_rdv + (d_max - d_min) * v / z) * eps)
+                - rho_rdv * s - (K_rdv + (d_max - d_min) * sp.Abs(v) / z) * eps)
     if variants["rendezvous_omega"] == "eq16":
         return (-(S * v_hat + Sabs * eta_bar + sp.sin(eps) * (1 + d_max) * v) / z
                 - (K_rdv + z / ((d_max - d_min) * v)) * eps)
@@ -163,6 +163,14 @@ def _omega_rdv(variants, S, eps):
              + K_rdv * eps) / (1 + d_min)
 
 
+def _rdv_reach():
+    """Reachability of a point of the rendezvous box, as one quantity <= 0:
+    the true leader speed ``v_L_hat + eta`` lies in ``[0, v_L_max]``, and
+    ``v_i`` is 0 outside the heading cone ``|eps_rdv| <= kappa pi/2`` (eq. 13)."""
+    gate = sp.Abs(v) * sp.Max(0, e - kappa * sp.pi / 2)
+    return (sp.Max(-(v_hat + eta), v_hat + eta - v_L_max, gate), -sp.oo, 0)
+
+
 def _vrdv(variants):
     S = s_c * c
     eps = s * e
@@ -171,13 +179,20 @@ def _vrdv(variants):
     deps = (1 + d2) * omega_i + ((v_hat + eta) * S + (1 + d1) * v * sp.sin(eps)) / z
     margin = sp.expand((-K_rdv * e ** 2 - rho_rdv * e - eps * deps) * z)
     eta_term = eta_bar if variants["eta_v"] == "bound" else 0
-    v_peak = (v_L_max + eta_bar + eta_term + rho_rdv) / denominator(variants["denominator"])
-    v_lo = 1e-6 * v_peak if variants["rendezvous_omega"] == "eq16" else 0
+    D = denominator(variants["denominator"])
+    v_peak = (v_L_max + eta_bar + eta_term + rho_rdv) / D
+    # eq. 13 is negative where C_alpha v_L_hat < -rho_rdv - C_alpha eta_v (a leader
+    # moving away faster than rho_rdv): v_i then reaches (rho_rdv - v_L_max - eta_bar
+    # - eta_term) / D. eq. 16 divides by |v_i| and is only defined for v_i > 0.
+    if variants["rendezvous_omega"] == "eq16":
+        v_lo = 1e-6 * v_peak
+    else:
+        v_lo = sp.Min(0, (rho_rdv - v_L_max - eta_bar - eta_term) / D)
     prob = Problem(margin, ((s, _SIGNS), (s_c, _SIGNS)),
                    ((c, 0, 1), (d1, *_D_BOX), (d2, *_D_BOX), (eta, -eta_bar, eta_bar),
                     (v_hat, 0, v_L_max + eta_bar), (v, v_lo, sp.Max(v_peak, 0)),
                     (z, sp.Max(delta_min, 1e-3), 100), (e, 0, sp.pi)), _PARAMS,
-                   scale=z, reach=(v_hat + eta, 0, v_L_max))
+                   scale=z, reach=_rdv_reach())
     law = {"eq14": "eq. 14", "eq16": "eq. 16",
            "corrected": "eq. 14 corrected (divided by 1 + d_min, sign(eps) on |S_alpha| eta_bar, "
                         "robust term |S_alpha| v_L_hat (d_max-d_min)/(1+d_min))"}[
@@ -190,7 +205,11 @@ def _vrdv(variants):
                ("v_i", v), ("z_1i", z), ("d_1i", d1), ("d_2i", d2)),
         f"omega_i from {law}; derivative from eq. 1 including the factor (1 + d_2i) "
         "that the paper's dV_rdv/dt omits; margin multiplied by z_1i > 0; "
-        "v_i free in [0, sup of eq. 13], z_1i in [max(delta_min, 1e-3), 100] m")
+        "v_i free between the inf and the sup of eq. 13 (negative when v_L_max + eta_bar > "
+        "rho_rdv; eq. 16 only v_i > 0), z_1i in [max(delta_min, 1e-3), 100] m; a point counts "
+        "as reachable when v_L_hat + eta_v is in [0, v_L_max] and v_i = 0 outside the heading "
+        "cone |eps_rdv| <= kappa pi/2 (v_i is not tied to its eq. 13 value, so the box is a "
+        "superset)")
 
 
 def _wrdv(variants):

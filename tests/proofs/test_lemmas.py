@@ -94,11 +94,15 @@ def test_lemma1_Wf_needs_d_max_above_abs_d_min():
 
 
 def vrdv_margin(p, law, eps, S, v_hat, eta, v, z, d1, d2):
-    """-K eps^2 - rho|eps| - eps*deps/dt, eq. 1 with eq. 14 or 16, by hand."""
+    """-K eps^2 - rho|eps| - eps*deps/dt, eq. 1 with eq. 14, 16 or the corrected law, by hand."""
     dmin, dmax, eb = p["d_min"], p["d_max"], p["eta_bar"]
     head = (S * v_hat + abs(S) * eb + math.sin(eps) * (1 + dmax) * v) / z
     if law == "eq14":
-        omega = -head - p["rho_rdv"] * np.sign(eps) - (p["K_rdv"] + (dmax - dmin) * v / z) * eps
+        omega = -head - p["rho_rdv"] * np.sign(eps) - (p["K_rdv"] + (dmax - dmin) * abs(v) / z) * eps
+    elif law == "corrected":
+        robust = (abs(S) * eb + abs(S) * v_hat * (dmax - dmin) / (1 + dmin)) / z + p["rho_rdv"]
+        omega = -(S * v_hat / z + np.sign(eps) * robust + (1 + dmax) * v * math.sin(eps) / z
+                  + p["K_rdv"] * eps) / (1 + dmin)
     else:
         omega = -head - (p["K_rdv"] + z / ((dmax - dmin) * v)) * eps
     deps = (1 + d2) * omega + ((v_hat + eta) * S + (1 + d1) * v * math.sin(eps)) / z
@@ -134,6 +138,20 @@ def test_lemma2_corrected_law_holds():
     res = run(p, "lemma2_V_rdv", {"rendezvous_omega": "corrected"})
     assert res.holds and not res.proven          # e is searched: evidence, said so
     assert "evidence, not a proof" in res.argument
+
+
+def test_lemma2_corrected_law_fails_when_eq13_reverses():
+    # with section 4's rho_rdv = 0.1 < v_L_max, eq. 13 gives v_i < 0 for a leader
+    # moving away (C_alpha v_L_hat < -rho_rdv): v_i reaches (0.1 - 0.5 - 0.05 - 0.05)/1.1
+    p = section4()
+    res = run(p, "lemma2_V_rdv", {"rendezvous_omega": "corrected", "eta_v": "bound"})
+    assert not res.holds
+    cx = res.counterexample
+    assert cx["v_i"] < 0 and abs(cx["eps_rdv"]) <= 0.5 * math.pi / 2 + 1e-12
+    assert cx["v_i"] >= (0.1 - 0.5 - 0.05 - 0.05) / 1.1 - 1e-12
+    m = vrdv_margin(p, "corrected", cx["eps_rdv"], cx["S_alpha"], cx["v_L_hat"], cx["eta_v"],
+                    cx["v_i"], cx["z_1i"], cx["d_1i"], cx["d_2i"])
+    assert m == pytest.approx(-res.violation, rel=1e-6)
 
 
 def test_lemma2_distance_fails_although_eq13_holds():
