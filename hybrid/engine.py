@@ -222,6 +222,7 @@ class _Continuous:
         self.sys = run.sys
         self.sem = run.sem
         self.sliding = []                     # list of (agent, slot)
+        self._exited = {}                     # (agent, slot) -> time of the last sliding exit
         self._memo = None
 
     # sigma for the RHS under the chosen sliding treatment
@@ -273,6 +274,11 @@ class _Continuous:
         """At ``s = 0``: cross, or enter sliding when both sides point to the surface."""
         r = self.r
         up, down = side_rates(self.sys, r.p, r.rhs_raw, t, x, r.modes, r.sigma, i, jj)
+        if self._exited.get((i, jj)) == t:
+            # the motion has just left the sliding region here (sigma_eq reached
+            # +-1): the side it left on is tangent, so sliding does not resume
+            # at the same instant; it continues on that side
+            return
         if up < 0 < down:
             self.sliding.append((i, jj))
             self._memo = None
@@ -368,8 +374,11 @@ class _Continuous:
                 return
             r.nevents += 1
             stalls = stalls + 1 if t_new - t <= 1e-14 * max(1.0, abs(t)) else 0
-            if stalls > 1000:
-                raise _Stop("zeno", f"no time progress: 1000 events in a row at t={t_new!r}")
+            if stalls > 100:
+                kinds_here = sorted({f"{self.sys.agents[kinds[n][1]][0]}:{kinds[n][0]}"
+                                     for n, te in enumerate(sol.t_events) if te.size})
+                raise _Stop("zeno", f"no time progress: 100 events in a row at t={t_new!r} "
+                            f"(last: {', '.join(kinds_here)})")
             t, x = t_new, x_new
             fired = [n for n, te in enumerate(sol.t_events) if te.size]
             atoms = [kinds[n] for n in fired if kinds[n][0] == "atom"]
@@ -390,6 +399,7 @@ class _Continuous:
                     seq = self._slide(t, x)[0][self.sliding.index((i, jj))]
                     self._leave((i, jj), t)
                     r.sigma[i, jj] = float(np.sign(seq)) or 1.0
+                    self._exited[(i, jj)] = t
             x_before = x
             x, changed = r.fire(t, x, self.tol(), atoms[0][2] if atoms else "surface")
             if changed:
