@@ -223,6 +223,7 @@ class _Continuous:
         self.sem = run.sem
         self.sliding = []                     # list of (agent, slot)
         self._exited = {}                     # (agent, slot) -> time of the last sliding exit
+        self._stalled = set()                 # event keys that stopped again without progress
         self._memo = None
 
     # sigma for the RHS under the chosen sliding treatment
@@ -300,17 +301,26 @@ class _Continuous:
 
     # -- event functions ------------------------------------------------------------------
 
-    def _disarmed(self, g, t0, x0, f0):
+    def _disarmed(self, g, t0, x0, f0, key):
         """Wrap ``g`` so that its value at the segment start does not count
         when it sits at zero (right after a reset or a crossing) or when the
         function jumps there: the sign just after the start is used instead,
-        so a crossing inside the segment is needed to stop again."""
+        so a crossing inside the segment is needed to stop again.
+
+        A function that stopped the integration again without time passing
+        (a tangency: the first-order look-ahead points the wrong way) is
+        moved by ``event_tol`` to the side it starts on, so that it must
+        cross that band to stop again; time then advances.
+        """
         g0 = g(t0, x0)
         h = 1e-7 * max(1.0, abs(t0))
         ahead = g(t0 + h, x0 + h * f0)
         if abs(g0) > self.sem.event_tol and np.sign(g0) == np.sign(ahead):
             return g
         sentinel = ahead if ahead != 0 else 1.0
+        if key in self._stalled:
+            band = self.sem.event_tol if sentinel > 0 else -self.sem.event_tol
+            return lambda t, y: g(t, y) + band
 
         def wrapped(t, y):
             return sentinel if t == t0 else g(t, y)
@@ -329,21 +339,21 @@ class _Continuous:
                         continue
                     seen.add(id(atom))
                     g = _member(atom.violation, r.p, k, memos, id(atom))
-                    fns.append(self._disarmed(g, t0, x0, f0))
-                    kinds.append(("atom", i, str(atom)))
+                    fns.append(self._disarmed(g, t0, x0, f0, (i, id(atom))))
+                    kinds.append(("atom", i, str(atom), (i, id(atom))))
             if self.sem.sliding == "filippov":
                 loc = a.locations[r.modes[i]]
                 for jj, s in enumerate(loc.surfaces):
                     if (i, jj) in self.sliding:
                         continue
                     g = _member(s, r.p, k, memos, id(s))
-                    fns.append(self._disarmed(g, t0, x0, f0))
-                    kinds.append(("surface", i, jj))
+                    fns.append(self._disarmed(g, t0, x0, f0, (i, jj)))
+                    kinds.append(("surface", i, jj, (i, jj)))
         for n, key in enumerate(self.sliding):
             def exit_fn(t, y, n=n):
                 return 1.0 - abs(self._slide(t, y)[0][n])
             fns.append(exit_fn)
-            kinds.append(("exit", key[0], key[1]))
+            kinds.append(("exit", key[0], key[1], None))
         for fn in fns:
             fn.terminal = True
             fn.direction = 0
@@ -373,17 +383,22 @@ class _Continuous:
             if sol.status == 0:
                 return
             r.nevents += 1
-            stalls = stalls + 1 if t_new - t <= 1e-14 * max(1.0, abs(t)) else 0
+            stalled = t_new - t <= 1e-14 * max(1.0, abs(t))
+            stalls = stalls + 1 if stalled else 0
+            fired = [n for n, te in enumerate(sol.t_events) if te.size]
+            if stalled:
+                self._stalled.update(kinds[n][3] for n in fired if kinds[n][3] is not None)
+            else:
+                self._stalled.clear()
             if stalls > 100:
                 kinds_here = sorted({f"{self.sys.agents[kinds[n][1]][0]}:{kinds[n][0]}"
                                      for n, te in enumerate(sol.t_events) if te.size})
                 raise _Stop("zeno", f"no time progress: 100 events in a row at t={t_new!r} "
                             f"(last: {', '.join(kinds_here)})")
             t, x = t_new, x_new
-            fired = [n for n, te in enumerate(sol.t_events) if te.size]
             atoms = [kinds[n] for n in fired if kinds[n][0] == "atom"]
             for n in fired:
-                kind, i, jj = kinds[n]
+                kind, i, jj, _ = kinds[n]
                 if kind == "surface":
                     v = self.sys.surface_values(t, x, r.p, i, r.modes[i])[jj]
                     if abs(v) > self.sem.event_tol * 1e3:
