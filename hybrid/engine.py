@@ -15,7 +15,15 @@ The driver `simulate` (in ``simulate.py``) validates the input and calls
   an atom sitting at zero at the start of a segment (for instance right after
   a reset) is disarmed until it leaves zero: the event function reports the
   sign it takes just after the start, so a crossing inside ``(t0, t1]`` of
-  the segment is needed to fire (the rule of Drake's simulator).
+  the segment is needed to fire (the rule of Drake's simulator). An event
+  function that stops the integration again without time passing (a
+  tangency) must next cross a band of ``event_tol``; 100 stops in a row
+  without progress end the run as ``'zeno'``.
+- **Sliding** (``sliding='filippov'``). At a surface crossing both sides'
+  ``ds/dt`` decide: crossing, or sliding with the equivalent ``sigma`` until
+  it leaves ``[-1, 1]`` (itself an event); after such an exit the motion
+  continues on the side it left on and does not re-enter sliding at the same
+  instant. A surface function that jumps across zero is crossed.
 """
 
 import time as _time
