@@ -10,16 +10,17 @@ This package knows nothing about robots.
 """
 
 from .automaton import Automaton, DeclarationError, Edge, Location, System
-from .guards import Atom, Guard, above, always, below
+from .guards import Atom, Guard, above, below
 from .semantics import Continuous, Sampled
 from .simulate import simulate
 from .trace import STATUSES, Event, SlidingInterval, Trace, TraceFormatError
-from .zeno import AgentSwitching, SwitchingReport, analyze_switching, geometric_tail, zeno_candidates
+from .zeno import (AgentSwitching, SwitchingReport, analyze_switching, geometric_tail,
+                   tail_estimate, zeno_candidates)
 
 __all__ = [
     "Automaton", "Location", "Edge", "System", "DeclarationError",
-    "Guard", "Atom", "below", "above", "always",
+    "Guard", "Atom", "below", "above",
     "Continuous", "Sampled", "simulate",
     "Trace", "Event", "SlidingInterval", "TraceFormatError", "STATUSES",
-    "analyze_switching", "zeno_candidates", "geometric_tail", "SwitchingReport", "AgentSwitching",
+    "analyze_switching", "zeno_candidates", "geometric_tail", "tail_estimate", "SwitchingReport", "AgentSwitching",
 ]

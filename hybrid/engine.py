@@ -34,6 +34,7 @@ from scipy.integrate import solve_ivp
 from .automaton import pick
 from .filippov import equivalent_sigma, side_rates
 from .trace import Event, SlidingInterval, Trace, jsonable
+from .zeno import tail_estimate
 
 __all__ = ["run"]
 
@@ -43,9 +44,9 @@ class _NonFinite(Exception):
 
 
 class _Stop(Exception):
-    def __init__(self, status, message, zeno=None):
+    def __init__(self, status, message):
         super().__init__(message)
-        self.status, self.message, self.zeno = status, message, zeno
+        self.status, self.message = status, message
 
 
 class _Run:
@@ -53,7 +54,10 @@ class _Run:
 
     def __init__(self, system, params, semantics, t_span, modes, progress):
         self.sys = system
-        self.p = params
+        # A run-private copy: callbacks get a dict that nothing changes during
+        # the run, so per-dict caches (the atoms' thresholds) stay valid, and a
+        # caller's later edits of its own dict start a fresh cache.
+        self.p = dict(params)
         self.sem = semantics
         self.t0, self.t1 = float(t_span[0]), float(t_span[1])
         self.modes = np.array(modes, dtype=np.int64)
@@ -69,10 +73,6 @@ class _Run:
         self.agent_times = [[] for _ in range(system.n_agents)]
         self.agent_edges = [[] for _ in range(system.n_agents)]
         self.zeno = None
-        for a in system.automata:
-            for e in a.edges:
-                for atom in e.guard.atoms():
-                    atom._level_cache = (None, None)   # the params may be a new dict
         self.bar = None
         if progress:
             from tqdm.auto import tqdm
@@ -205,19 +205,17 @@ class _Run:
         tail = self.sem.zeno_tail
         dwell = self.sem.zeno_dwell or 1e-4 * (self.t1 - self.t0)
         for i in agents:
-            times = np.unique(self.agent_times[i])
-            if times.size < tail + 2:
+            if np.unique(self.agent_times[i]).size < tail + 2:
                 continue
-            d = np.diff(times[-(tail + 1):])
-            if d[-1] >= dwell or not np.all(d[1:] < d[:-1]):
+            fit = tail_estimate(self.agent_times[i], tail)
+            if fit is None or fit[2] >= dwell:
                 continue
-            r = float(np.exp(np.mean(np.log(d[1:] / d[:-1]))))
-            t_z = float(times[-1] + d[-1] * r / (1.0 - r))
+            t_z, r, last = fit
             edges = sorted(set(self.agent_edges[i][-tail:]))
             lab = self.sys.agents[i][0]
             self.zeno = {"agent": lab, "edges": edges, "accumulation_time": t_z, "ratio": r}
             raise _Stop("zeno", f"agent {lab!r}: event times accumulate (edges {', '.join(edges)}; "
-                        f"last interval {d[-1]:.3g} s, ratio {r:.4g}); estimated accumulation "
+                        f"last interval {last:.3g} s, ratio {r:.4g}); estimated accumulation "
                         f"time {t_z:.10g} s; stopped at t={t_end!r}")
 
 
@@ -372,7 +370,7 @@ class _Continuous:
     def run(self, x0, t_eval):
         r, sem = self.r, self.sem
         t, x = r.t0, np.array(x0, dtype=float)
-        x, changed = r.fire(t, x, self.tol(), "initial")
+        x, changed = r.fire(t, x, sem.event_tol, "initial")
         self.init_surfaces(t, x, range(self.sys.n_agents))
         r.record(t, x)
         stalls = 0
@@ -424,14 +422,11 @@ class _Continuous:
                     r.sigma[i, jj] = float(np.sign(seq)) or 1.0
                     self._exited[(i, jj)] = t
             x_before = x
-            x, changed = r.fire(t, x, self.tol(), atoms[0][2] if atoms else "surface")
+            x, changed = r.fire(t, x, sem.event_tol, atoms[0][2] if atoms else "surface")
             if changed:
                 reset = not np.array_equal(x_before, x)
                 self.init_surfaces(t, x, range(self.sys.n_agents) if reset else sorted(changed))
                 r.check_zeno(changed, t)
-
-    def tol(self):
-        return self.sem.event_tol
 
     def _store(self, sol, t_start, t_eval):
         r = self.r
@@ -484,10 +479,11 @@ class _Sampled:
         t = r.t0
         x, _ = r.fire(t, x, 0.0, "initial")
         r.record(t, x)
+        has_control = sys.has_control()
         for kstep in range(n):
             t_next = min(r.t0 + (kstep + 1) * ts, r.t1)
             sigma = self.sigma(t, x) if sys.n_slots else r.sigma
-            if sys.has_control():
+            if has_control:
                 u = sys.compute_control(t, x, r.p, r.modes, sigma)
                 r.nfev += 1
             else:

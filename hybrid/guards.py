@@ -13,7 +13,7 @@ array of shape ``(n,)`` and so does ``g``.
 
 import numpy as np
 
-__all__ = ["Guard", "Atom", "below", "above", "always"]
+__all__ = ["Guard", "Atom", "below", "above"]
 
 
 class Guard:
@@ -98,8 +98,8 @@ class Atom(Guard):
         self.fn = fn
         self.level = level
         self.sense = sense
-        # Thresholds are evaluated once per parameter dict: callbacks never
-        # modify p (rule 5 of the declaration contract).
+        # Thresholds are evaluated once per parameter dict: the engine hands
+        # every run its own copy, which callbacks never modify (rule 5).
         self._level_cache = (None, None)
         fname = getattr(fn, "__name__", "g")
         self.name = name or ("g" if fname == "<lambda>" else fname)
@@ -195,20 +195,6 @@ class _Not(Guard):
         return f"~({self.a})"
 
 
-class _Always(Guard):
-    def _atoms(self):
-        return iter(())
-
-    def _holds(self, t, x, p, tol, cache):
-        return True
-
-    def conjuncts(self):
-        return []
-
-    def __str__(self):
-        return "true"
-
-
 def below(fn, level=0.0, name=None):
     """Atomic predicate ``fn(t, x, p) <= level``.
 
@@ -222,8 +208,3 @@ def below(fn, level=0.0, name=None):
 def above(fn, level=0.0, name=None):
     """Atomic predicate ``fn(t, x, p) >= level``."""
     return Atom(fn, level, "above", name)
-
-
-def always():
-    """A guard that always holds (an edge taken as soon as its source is entered)."""
-    return _Always()

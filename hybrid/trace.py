@@ -13,6 +13,7 @@ import os
 import tempfile
 import zipfile
 from dataclasses import asdict, dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -156,9 +157,10 @@ class Trace:
         i = self.agents.index(agent) if isinstance(agent, str) else int(agent)
         return np.asarray(self.location_names[i])[self.modes[:, i]]
 
-    @property
+    @cached_property
     def zeno(self):
-        """Switching analysis with default settings (see `analyze_switching`)."""
+        """Switching analysis with default settings (see `analyze_switching`),
+        computed once per trace."""
         from .zeno import analyze_switching
         return analyze_switching(self)
 

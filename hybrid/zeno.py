@@ -82,29 +82,44 @@ class SwitchingReport:
                 "agents": {k: asdict(v) for k, v in self.agents.items()}}
 
 
-def geometric_tail(times, tail=8):
-    """Estimate an accumulation time from the last ``tail`` intervals.
+def tail_estimate(times, tail=8):
+    """Geometric-tail fit of the last ``tail`` inter-event intervals.
 
     Parameters
     ----------
     times : array_like
-        Increasing event times, s.
+        Event times, s (duplicates, i.e. jumps at one instant, count once).
     tail : int
         Number of trailing intervals examined.
 
     Returns
     -------
-    float or None
-        ``t_Z`` when the trailing intervals strictly shrink, else None.
+    (t_z, ratio, last) or None
+        Estimated accumulation time ``t_last + d_last r / (1 - r)`` [s], the
+        mean ratio ``r`` of successive intervals and the last interval [s];
+        None unless the trailing intervals strictly shrink.
     """
     times = np.unique(np.asarray(times, dtype=float))
     if times.size < tail + 1:
         return None
     d = np.diff(times[-(tail + 1):])
-    if not np.all(d[1:] < d[:-1]) or np.any(d <= 0):
+    if not np.all(d[1:] < d[:-1]):
         return None
     r = float(np.exp(np.mean(np.log(d[1:] / d[:-1]))))
-    return float(times[-1] + d[-1] * r / (1.0 - r))
+    return float(times[-1] + d[-1] * r / (1.0 - r)), r, float(d[-1])
+
+
+def geometric_tail(times, tail=8):
+    """Accumulation time estimated from the last ``tail`` intervals.
+
+    Returns
+    -------
+    float or None
+        ``t_Z`` of `tail_estimate` when the trailing intervals strictly
+        shrink, else None.
+    """
+    fit = tail_estimate(times, tail)
+    return None if fit is None else fit[0]
 
 
 def analyze_switching(trace, dwell=None, repeats=3, tail=8, frequent=20):
@@ -217,10 +232,12 @@ def _gap(edges, params):
     if any(e.reset is not None for e in edges):
         return ("undecided", f"cycle {names} has a reset; guards after it cannot be compared statically")
     per_fn = {}
+    n_atoms = 0
     for e in edges:
         atoms = e.guard.conjuncts()
         if atoms is None:
             return ("undecided", f"guard of {e.name!r} uses | or ~")
+        n_atoms += len(atoms)
         for atom in atoms:
             if callable(atom.level) and params is None:
                 return ("undecided", f"threshold of {atom} depends on parameters; pass params")
@@ -231,8 +248,7 @@ def _gap(edges, params):
             else:
                 lo = np.maximum(lo, lev)
             per_fn[id(atom.fn)] = (lo, hi)
-    shared = [e for e in edges if e.guard.conjuncts()]
-    if len(edges) > 1 and len(per_fn) == sum(len(e.guard.conjuncts()) for e in shared):
+    if len(edges) > 1 and len(per_fn) == n_atoms:
         return ("undecided", f"edges {names} share no guard function; no threshold to compare")
     overlap = np.ones((), dtype=bool)
     for lo, hi in per_fn.values():
