@@ -17,7 +17,7 @@ instants and not only between them.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -29,6 +29,7 @@ __all__ = [
     "check_deadline",
     "check_parameter",
     "interval_mask",
+    "interval_bounds",
 ]
 
 #: Default absolute tolerance on margins.  Continuous-time event location
@@ -101,7 +102,6 @@ class BoundResult:
     robot: str | None = None
     meaning: str = ""
     detail: str = ""
-    extra: dict = field(default_factory=dict)
 
     def labelled(self, **kw) -> "BoundResult":
         """Return a copy with metadata fields (``id``, ``equation``, ``robot``, ...) set."""
@@ -109,7 +109,7 @@ class BoundResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict in the key order of ``verdicts.json`` (see :mod:`reports.verdicts`)."""
-        d = {
+        return {
             "id": self.id,
             "equation": self.equation,
             "robot": self.robot,
@@ -125,12 +125,10 @@ class BoundResult:
             "meaning": self.meaning,
             "detail": self.detail,
         }
-        if self.extra:
-            d["extra"] = self.extra
-        return d
 
 
-def _interval_bounds(iv) -> tuple[float, float]:
+def interval_bounds(iv) -> tuple[float, float]:
+    """``(start, end)`` [s] of an interval given as a pair or an object with ``start``/``end``."""
     if hasattr(iv, "start") and hasattr(iv, "end"):
         return float(iv.start), float(iv.end)
     start, end = iv
@@ -154,7 +152,7 @@ def interval_mask(t, intervals) -> np.ndarray:
     t = np.asarray(t, dtype=float)
     mask = np.zeros(t.shape, dtype=bool)
     for iv in intervals:
-        a, b = _interval_bounds(iv)
+        a, b = interval_bounds(iv)
         mask |= (t >= a) & (t <= b)
     return mask
 
@@ -213,7 +211,7 @@ def check_upper_bound(
     ts_all, m_all = [], []
     starts, ends = [], []
     for iv in intervals:
-        a, b = _interval_bounds(iv)
+        a, b = interval_bounds(iv)
         sel = (t >= a) & (t <= b) & keep
         if not sel.any():
             continue
@@ -298,7 +296,7 @@ def check_deadline(
     margins, worst_ts, viol_ts, starts, ends = [], [], [], [], []
     skipped = 0
     for iv, dur in zip(ivs, durations):
-        a, b = _interval_bounds(iv)
+        a, b = interval_bounds(iv)
         deadline = a + float(dur)
         sel = np.flatnonzero((t >= a) & (t <= b))
         hit = sel[reached[sel]] if sel.size else sel

@@ -33,7 +33,7 @@ from .html import write_html
 from .markdown import write_markdown
 from .verdicts import SCHEMA_VERSION, write_verdicts
 
-__all__ = ["build_report", "supervisor_automaton", "to_jsonable"]
+__all__ = ["build_report", "supervisor_automaton", "switching_document", "to_jsonable"]
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -87,6 +87,25 @@ def supervisor_automaton(params: dict):
     from formation_model.supervisor import build_automaton
 
     return build_automaton(FormationModel(params))
+
+
+def switching_document(trace, automaton) -> dict:
+    """The ``zeno`` section: ``hybrid.analyze_switching`` of the trace and the
+    static Zeno candidates of the supervisor automaton, in JSON types.
+
+    Parameters
+    ----------
+    trace : hybrid.Trace
+    automaton : hybrid.Automaton
+        From :func:`supervisor_automaton`.
+
+    Returns
+    -------
+    dict
+    """
+    doc = to_jsonable(hybrid.analyze_switching(trace).to_dict())
+    doc["candidates"] = to_jsonable(hybrid.zeno_candidates(automaton))
+    return doc
 
 
 def _condition(c) -> dict:
@@ -159,9 +178,7 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
     if semantics is None:
         semantics = (trace.semantics or {}).get("name") if trace is not None else None
         semantics = semantics or getattr(scenario, "semantics", "continuous")
-    run_params = trace.params if trace is not None else None
-    automaton = supervisor_automaton(run_params) if run_params is not None else None
-    candidates = to_jsonable(hybrid.zeno_candidates(automaton)) if automaton is not None else []
+    automaton = supervisor_automaton(trace.params) if trace is not None else None
     doc = {
         "schema_version": SCHEMA_VERSION,
         "scenario": _scenario_name(scenario, name),
@@ -174,7 +191,7 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
         "lemmas": [_lemma(x) for x in res.lemmas],
         "derived": derived,
         "bounds": [],
-        "zeno": {"accumulation_time": None, "agents": {}, "candidates": candidates},
+        "zeno": {"accumulation_time": None, "agents": {}, "candidates": []},
     }
     doc["admissible"] = all(c["holds"] for c in doc["admissibility"]) if doc["admissibility"] else None
     if feasibility and getattr(res, "feasibility", None) is not None:
@@ -191,16 +208,16 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
         checks = run_checks(trace.t, sig, labels, trace.params, res.derived, tolerances_for(trace.semantics))
         doc["bounds"] = [c.result.to_dict() for c in checks]
         steps.update()
-        zeno = to_jsonable(hybrid.analyze_switching(trace).to_dict())
-        zeno["candidates"] = candidates
-        doc["zeno"] = zeno
+        doc["zeno"] = zeno = switching_document(trace, automaton)
         doc["summary"] = to_jsonable({
             "t_start": float(trace.t[0]), "t_end": float(trace.t[-1]), "samples": int(trace.t.size),
             "events": len(trace.events), **summary_numbers(trace.t, sig, obstacles),
             "rhs_evaluations": trace.stats.get("nfev"), "wall_time_s": trace.stats.get("wall_time_s")})
         figures = make_figures(trace.t, sig, labels, "leader", trace.params, res.derived, obstacles, checks,
-                               zeno, trace.events, automaton.graph if automaton is not None else None)
+                               zeno, trace.events, automaton.graph)
     else:
+        if automaton is not None:  # a trace without samples: the static analysis still applies
+            doc["zeno"]["candidates"] = to_jsonable(hybrid.zeno_candidates(automaton))
         steps.update(2)
     steps.update()
     write_markdown(out_dir, doc, figures)

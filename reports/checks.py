@@ -110,10 +110,6 @@ def _per(params: dict, key: str, i: int) -> float:
     return float(v[i]) if isinstance(v, (list, tuple, np.ndarray)) else float(v)
 
 
-def _first_index_at_or_after(t: np.ndarray, t0: float) -> int:
-    return int(np.searchsorted(t, t0, side="left"))
-
-
 def run_checks(
     t,
     sig: dict,
@@ -175,9 +171,10 @@ def run_checks(
         delta_i = _per(p, "delta", i)
         Delta_i = float(derived["Delta"][i])
         lambda_i = _per(p, "lambda", i)
+        # proofs.check gives None where 1 + lambda_i - t_ca v_max <= 0.
         ups = derived["Upsilon"][i]
         Upsilon_i = float("nan") if ups is None else float(ups)
-        ups_ok = np.isfinite(Upsilon_i) and 1.0 + lambda_i - t_ca * v_max > 0
+        ups_ok = bool(np.isfinite(Upsilon_i))
 
         # eq. 11: restarted at each activation of U1 with eps0 = eps_f(t0).
         def env11(ts, iv: ModeInterval, e=eps_f):

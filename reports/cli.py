@@ -24,7 +24,7 @@ from pathlib import Path
 
 import hybrid
 
-from .build import build_report, supervisor_automaton, to_jsonable
+from .build import build_report, supervisor_automaton, switching_document, to_jsonable
 from .content import fmt, verdict_lines
 
 __all__ = ["report_command", "zeno_command", "load_trace"]
@@ -132,8 +132,7 @@ def report_command(args) -> int:
 
 
 def _zeno_document(trace) -> dict:
-    rep = to_jsonable(hybrid.analyze_switching(trace).to_dict())
-    rep["candidates"] = to_jsonable(hybrid.zeno_candidates(supervisor_automaton(trace.params)))
+    rep = switching_document(trace, supervisor_automaton(trace.params))
     rep["run_status"] = trace.status
     rep["run_message"] = trace.message
     return rep

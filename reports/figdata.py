@@ -17,6 +17,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from .bounds import interval_bounds
 from .intervals import mode_intervals
 
 __all__ = [
@@ -160,7 +161,7 @@ def envelope_segments(t, value, bound: Callable, intervals: Sequence) -> list[di
     value = np.asarray(value, float)
     out = []
     for iv in intervals:
-        a, b = (iv.start, iv.end) if hasattr(iv, "start") else iv
+        a, b = interval_bounds(iv)
         sel = (t >= a) & (t <= b)
         if not sel.any():
             continue

@@ -142,8 +142,9 @@ def make_figures(
         plots.figure_png(plots.orientation_plot(d4))))
 
     z2c = [by[("z2_le_Upsilon", lab)] for lab in labels]
-    modes = np.asarray(sig["mode"])
-    avo = [[iv.as_tuple() for iv in mode_intervals(t, modes[:, i], "avoidance")] for i in range(n_f)]
+    # The avoidance visits, as the eq. 20 check found them (that of z_2i has
+    # none when Upsilon_i is undefined).
+    avo = [[iv.as_tuple() for iv in by[("eq20_gamma_envelope", lab)].intervals] for lab in labels]
     # The level drawn is the bound the check used: none where Upsilon_i is undefined.
     ups = [np.nan if c.bound is None else float(c.bound) for c in z2c]
     d5 = figdata.z2_data(t, sig["z2"], labels, ups, avo, [c.result.to_dict() for c in z2c])
