@@ -16,43 +16,15 @@ work with a message naming the field, the value and the rule (exit status 2).
 
 import argparse
 import json
-import os
 import sys
-import tempfile
 from pathlib import Path
+
+from hybrid.atomic import atomic_write_text
 
 from . import scenario as scenario_mod
 from .scenario import ScenarioError
 
-__all__ = ["main", "build_parser", "write_atomic", "load_scenario"]
-
-
-def write_atomic(path, write):
-    """Write a file through a temporary file in the same directory and rename.
-
-    Parameters
-    ----------
-    path : path-like
-        Destination.
-    write : callable
-        ``write(tmp_path)`` creates the content at ``tmp_path``.
-
-    An interrupted call leaves either the old file or the new one.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        write(tmp)
-        # mkstemp creates the file private (0600); give it the usual mode.
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+__all__ = ["main", "build_parser", "load_scenario"]
 
 
 def _overrides(args):
@@ -138,8 +110,7 @@ def _simulate(args):
     trace = simulate_scenario(sc, progress=progress)
     doc = summary(trace)
     trace.save(out / "trace.npz")  # hybrid.Trace.save is itself atomic (temp file + rename)
-    write_atomic(out / "summary.json",
-                 lambda tmp: Path(tmp).write_text(json.dumps(doc, indent=2) + "\n"))
+    atomic_write_text(out / "summary.json", json.dumps(doc, indent=2) + "\n")
     print(_human(doc, out))
     return 0 if trace.status == "finished" else 1
 

@@ -99,7 +99,7 @@ class LeaderPath:
         pts = np.asarray(waypoints, dtype=float).reshape(-1, 2)
         legs = np.diff(pts, axis=0)
         headings = np.arctan2(legs[:, 1], legs[:, 0])
-        th = headings[0] if theta0 is None else float(theta0)
+        th0 = th = headings[0] if theta0 is None else float(theta0)
         segs = []
         for leg, target in zip(legs, headings):
             # Shortest turn towards the next leg; theta stays unwrapped.
@@ -108,7 +108,7 @@ class LeaderPath:
                 segs.append((abs(dth) / turn_rate, 0.0, math.copysign(turn_rate, dth)))
             th = th + dth
             segs.append((float(np.hypot(*leg)) / speed, speed, 0.0))
-        return cls((pts[0, 0], pts[0, 1], headings[0] if theta0 is None else float(theta0)), segs)
+        return cls((pts[0, 0], pts[0, 1], th0), segs)
 
     @property
     def duration(self):

@@ -145,7 +145,6 @@ class FormationModel:
         self.delta, self.Delta, self.delta_tilde = per("delta"), per("Delta"), per("delta_tilde")
         self.lam, self.Lam = per("lambda"), per("Lambda")
         v = p["variants"]
-        self.variants = v
         self.r_exit = self.Lam if v["avoidance_exit"] == "corrected" else self.lam
         self.meeting_band = float(p["meeting_band"])
         self.cos_kappa = math.cos(p["kappa"] * math.pi / 2.0)

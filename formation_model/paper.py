@@ -36,8 +36,9 @@ Values the paper leaves open, chosen here:
   actually used in the argument wins.
 - ``eta_bar = 0.05`` (m/s, rad/s): bound on the differentiator error after
   its transient.
-- ``alpha = 6``, ``beta = 8``: differentiator gains; with them the estimate
-  of a leader moving at constant velocity converges in about 2 s.
+- ``alpha = 2``, ``beta = 1``: differentiator gains; with them the estimate
+  of a leader moving at constant velocity is within ``1e-4`` m/s of it
+  after 4 s (tests/formation_model/test_components.py).
 - ``omega_L_max = 0.2`` rad/s (the path turns at 0.1 rad/s) and
   ``omega_max = 20`` rad/s (above the largest U1 turn rate of the
   paper values, about 15 rad/s; it saturates only the unbounded gains: eq. 16's
@@ -64,7 +65,7 @@ Values the paper leaves open, chosen here:
   an unknown error, as eq. 14 treats ``S_alpha``), ``avoidance_exit =
   corrected`` (two statements of the text against one of eq. 8, and the
   literal one leaves no hysteresis).
-- Solver: continuous ``rtol = 1e-6``, ``atol = 1e-8``; sampled
+- Solver: continuous ``rtol = 1e-6``, ``atol = 1e-6``; sampled
   ``surface_tol = 0.01`` (the tolerance that replaces "``eps_f = 0``").
 
 Known consequences: the printed ``rho_rdv = 0.1`` and ``rho_1 = 2`` violate

@@ -105,13 +105,11 @@ def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_h
     if omega_variant == "corrected":
         return v, rendezvous_omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, rho_rdv=rho_rdv,
                                              K_rdv=K_rdv, eta_bar=eta_bar, d_min=d_min, d_max=d_max)
-    # eq. 16: gain z1/([d_max - d_min]|v|) is infinite where v = 0; the
-    # saturation at omega_max then gives -omega_max sign(eps_rdv).
-    gden = (d_max - d_min) * np.abs(v)
+    # eq. 16: gain z1/([d_max - d_min]|v|) is infinite where v = 0, so the term
+    # is +-inf there (0/0 = nan, i.e. eps_rdv = 0, counts as 0); the saturation
+    # at omega_max then gives -omega_max sign(eps_rdv).
     with np.errstate(divide="ignore", invalid="ignore"):
-        gain_term = np.where(gden > 0.0, z1 * eps_rdv / np.where(gden > 0.0, gden, 1.0),
-                             np.copysign(np.inf, eps_rdv) * (eps_rdv != 0.0))
-    gain_term = np.nan_to_num(gain_term, nan=0.0)
+        gain_term = np.nan_to_num(z1 * eps_rdv / ((d_max - d_min) * np.abs(v)), nan=0.0)
     omega = np.clip(comp - K_rdv * eps_rdv - gain_term, -omega_max, omega_max)
     return v, omega
 

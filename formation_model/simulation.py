@@ -17,7 +17,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .avoidance import z2 as z2_output
-from .geometry import DENSE_LIMIT, wrap
+from .differentiator import leader_velocity_estimates
+from .geometry import DENSE_LIMIT, leader_relative, wrap
 from .model import LOCATIONS, FormationModel
 from .supervisor import build_system, initial_modes
 
@@ -134,9 +135,8 @@ def signals(trace, sc=None):
     n = model.n
     L = model.leader.states(t)
     X, Y, TH = xs[:, :n], xs[:, n:2 * n], xs[:, 2 * n:3 * n]
-    XI2 = xs[:, 6 * n:].reshape(-1, 3, n)
-    dx, dy = L[:, :1] - X, L[:, 1:2] - Y
-    alpha = np.arctan2(dy, dx)
+    z1, alpha = leader_relative(X, Y, L[:, :1], L[:, 1:2])
+    v_hat, omega_hat = leader_velocity_estimates(xs[:, 6 * n:].reshape(-1, 3, n).transpose(1, 0, 2))
     gamma = np.empty((len(t), n))
     d_c = np.empty((len(t), n))
     clear = np.empty((len(t), n))
@@ -150,9 +150,9 @@ def signals(trace, sc=None):
         "t": t,
         "x": np.column_stack((L[:, 0], X)), "y": np.column_stack((L[:, 1], Y)),
         "theta": np.column_stack((L[:, 2], TH)),
-        "z1": np.hypot(dx, dy), "eps_f": wrap(L[:, 2:3] - TH), "eps_rdv": wrap(TH - alpha),
+        "z1": z1, "eps_f": wrap(L[:, 2:3] - TH), "eps_rdv": wrap(TH - alpha),
         "gamma": gamma, "d_c": d_c, "z2": z2_output(d_c, model.Lam), "clearance": clear,
-        "v_L_hat": np.hypot(XI2[:, 0], XI2[:, 1]), "omega_L_hat": XI2[:, 2],
+        "v_L_hat": v_hat, "omega_L_hat": omega_hat,
         "v_L": L[:, 3], "omega_L": L[:, 4], "d1": dist[:, 0], "d2": dist[:, 1],
         "mode": np.asarray(LOCATIONS)[modes],
     }

@@ -10,12 +10,13 @@ with a clear `TraceFormatError` instead of being misread.
 import io
 import json
 import os
-import tempfile
 import zipfile
 from dataclasses import asdict, dataclass
 from functools import cached_property
 
 import numpy as np
+
+from .atomic import atomic_write_bytes
 
 __all__ = ["Trace", "Event", "SlidingInterval", "TraceFormatError", "FORMAT_VERSION", "STATUSES",
            "jsonable"]
@@ -186,23 +187,10 @@ class Trace:
         The file is written to a temporary file in the same folder and
         renamed, so an interrupted save leaves the old file or the new one.
         """
-        path = os.fspath(path)
         buf = io.BytesIO()
         np.savez(buf, t=self.t, j=self.j, x=self.x, modes=self.modes,
                  meta=np.array(json.dumps(self._meta())))
-        folder = os.path.dirname(os.path.abspath(path))
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
-        umask = os.umask(0)
-        os.umask(umask)
-        try:
-            os.chmod(tmp, 0o666 & ~umask)
-            with os.fdopen(fd, "wb") as f:
-                f.write(buf.getvalue())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
     def load(cls, path):

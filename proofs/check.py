@@ -143,10 +143,8 @@ def _upsilon(vp, t_ca):
     """Upsilon_i per follower, None where Conjecture 5's denominator
     ``1 + lambda_i - t_ca v_max`` is not positive (the formula then gives a
     meaningless number, negative or infinite)."""
-    values = np.atleast_1d(np.asarray(bounds.Upsilon(vp["Lambda"], vp["lambda"], vp["k"],
-                                                     vp["rho_2"], vp["v_max"]), dtype=float))
-    lam = np.broadcast_to(np.asarray(vp["lambda"], dtype=float), values.shape)
-    ok = 1.0 + lam - t_ca * vp["v_max"] > 0
+    values = bounds.Upsilon(vp["Lambda"], vp["lambda"], vp["k"], vp["rho_2"], vp["v_max"])
+    ok = 1.0 + vp["lambda"] - t_ca * vp["v_max"] > 0
     return [float(v) if good and np.isfinite(v) else None for v, good in zip(values, ok)]
 
 
@@ -182,12 +180,11 @@ def check(params, variants=None, *, lemmas=True, feasibility=True):
     variants = validate_variants(variants)
     spec_list = conditions.specs(variants, vp["n_followers"], vp["n_obstacles"])
     ns = conditions.namespace(vp)
-    notes = {}
-    for key in ("delta_min", "delta_max"):
-        if key in vp["defaults"]:
-            notes[f"delta_gt_{key}" if key == "delta_min" else "delta_lt_delta_max"] = \
-                f"{key} = {vp[key]:.6g}: section 4 default"
-    if "Delta" not in params:
+    notes = {cid: f"{key} = {vp[key]:.6g}: section 4 default"
+             for key, cid in (("delta_min", "delta_gt_delta_min"),
+                              ("delta_max", "delta_lt_delta_max"))
+             if key in vp["defaults"]}
+    if "Delta" not in vp:
         notes["delta_lt_Delta"] = "Delta = delta + v_L_max T_f_bar"
     conds = conditions.evaluate(spec_list, ns, notes)
     M_values = tuple(conditions.participants(vp["n_followers"], vp["n_obstacles"]))
@@ -196,7 +193,6 @@ def check(params, variants=None, *, lemmas=True, feasibility=True):
     shown = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
              for k, v in vp.items() if k != "defaults"}
     return CheckResult(shown, variants, derived(vp, variants, ns), conds, lem, feas)
-
 
 
 def margins_grid(params, variants, grid):

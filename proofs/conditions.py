@@ -39,6 +39,11 @@ _ARGS = tuple(SCALAR.values()) + tuple(FOLLOWER.values())
 _ARG_KEYS = tuple(SCALAR) + tuple(FOLLOWER)
 
 
+def _signed_margin(op, value, bound):
+    # sympy expressions and numpy arrays alike
+    return value - bound if op in (">", ">=") else bound - value
+
+
 @dataclass(frozen=True)
 class ConditionSpec:
     """One admissibility condition, symbolic.
@@ -81,9 +86,7 @@ class ConditionSpec:
     @property
     def margin(self):
         """Signed margin as a sympy expression (positive = holds)."""
-        if self.op in (">", ">="):
-            return self.value - self.bound
-        return self.bound - self.value
+        return _signed_margin(self.op, self.value, self.bound)
 
     @property
     def strict(self):
@@ -305,8 +308,7 @@ def _raw(spec, ns):
     shape = ns["delta"].shape if spec.per_follower else ns["K_f"].shape
     value = np.broadcast_to(np.asarray(value, float), shape)
     bound = np.broadcast_to(np.asarray(bound, float), shape)
-    margin = value - bound if spec.op in (">", ">=") else bound - value
-    return value, bound, margin
+    return value, bound, _signed_margin(spec.op, value, bound)
 
 
 def margins(spec_list, ns):

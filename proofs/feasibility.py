@@ -39,8 +39,9 @@ __all__ = ["FREE", "RANGES", "Feasibility", "feasibility"]
 FREE = ("K_rdv", "kappa", "k", "lambda", "Lambda", "delta", "delta_tilde", "eta_bar",
         "omega_max")
 
-#: search range and scale of each free parameter: (low, high, 'log' | 'lin') (``delta`` too: its section-2 range is a condition, so a
-#: contradiction with it shows up in the report).
+#: search range and scale of each parameter that can be freed: (low, high,
+#: 'log' | 'lin').  ``delta``'s range is wider than section 2's: that range is
+#: a condition, so a contradiction with it shows up in the report.
 RANGES = {"K_rdv": (1e-3, 1e3, "log"), "kappa": (1e-3, 1 - 1e-3, "lin"),
           "k": (1e-3, 1 - 1e-3, "lin"), "lambda": (1e-3, 1e3, "log"),
           "Lambda": (1e-3, 1e3, "log"), "delta_tilde": (1e-3, 1e3, "log"),
@@ -197,9 +198,8 @@ def feasibility(vp, spec_list, free=FREE, seed=0, maxiter=60):
         # identical followers: follower 0 stands for all of them
         ids = [i for i in ids if "[" not in i or i.endswith("[0]") or i.startswith("bracket")]
     sample = scipy.stats.qmc.Sobol(len(search.bounds), seed=seed).random(1024)
-    lo = np.array([b[0] for b in search.bounds])
-    hi = np.array([b[1] for b in search.bounds])
-    X = np.concatenate([(lo + sample * (hi - lo)).T, search.encode()[:, None]], axis=1)
+    sample = scipy.stats.qmc.scale(sample, *np.transpose(search.bounds))
+    X = np.concatenate([sample.T, search.encode()[:, None]], axis=1)
     sampled = search.margins(X, ids)
     fixed, rest = [], []
     for i in ids:

@@ -30,7 +30,7 @@ class Formula:
     -----
     ``formula(*values)`` evaluates the twin with numpy broadcasting and
     returns a float array (0-d for scalar input).  ``formula.expr`` is the
-    sympy expression, ``formula.subs(**values)`` substitutes by symbol name.
+    sympy expression.
     """
 
     def __init__(self, name, expr, args, doc):
@@ -53,11 +53,6 @@ class Formula:
         return np.broadcast_to(np.asarray(out, dtype=float),
                                np.broadcast_shapes(*(a.shape for a in arrays))).copy() \
             if arrays else np.asarray(out, dtype=float)
-
-    def subs(self, **values):
-        """The expression with arguments replaced by name, e.g. ``subs(K_f=5)``."""
-        by_name = {s.name: s for s in self.args}
-        return self.expr.subs({by_name[key]: value for key, value in values.items()})
 
     def __repr__(self):
         return f"Formula({self.name} = {self.expr})"

@@ -110,10 +110,8 @@ class _Spec:
 
 def _vf(variants):
     D = denominator(variants["denominator"])
-    if variants["denominator"] == "literal":
-        rho_0 = w ** ((d_max - d_min) / (1 - d_min)) + eta_bar
-    else:
-        rho_0 = w * (d_max - d_min) / (1 + d_min) + eta_bar
+    # eq. 10's rho_0 with |omega_L_hat| = w (kept polynomial in w)
+    rho_0 = bounds.rho_0(variants["denominator"]).expr.subs(sp.Abs(bounds.omega_L_hat), w)
     omega_hat = s_w * w
     eps = s * e
     omega_i = (omega_hat + (K_f * e + rho_f + rho_0) * s) / D        # eq. 10
@@ -149,16 +147,15 @@ def _wf(variants):
 
 
 def _omega_rdv(variants, S, eps):
-    Sabs = c
+    # c = |S_alpha|
+    head = -(S * v_hat + c * eta_bar + sp.sin(eps) * (1 + d_max) * v) / z   # eq. 14 and 16
     if variants["rendezvous_omega"] == "eq14":
-        return (-(S * v_hat + Sabs * eta_bar + sp.sin(eps) * (1 + d_max) * v) / z
-                - rho_rdv * s - (K_rdv + (d_max - d_min) * sp.Abs(v) / z) * eps)
+        return head - rho_rdv * s - (K_rdv + (d_max - d_min) * sp.Abs(v) / z) * eps
     if variants["rendezvous_omega"] == "eq16":
-        return (-(S * v_hat + Sabs * eta_bar + sp.sin(eps) * (1 + d_max) * v) / z
-                - (K_rdv + z / ((d_max - d_min) * v)) * eps)
+        return head - (K_rdv + z / ((d_max - d_min) * v)) * eps
     # corrected: divide by 1 + d_min, put sign(eps) on the robust terms and
     # dominate the unknown gain acting on S_alpha v_L_hat
-    robust = (Sabs * eta_bar + Sabs * v_hat * (d_max - d_min) / (1 + d_min)) / z + rho_rdv
+    robust = (c * eta_bar + c * v_hat * (d_max - d_min) / (1 + d_min)) / z + rho_rdv
     return -(S * v_hat / z + s * robust + (1 + d_max) * v * sp.sin(eps) / z
              + K_rdv * eps) / (1 + d_min)
 
@@ -235,7 +232,7 @@ def _vca(variants, moving_c, n_participants):
     D = denominator(variants["denominator"])
     gamma = s * e
     speed = v_max * (1 + d_max)
-    rho_ca = speed / dc                                              # eq. 19 lower bound
+    rho_ca = bounds.rho_ca_min.expr.subs(bounds.d_ci, dc)            # eq. 19 lower bound
     omega_i = -(rho_ca + rho_2) * s / D                              # eq. 19
     reach = 2 * (Msym - 1) / Msym if moving_c else 1
     gbar_dot = b * reach * speed / dc
@@ -292,11 +289,17 @@ def _dwca(variants, unconditional, M_values):
 
 
 @lru_cache(maxsize=32)
-def _specs(variant_items, M_values):
+def _specs_cached(variant_items, M_values):
     variants = dict(variant_items)
-    return (_vf(variants), _wf(variants), _vrdv(variants), _wrdv(variants),
-            _vca(variants, False, None), _vca(variants, True, M_values[-1]),
-            _dwca(variants, False, M_values), _dwca(variants, True, M_values))
+    return {x.id: x for x in (
+        _vf(variants), _wf(variants), _vrdv(variants), _wrdv(variants),
+        _vca(variants, False, None), _vca(variants, True, M_values[-1]),
+        _dwca(variants, False, M_values), _dwca(variants, True, M_values))}
+
+
+def _specs(variants, M_values):
+    """Lemma specs by id, built once per key (their lazily lambdified twins live with them)."""
+    return _specs_cached(tuple(sorted(variants.items())), tuple(M_values))
 
 
 #: ids of the lemma checks, in report order
@@ -320,8 +323,7 @@ def problem(lemma_id, variants, M_values=(2, 3)):
     -------
     Problem
     """
-    spec = {sp_.id: sp_ for sp_ in _specs(tuple(sorted(variants.items())), tuple(M_values))}
-    return spec[lemma_id].problem
+    return _specs(variants, M_values)[lemma_id].problem
 
 
 def _run(spec, values):
@@ -373,8 +375,8 @@ def check_lemma(lemma_id, vp, variants, M_values):
     ----------
     Lemma 1-3 and section 3.4 (see the result's ``equation``).
     """
-    specs = {x.id: x for x in _specs(tuple(sorted(variants.items())), tuple(M_values))}
-    return _run(specs[lemma_id], {sym: vp[name] for name, sym in SCALAR.items()})
+    return _run(_specs(variants, M_values)[lemma_id],
+                {sym: vp[name] for name, sym in SCALAR.items()})
 
 
 def check_lemmas(vp, variants, M_values):

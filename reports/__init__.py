@@ -17,7 +17,7 @@ Avoidance", IFAC MICNON 2015: eq. 11, 15, 17, 20, Lemma 2, section 3.4,
 Conjecture 5.
 """
 
-from .atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
+from hybrid.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text
 from .bounds import BoundResult, check_deadline, check_parameter, check_upper_bound, interval_mask
 from .build import build_report
 from .checks import Check, Tolerances, run_checks, tolerances_for

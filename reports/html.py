@@ -12,7 +12,7 @@ import html
 from pathlib import Path
 from typing import Sequence
 
-from .atomic import atomic_write_text
+from hybrid.atomic import atomic_write_text
 from .content import ReportFigure, fmt, tables, verdict_lines
 
 __all__ = ["render_html", "write_html"]

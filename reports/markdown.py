@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Sequence
 
-from .atomic import atomic_write_bytes, atomic_write_text
+from hybrid.atomic import atomic_write_bytes, atomic_write_text
 from .content import ReportFigure, fmt, tables, verdict_lines
 
 __all__ = ["render_markdown", "write_markdown"]

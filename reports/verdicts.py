@@ -53,7 +53,7 @@ from numbers import Real
 from pathlib import Path
 from typing import Any
 
-from .atomic import atomic_write_json
+from hybrid.atomic import atomic_write_json
 
 __all__ = ["SCHEMA_VERSION", "VerdictsSchemaError", "validate_verdicts", "write_verdicts"]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import hybrid
-from hybrid_systems import rel_err, temperature, thermostat
+from hybrid_systems import rel_err, thermostat
 
 
 def expected_switches(x0, n):

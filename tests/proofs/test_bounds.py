@@ -19,10 +19,11 @@ def test_T_f_bar_section4():
 
 
 def test_T_eps0_f_is_sup_at_pi_and_hand_value():
-    assert bounds.T_eps0_f(math.pi, 5, 0.01) == pytest.approx(bounds.T_f_bar(5, 0.01))
+    T_f_bar = math.log(1 + 500 * math.pi) / 5
+    assert bounds.T_eps0_f(math.pi, 5, 0.01) == pytest.approx(T_f_bar)
     assert bounds.T_eps0_f(-1.0, 5, 0.01) == pytest.approx(-math.log(0.01 / (5 + 0.01)) / 5)
     eps = np.linspace(-math.pi, math.pi, 41)
-    assert np.all(bounds.T_eps0_f(eps, 5, 0.01) <= bounds.T_f_bar(5, 0.01) + 1e-12)
+    assert np.all(bounds.T_eps0_f(eps, 5, 0.01) <= T_f_bar + 1e-12)
 
 
 def test_T_rdv_hand():
@@ -38,7 +39,7 @@ def test_T_rdv_hand():
 
 def test_t_ca_hand():
     assert bounds.t_ca(0.9, 0.1) == pytest.approx(0.1 * math.pi / 0.1)
-    assert bounds.t_ca_gamma0(math.pi, 0.9, 0.1) == pytest.approx(bounds.t_ca(0.9, 0.1))
+    assert bounds.t_ca_gamma0(math.pi, 0.9, 0.1) == pytest.approx(0.1 * math.pi / 0.1)
     assert bounds.t_ca_gamma0(0.5 * math.pi, 0.9, 0.1) == 0.0
     assert bounds.t_ca_gamma0(-0.95 * math.pi, 0.9, 0.1) == pytest.approx(0.05 * math.pi / 0.1)
 

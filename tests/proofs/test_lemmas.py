@@ -109,14 +109,19 @@ def vrdv_margin(p, law, eps, S, v_hat, eta, v, z, d1, d2):
     return -p["K_rdv"] * eps ** 2 - p["rho_rdv"] * abs(eps) - eps * deps
 
 
+def vrdv_margin_at(p, law, cx):
+    """:func:`vrdv_margin` at a reported counterexample."""
+    return vrdv_margin(p, law, cx["eps_rdv"], cx["S_alpha"], cx["v_L_hat"], cx["eta_v"],
+                       cx["v_i"], cx["z_1i"], cx["d_1i"], cx["d_2i"])
+
+
 def test_lemma2_eq14_fails_even_without_disturbance():
     # |S_alpha| eta_bar lacks sign(eps): for eps < 0 it pushes the wrong way
     p = {**section4(), "d_min": 0.0, "d_max": 0.0, "rho_rdv": 3.5}
     res = run(p, "lemma2_V_rdv", {"rendezvous_omega": "eq14", "denominator": "corrected"})
     assert not res.holds
     cx = res.counterexample
-    m = vrdv_margin(p, "eq14", cx["eps_rdv"], cx["S_alpha"], cx["v_L_hat"], cx["eta_v"],
-                    cx["v_i"], cx["z_1i"], cx["d_1i"], cx["d_2i"])
+    m = vrdv_margin_at(p, "eq14", cx)
     assert m == pytest.approx(-res.violation, rel=1e-6)
     # by hand: eps = -pi, S = 1, eta = -eta_bar gives margin -2 pi eta_bar / z
     assert vrdv_margin(p, "eq14", -math.pi, 1.0, 0.3, -0.05, 0.2, 1.0, 0, 0) == pytest.approx(
@@ -128,8 +133,7 @@ def test_lemma2_eq16_fails_near_zero_error():
     res = run(p, "lemma2_V_rdv", {"rendezvous_omega": "eq16", "denominator": "corrected"})
     assert not res.holds
     cx = res.counterexample
-    m = vrdv_margin(p, "eq16", cx["eps_rdv"], cx["S_alpha"], cx["v_L_hat"], cx["eta_v"],
-                    cx["v_i"], cx["z_1i"], cx["d_1i"], cx["d_2i"])
+    m = vrdv_margin_at(p, "eq16", cx)
     assert m == pytest.approx(-res.violation, rel=1e-6)
 
 
@@ -149,8 +153,7 @@ def test_lemma2_corrected_law_fails_when_eq13_reverses():
     cx = res.counterexample
     assert cx["v_i"] < 0 and abs(cx["eps_rdv"]) <= 0.5 * math.pi / 2 + 1e-12
     assert cx["v_i"] >= (0.1 - 0.5 - 0.05 - 0.05) / 1.1 - 1e-12
-    m = vrdv_margin(p, "corrected", cx["eps_rdv"], cx["S_alpha"], cx["v_L_hat"], cx["eta_v"],
-                    cx["v_i"], cx["z_1i"], cx["d_1i"], cx["d_2i"])
+    m = vrdv_margin_at(p, "corrected", cx)
     assert m == pytest.approx(-res.violation, rel=1e-6)
 
 
@@ -169,7 +172,9 @@ def test_lemma2_distance_holds_with_room():
     assert run(admissible(), "lemma2_W_rdv", {"denominator": "corrected"}).holds
 
 
-def vca_margin(p, gamma, d2, d_c, gbar_dot, denominator):
+def vca_margin(p, cx, denominator):
+    """-rho_2|gamma| - dV_ca/dt at a reported counterexample, eq. 1 with eq. 19, by hand."""
+    gamma, d2, d_c, gbar_dot = cx["gamma_i"], cx["d_2i"], cx["d_ci"], cx["gamma_bar_dot"]
     D = 1 - p["d_min"] if denominator == "literal" else 1 + p["d_min"]
     rho_ca = p["v_max"] * (1 + p["d_max"]) / d_c
     omega = -(rho_ca + p["rho_2"]) * np.sign(gamma) / D
@@ -181,7 +186,7 @@ def test_lemma3_literal_fails_corrected_holds():
     lit = run(p, "lemma3_V_ca", {"denominator": "literal"})
     assert not lit.holds
     cx = lit.counterexample
-    m = vca_margin(p, cx["gamma_i"], cx["d_2i"], cx["d_ci"], cx["gamma_bar_dot"], "literal")
+    m = vca_margin(p, cx, "literal")
     assert m == pytest.approx(-lit.violation, rel=1e-9)
     cor = run(p, "lemma3_V_ca", {"denominator": "corrected"})
     assert cor.holds and cor.proven
@@ -192,7 +197,7 @@ def test_lemma3_moving_point_fails_from_three_participants():
     res = run(p3, "lemma3_V_ca_moving_c", {"denominator": "corrected"})
     assert not res.holds
     cx = res.counterexample
-    m = vca_margin(p3, cx["gamma_i"], cx["d_2i"], cx["d_ci"], cx["gamma_bar_dot"], "corrected")
+    m = vca_margin(p3, cx, "corrected")
     assert m == pytest.approx(-res.violation, rel=1e-9)
     # M = 2 (one follower, no obstacle): 2(M-1)/M = 1, the paper's accounting
     assert run(admissible(), "lemma3_V_ca_moving_c", {"denominator": "corrected"}).holds

@@ -5,7 +5,7 @@ import re
 
 import pytest
 
-from reports.atomic import atomic_write_json, atomic_write_text
+from hybrid.atomic import atomic_write_json, atomic_write_text
 from reports.content import ReportFigure, fmt
 from reports.html import render_html, write_html
 from reports.markdown import write_markdown

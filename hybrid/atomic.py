@@ -1,6 +1,7 @@
 """Atomic writing of output files.
 
-Every file a report produces goes through this module: the content is
+Every output file of the project (traces, summaries, reports) goes through
+this module: the content is
 written to a temporary file in the destination directory and moved over the
 destination with :func:`os.replace`, which is atomic on POSIX and Windows
 when both paths are on the same file system.  An interrupted command
