@@ -9,6 +9,16 @@ channel and follower, from ``numpy.random.default_rng(seed)``. The draws are
 tabulated once, so a run is reproducible bit for bit and the disturbance is a
 deterministic, piecewise-smooth function of time in both semantics.
 
+Control points (issue 10: falsification steers the disturbance). Instead of
+the seeded draws, the random part may be given as ``K`` held values per
+follower and channel, ``points[i, k, m]`` (shape ``(n_followers, 2, K)``),
+spread evenly over the run: value ``m`` holds on ``[m T/K, (m+1) T/K)``
+with ``T`` the duration, so ``d_{k,i}(t) = chi sin(t) + points[i, k, m]``.
+Each point is the held value itself (in units of ``d``, not a multiple of
+``rand_amp``) and must lie in :func:`points_range`, the interval that keeps
+``d`` in ``[d_min, d_max]`` for every ``t``. Without points the seeded model
+is used unchanged.
+
 Nothing is clipped: eq. 1 requires ``-1 < d_min <= d_{k,i} <= d_max``, and a
 disturbance model whose range ``[-|chi|, |chi| + rand_amp]`` leaves
 ``[d_min, d_max]`` is refused (:func:`disturbance_range`, used by the scenario
@@ -24,7 +34,7 @@ import math
 
 import numpy as np
 
-__all__ = ["Disturbance", "disturbance_range"]
+__all__ = ["Disturbance", "disturbance_range", "points_range"]
 
 
 def disturbance_range(chi, rand_amp):
@@ -45,8 +55,30 @@ def disturbance_range(chi, rand_amp):
     return -abs(chi), abs(chi) + rand_amp
 
 
+def points_range(chi, d_min, d_max):
+    """Interval of held control-point values that keeps ``d`` in ``[d_min, d_max]``.
+
+    ``chi sin(t) + P`` ranges over ``[P - |chi|, P + |chi|]``, so eq. 1's box
+    holds for every ``t`` exactly when ``d_min + |chi| <= P <= d_max - |chi|``.
+
+    Parameters
+    ----------
+    chi : float
+        Amplitude of the sinusoidal part [-].
+    d_min, d_max : float
+        Bounds of eq. 1 [-].
+
+    Returns
+    -------
+    tuple of 2 floats
+        ``(lower, upper)``; empty (``lower > upper``) when ``2|chi| > d_max - d_min``.
+    """
+    return d_min + abs(chi), d_max - abs(chi)
+
+
 class Disturbance:
-    """Seeded disturbances ``d_{k,i}(t) = chi*sin(t) + rand_amp*U_{k,i,m}``.
+    """Disturbances ``d_{k,i}(t) = chi*sin(t) + rand_amp*U_{k,i,m}`` (seeded) or
+    ``chi*sin(t) + points[i, k, m]`` (control points).
 
     Parameters
     ----------
@@ -61,22 +93,60 @@ class Disturbance:
     duration : float
         Horizon covered by the table [s]; later times reuse the last draw.
     seed : int
-        Seed of ``numpy.random.default_rng``.
+        Seed of ``numpy.random.default_rng`` (unused with ``points``).
+    points : array_like, shape (n_followers, 2, K), optional
+        Held values of the random part (module docstring); they replace the
+        seeded draws, ``rand_amp`` and ``rand_hold``. Their range is checked
+        by the scenario validation, not here.
 
     Attributes
     ----------
     table : ndarray, shape (n_holds, 2, n_followers)
         The draws ``U`` in ``[0, 1)``; axis 1 is the channel (``d_1``, ``d_2``).
+        With ``points``: the points themselves, shape ``(K, 2, n_followers)``.
+    hold : float
+        Interval over which one value is held [s]: ``rand_hold``, or
+        ``duration / K`` with ``points``.
     """
 
-    def __init__(self, n_followers, chi, rand_amp, rand_hold, duration, seed):
+    def __init__(self, n_followers, chi, rand_amp, rand_hold, duration, seed, points=None):
         self.chi = float(chi)
         self.rand_amp = float(rand_amp)
         self.rand_hold = float(rand_hold)
-        n_holds = int(math.floor(duration / self.rand_hold)) + 1
-        self.table = np.random.default_rng(seed).random((n_holds, 2, n_followers))
-        # Pre-scaled copy: the plant evaluates the disturbance at every stage.
-        self._scaled = self.rand_amp * self.table
+        if points is None:
+            self.hold = self.rand_hold
+            n_holds = int(math.floor(duration / self.rand_hold)) + 1
+            self.table = np.random.default_rng(seed).random((n_holds, 2, n_followers))
+            # Pre-scaled copy: the plant evaluates the disturbance at every stage.
+            self._scaled = self.rand_amp * self.table
+        else:
+            points = np.asarray(points, dtype=float)
+            if points.ndim != 3 or points.shape[:2] != (n_followers, 2) or points.shape[2] < 1:
+                raise ValueError(f"points must have shape ({n_followers}, 2, K >= 1), got {points.shape}")
+            self.hold = float(duration) / points.shape[2]
+            # Same layout as the seeded table (hold, channel, follower), already in units of d.
+            self.table = np.ascontiguousarray(points.transpose(2, 1, 0))
+            self._scaled = self.table
+
+    @classmethod
+    def from_record(cls, p):
+        """The disturbance of a run record (:meth:`formation_model.scenario.Scenario.record`).
+
+        Parameters
+        ----------
+        p : dict
+            Needs ``n_followers``, ``chi``, ``rand_amp``, ``rand_hold``,
+            ``duration``, ``seed``; ``disturbance.points`` is used when
+            present and not ``None`` (records written before control
+            points existed have no ``disturbance`` entry).
+
+        Returns
+        -------
+        Disturbance
+        """
+        points = (p.get("disturbance") or {}).get("points")
+        return cls(int(p["n_followers"]), p["chi"], p["rand_amp"], p["rand_hold"], p["duration"],
+                   p["seed"], points=points)
 
     def __call__(self, t):
         """Disturbances at time ``t``.
@@ -91,7 +161,7 @@ class Disturbance:
         ndarray, shape (2, n_followers)
             Row 0 ``d_{1,i}(t)``, row 1 ``d_{2,i}(t)``.
         """
-        m = min(max(int(t // self.rand_hold), 0), len(self._scaled) - 1)
+        m = min(max(int(t // self.hold), 0), len(self._scaled) - 1)
         return self._scaled[m] + self.chi * math.sin(t)
 
     def at(self, t):
@@ -107,5 +177,5 @@ class Disturbance:
         ndarray, shape (n, 2, n_followers)
         """
         t = np.asarray(t, dtype=float)
-        m = np.clip(np.floor_divide(t, self.rand_hold).astype(int), 0, len(self._scaled) - 1)
+        m = np.clip(np.floor_divide(t, self.hold).astype(int), 0, len(self._scaled) - 1)
         return self._scaled[m] + self.chi * np.sin(t)[:, None, None]

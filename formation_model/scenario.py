@@ -31,12 +31,21 @@ file (read with ``tomllib``)::
     atol = 1e-8
     surface_tol = 0.01      # sampled semantics: |s| <= tol counts as s = 0
 
+    [disturbance]           # optional: the random part as K held values per
+    points = [[[0.0, 0.1], [0.05, 0.05]], [[0.1, 0.0], [0.0, 0.1]]]
+    # follower and channel, shape (n_followers, 2, K) (formation_model.disturbance)
+
 Without ``base``, every parameter must be given. Unknown keys, missing keys
 and out-of-domain values raise :class:`ScenarioError`, which names the field,
 the value and the rule. ``overrides`` (the CLI's ``--set NAME=VALUE``) name a
 parameter, a variant (``denominator`` or ``variants.denominator``), a solver
-option (``solver.rtol``), ``seed``, ``duration`` or ``semantics``, and pass
-the same validation.
+option (``solver.rtol``), ``seed``, ``duration``, ``semantics``, ``robots``,
+``obstacles`` or ``disturbance.points``, and pass the same validation.
+
+A scenario is written back with :func:`to_toml` / :func:`dump` (``load`` of
+the file gives a scenario with the same :meth:`Scenario.record`), and a
+perturbed copy of a scenario is made with :func:`with_overrides`, which
+validates it like any scenario.
 
 References
 ----------
@@ -44,6 +53,7 @@ Guerra et al. 2015, sections 2-4; docs/interfaces.md (parameter keys).
 """
 
 import copy
+import json
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -51,12 +61,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .disturbance import disturbance_range
+from hybrid.atomic import atomic_write_text
+
+from .disturbance import disturbance_range, points_range
 from .leader import LeaderPath
 from .paper import paper_scenario
 from .variants import VARIANTS, check_variants
 
 __all__ = ["Scenario", "ScenarioError", "load", "from_dict", "parse_override", "T_f_bar",
+           "to_raw", "to_toml", "dump", "with_overrides",
            "SCALAR_PARAMS", "FOLLOWER_PARAMS", "SOLVER_KEYS"]
 
 #: Scalar parameters (docs/interfaces.md).
@@ -69,7 +82,11 @@ FOLLOWER_PARAMS = ("delta", "Delta", "delta_tilde", "lambda", "Lambda")
 SOLVER_KEYS = {"rtol": 1e-6, "atol": 1e-8, "surface_tol": 0.01}
 _COUNTS = ("n_followers", "n_obstacles")
 _TOP = ("name", "base", "seed", "duration", "semantics", "params", "variants", "leader", "robots",
-        "obstacles", "solver")
+        "obstacles", "solver", "disturbance")
+#: Keys of the ``[disturbance]`` table.
+_DISTURBANCE_KEYS = ("points",)
+#: Top-level entries ``--set`` may replace as a whole.
+_TOP_OVERRIDES = ("seed", "duration", "semantics", "robots", "obstacles")
 _SEMANTICS = ("continuous", "sampled")
 
 
@@ -124,6 +141,9 @@ class Scenario:
         [m]
     solver : dict
         ``rtol``, ``atol`` (continuous), ``surface_tol`` (sampled).
+    disturbance_points : ndarray, shape (n_followers, 2, K), or None
+        Held values of the disturbance's random part
+        (:mod:`formation_model.disturbance`); ``None``: seeded draws.
     """
 
     name: str
@@ -136,6 +156,7 @@ class Scenario:
     robots: np.ndarray
     obstacles: np.ndarray
     solver: dict = field(default_factory=lambda: dict(SOLVER_KEYS))
+    disturbance_points: np.ndarray | None = None
 
     @property
     def n_followers(self):
@@ -157,14 +178,18 @@ class Scenario:
         dict
             ``params`` with ``Delta`` resolved, plus ``scenario``,
             ``variants``, ``seed``, ``duration``, ``leader``, ``robots``,
-            ``obstacles`` and ``solver``.
+            ``obstacles``, ``solver`` and ``disturbance`` (``{"points":
+            nested list or None}``, read by
+            :meth:`formation_model.disturbance.Disturbance.from_record`).
         """
         rec = copy.deepcopy(self.params)
         rec["Delta"] = self.Delta()
         rec.update(scenario=self.name, variants=dict(self.variants), seed=int(self.seed),
                    duration=float(self.duration), leader=self.leader.to_dict(),
                    robots=self.robots.tolist(), obstacles=self.obstacles.tolist(),
-                   solver=dict(self.solver))
+                   solver=dict(self.solver),
+                   disturbance={"points": None if self.disturbance_points is None
+                                else self.disturbance_points.tolist()})
         return rec
 
 
@@ -274,8 +299,12 @@ def _apply_overrides(raw, overrides):
     params = raw.setdefault("params", {})
     for name, value in overrides.items():
         short = name.split(".", 1)[-1]
-        if name in ("seed", "duration", "semantics"):
+        if name in _TOP_OVERRIDES:
             raw[name] = value
+        elif name == "disturbance.points":
+            disturbance = raw.setdefault("disturbance", {})
+            _require(isinstance(disturbance, dict), "disturbance", disturbance, "must be a table")
+            disturbance["points"] = value
         elif name.startswith("variants.") or (name in VARIANTS):
             raw.setdefault("variants", {})[short] = value
         elif name.startswith("solver.") or name in SOLVER_KEYS:
@@ -283,9 +312,9 @@ def _apply_overrides(raw, overrides):
         elif name.removeprefix("params.") in SCALAR_PARAMS + FOLLOWER_PARAMS:
             params[name.removeprefix("params.")] = value
         else:
-            known = SCALAR_PARAMS + FOLLOWER_PARAMS + tuple(VARIANTS) + tuple(SOLVER_KEYS)
-            raise ScenarioError(name, value, "unknown name for --set; known: seed, duration, semantics, "
-                                + ", ".join(known))
+            known = (_TOP_OVERRIDES + ("disturbance.points",) + SCALAR_PARAMS + FOLLOWER_PARAMS
+                     + tuple(VARIANTS) + tuple(SOLVER_KEYS))
+            raise ScenarioError(name, value, "unknown name for --set; known: " + ", ".join(known))
 
 
 # -- validation ------------------------------------------------------------------------------
@@ -341,11 +370,32 @@ def _validate(raw):
     n = len(robots)
     _require(n >= 1, "robots", raw["robots"], "at least one follower is needed")
     obstacles = _array("obstacles", raw["obstacles"], 2)
-    params = _validate_params(raw["params"], n, len(obstacles))
+    points = _disturbance_points(raw.get("disturbance", {}), n)
+    params = _validate_params(raw["params"], n, len(obstacles), points)
     leader = _leader(raw["leader"], params)
     _check_placement(leader, robots, obstacles)
     return Scenario(name, params, dict(variants), int(seed), duration, raw["semantics"], leader,
-                    robots, obstacles, solver)
+                    robots, obstacles, solver, points)
+
+
+def _disturbance_points(value, n):
+    """Shape of ``[disturbance] points``; their range is checked with the params."""
+    _require(isinstance(value, dict), "disturbance", value, "must be a table")
+    for key in value:
+        _require(key in _DISTURBANCE_KEYS, f"disturbance.{key}", value[key],
+                 f"unknown key; known: {', '.join(_DISTURBANCE_KEYS)}")
+    if "points" not in value:
+        return None
+    try:
+        pts = np.asarray(value["points"], dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError("disturbance.points", value["points"],
+                            f"must be nested lists of numbers of shape ({n}, 2, K)") from None
+    _require(pts.ndim == 3 and pts.shape[:2] == (n, 2) and pts.shape[2] >= 1, "disturbance.points",
+             value["points"], f"must have shape (n_followers = {n}, 2 channels, K >= 1 values), "
+             f"got {pts.shape}")
+    _require(bool(np.all(np.isfinite(pts))), "disturbance.points", value["points"], "must be finite")
+    return pts
 
 
 def _validate_solver(solver):
@@ -360,7 +410,7 @@ def _validate_solver(solver):
     return out
 
 
-def _validate_params(raw, n, n_obstacles):
+def _validate_params(raw, n, n_obstacles, points=None):
     _require(isinstance(raw, dict), "params", raw, "must be a table")
     known = SCALAR_PARAMS + FOLLOWER_PARAMS + _COUNTS
     for key in raw:
@@ -404,14 +454,10 @@ def _validate_params(raw, n, n_obstacles):
     rule("delta_max", p["delta_max"] > p["delta_min"], f"must be > delta_min = {p['delta_min']}")
     # eq. 16 divides by d_max - d_min; a zero-width box makes it meaningless.
     rule("d_max", p["d_max"] > p["d_min"], f"must be > d_min = {p['d_min']} (eq. 14/16 gain)")
-    lo, hi = disturbance_range(p["chi"], p["rand_amp"])
-    _require(lo >= p["d_min"], "params.chi", p["chi"],
-             f"the disturbance chi*sin(t) + rand_amp*U reaches {lo:g} < d_min = {p['d_min']} "
-             "(nothing is clipped; eq. 1 needs d >= d_min)")
-    _require(hi <= p["d_max"], "params.rand_amp" if p["rand_amp"] else "params.chi",
-             p["rand_amp"] if p["rand_amp"] else p["chi"],
-             f"the disturbance chi*sin(t) + rand_amp*U reaches {hi:g} > d_max = {p['d_max']} "
-             "(nothing is clipped; eq. 1 needs d <= d_max)")
+    if points is not None:
+        _check_points(points, p)
+    else:
+        _check_disturbance_range(p)
     for i in range(n):
         def rule_i(key, cond, text):
             _require(cond, f"params.{key}[{i}]", p[key][i], text)
@@ -427,6 +473,29 @@ def _validate_params(raw, n, n_obstacles):
             rule_i("Delta", p["Delta"][i] > p["delta"][i],
                    f"must be > delta[{i}] = {p['delta'][i]} (section 3: delta_i < Delta_i)")
     return p
+
+
+def _check_disturbance_range(p):
+    """Eq. 1's box must contain the seeded disturbance's whole range (nothing is clipped)."""
+    lo, hi = disturbance_range(p["chi"], p["rand_amp"])
+    _require(lo >= p["d_min"], "params.chi", p["chi"],
+             f"the disturbance chi*sin(t) + rand_amp*U reaches {lo:g} < d_min = {p['d_min']} "
+             "(nothing is clipped; eq. 1 needs d >= d_min)")
+    _require(hi <= p["d_max"], "params.rand_amp" if p["rand_amp"] else "params.chi",
+             p["rand_amp"] if p["rand_amp"] else p["chi"],
+             f"the disturbance chi*sin(t) + rand_amp*U reaches {hi:g} > d_max = {p['d_max']} "
+             "(nothing is clipped; eq. 1 needs d <= d_max)")
+
+
+def _check_points(points, p):
+    """Every control point keeps ``chi sin(t) + point`` in eq. 1's box (nothing is clipped)."""
+    lo, hi = points_range(p["chi"], p["d_min"], p["d_max"])
+    bad = np.argwhere((points < lo) | (points > hi))
+    if len(bad):
+        i, k, m = bad[0]
+        raise ScenarioError(f"disturbance.points[{i}][{k}][{m}]", float(points[i, k, m]),
+                            f"must lie in [d_min + |chi|, d_max - |chi|] = [{lo:g}, {hi:g}] so that "
+                            f"chi*sin(t) + point stays in [d_min, d_max] (eq. 1; nothing is clipped)")
 
 
 def _robots(value, params):
@@ -519,3 +588,117 @@ def _check_placement(leader, robots, obstacles):
     i, j = np.unravel_index(np.argmin(d), d.shape)
     _require(d[i, j] > 1e-9, names[max(i, j)], pts[max(i, j)].tolist(),
              f"starts on top of {names[min(i, j)]} (positions must differ)")
+
+
+# -- writing and perturbing -------------------------------------------------------------------
+
+
+def to_raw(sc):
+    """The raw scenario dict (TOML schema, no ``base``) of a validated scenario.
+
+    Random placements and waypoint leaders are written out as what they
+    produced (explicit robots, leader segments), so :func:`from_dict` of the
+    result gives a scenario with the same :meth:`Scenario.record`.
+
+    Parameters
+    ----------
+    sc : Scenario
+
+    Returns
+    -------
+    dict
+        A fresh dict of plain Python values.
+    """
+    params = {key: float(sc.params[key]) for key in SCALAR_PARAMS}
+    for key in FOLLOWER_PARAMS:
+        if key in sc.params:
+            params[key] = [float(v) for v in sc.params[key]]
+    leader = sc.leader.to_dict()
+    raw = {"name": sc.name, "seed": int(sc.seed), "duration": float(sc.duration),
+           "semantics": sc.semantics, "robots": sc.robots.tolist(), "obstacles": sc.obstacles.tolist(),
+           "params": params, "variants": dict(sc.variants),
+           "leader": {"start": [float(v) for v in leader["start"]],
+                      "segments": [[float(v) for v in row] for row in leader["segments"]]},
+           "solver": {key: float(value) for key, value in sc.solver.items()}}
+    if sc.disturbance_points is not None:
+        raw["disturbance"] = {"points": sc.disturbance_points.tolist()}
+    return raw
+
+
+def _toml_value(value):
+    """One TOML value: finite floats by ``repr`` (shortest round-trip), strings as basic strings."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"cannot write the non-finite number {value!r} in a scenario")
+        return repr(value)
+    if isinstance(value, str):
+        # A JSON string without \u escapes of astral characters is a valid TOML basic string.
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {type(value).__name__} {value!r} as TOML")
+
+
+def to_toml(sc):
+    """A TOML document that :func:`load` reads back into the same scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+
+    Returns
+    -------
+    str
+        ``load(path)`` of the text written to ``path`` gives a scenario whose
+        :meth:`Scenario.record` equals ``sc.record()`` (floats are written
+        with ``repr``, which round-trips exactly).
+    """
+    raw = to_raw(sc)
+    lines = [f"# scenario {sc.name!r}, written by formation_model.scenario.to_toml"]
+    tables = []
+    for key, value in raw.items():
+        if isinstance(value, dict):
+            tables.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value)}")
+    for key, table in tables:
+        lines.append(f"\n[{key}]")
+        lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
+    return "\n".join(lines) + "\n"
+
+
+def dump(sc, path):
+    """Write :func:`to_toml` of ``sc`` to ``path`` atomically.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    return atomic_write_text(path, to_toml(sc))
+
+
+def with_overrides(sc, overrides):
+    """A new scenario: ``sc`` with ``overrides`` applied and validated like any scenario.
+
+    Parameters
+    ----------
+    sc : Scenario
+    overrides : dict
+        ``NAME -> value`` as for :func:`load` (parameters, variants,
+        ``solver.*``, ``seed``, ``duration``, ``semantics``, ``robots``,
+        ``obstacles``, ``disturbance.points``).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        When the perturbed scenario is invalid.
+    """
+    return from_dict(to_raw(sc), overrides)
