@@ -1,23 +1,60 @@
-"""Atomic writing of output files.
+"""Atomic writing of output files and output folders.
 
-Every output file of the project (traces, summaries, reports) goes through
-this module: the content is
-written to a temporary file in the destination directory and moved over the
+Files: every output file of the project (traces, summaries, reports) goes
+through `atomic_write_bytes` (or its text/JSON forms): the content is written
+to a temporary file in the destination directory and moved over the
 destination with :func:`os.replace`, which is atomic on POSIX and Windows
-when both paths are on the same file system.  An interrupted command
-therefore leaves either the previous file or the new one, never a truncated
-mixture (DESIGN.md section 6).
+when both paths are on the same file system.  An interrupted write therefore
+leaves either the previous file or the new one, never a truncated mixture.
+
+Folders: a command's outputs form a set (``trace.npz`` with its
+``summary.json``; a report's pages, figures and verdicts) and must appear
+together or not at all (DESIGN.md section 6).  `atomic_output_dir` checks the
+destination *before* any work (`check_output_dir`), hands the caller a
+temporary sibling folder to write into, and moves it into place only when the
+body has finished::
+
+    with atomic_output_dir("runs/a", kind="simulate", force=False) as tmp:
+        ...                      # long work; write files into tmp
+    # here runs/a is the complete new folder; on any exception
+    # (KeyboardInterrupt, ENOSPC, a bug) runs/a is untouched and tmp is gone
+
+Each output folder is marked with its *kind* in a small file (`MARKER`), so
+that an output of the same kind is replaced as a whole, while an output of
+another kind or a non-empty folder that is not an output is refused unless
+``force=True``.  Campaigns use the same context manager for their folders.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import hashlib
 import json
 import os
+import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_write_json"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_write_json",
+           "OutputError", "MARKER", "check_output_dir", "atomic_output_dir", "output_kind"]
+
+#: Name of the file that marks a folder as an output and says of which kind
+#: (one JSON object ``{"kind": ...}``).  Hidden, so listings show only results.
+MARKER = ".output-kind"
+
+#: Prefix of the temporary sibling folders.  It contains a hash of the
+#: destination's name rather than the name itself, so that a destination
+#: whose name is close to the file-system limit still has a legal sibling,
+#: and the process id, so that a later run can tell a killed run's leftover
+#: (its process is gone: removed) from a concurrent run (left alone).
+_TMP_PREFIX = ".partial-"
+
+#: Fallback for ``PC_NAME_MAX`` where ``os.pathconf`` is unavailable: the
+#: limit of ext4, XFS, APFS and NTFS (bytes of one path component).
+_NAME_MAX_FALLBACK = 255
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -107,3 +144,215 @@ def atomic_write_json(path: str | os.PathLike, obj: Any) -> Path:
     """
     text = json.dumps(obj, indent=2, allow_nan=False, sort_keys=False) + "\n"
     return atomic_write_text(path, text)
+
+
+class OutputError(ValueError):
+    """An output location that cannot be used (a file, under a file,
+    read-only, a name too long, a folder of another kind), or an output that
+    could not be written (disk full).  The message is one line that names
+    the path and the reason; nothing was left at the destination."""
+
+
+def _name_max(existing_dir: Path) -> int:
+    try:
+        return os.pathconf(existing_dir, "PC_NAME_MAX")
+    except (AttributeError, OSError, ValueError):
+        return _NAME_MAX_FALLBACK
+
+
+def output_kind(path: str | os.PathLike) -> str | None:
+    """The kind recorded in a folder's `MARKER`, or ``None`` if unmarked.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A folder.
+
+    Returns
+    -------
+    str or None
+    """
+    try:
+        doc = json.loads((Path(path) / MARKER).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    kind = doc.get("kind") if isinstance(doc, dict) else None
+    return kind if isinstance(kind, str) else None
+
+
+def _describe(path: Path) -> str:
+    return f"--out {str(path)!r}"
+
+
+def check_output_dir(path: str | os.PathLike, kind: str, force: bool = False) -> Path:
+    """Check that ``path`` can receive an output folder of ``kind``, without writing.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination folder (need not exist; its missing parents are created
+        by `atomic_output_dir`).
+    kind : str
+        What the folder holds (``"simulate"``, ``"report"``, ...).
+    force : bool
+        Accept replacing a non-empty folder that is not an output of
+        ``kind`` (another kind, or not an output at all).
+
+    Returns
+    -------
+    pathlib.Path
+        The absolute destination.
+
+    Raises
+    ------
+    OutputError
+        Empty name; an existing file; a file among the parents; a name
+        longer than the file system allows; a read-only parent; a non-empty
+        folder of another kind (without ``force``); the current folder or
+        one of its parents, or the home folder (never replaced, even with
+        ``force``).
+    """
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise OutputError("--out '': must name a folder (use '.' only through an explicit path)")
+    dest = Path(os.path.abspath(text))
+    if dest.exists() and not dest.is_dir():
+        raise OutputError(f"{_describe(dest)} is a file, not a folder")
+    parent = dest.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{_describe(dest)} is under {str(parent)!r}, which is a file")
+    limit = _name_max(parent)
+    for part in dest.relative_to(parent).parts:
+        if len(os.fsencode(part)) > limit:
+            raise OutputError(f"{_describe(dest)}: the name {part[:40]!r}... is {len(os.fsencode(part))} bytes, "
+                              f"longer than the file system's limit of {limit}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{_describe(dest)}: the folder {str(parent)!r} is not writable")
+    if dest.is_dir() and any(dest.iterdir()):
+        cwd = Path.cwd().resolve()
+        real = dest.resolve()
+        if real == cwd or real in cwd.parents or real == Path.home().resolve():
+            raise OutputError(f"{_describe(dest)} is the current folder, one of its parents or the home "
+                              "folder: choose a new folder")
+        found = output_kind(dest)
+        if found != kind and not force:
+            what = f"an output of kind {found!r}" if found else "a non-empty folder that is not an output"
+            raise OutputError(f"{_describe(dest)} is {what}, not {kind!r}: choose another folder, "
+                              "or pass --force to replace it")
+    return dest
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True  # exists but is not ours, or cannot tell: leave its folder alone
+    return True
+
+
+def _tmp_stem(dest: Path) -> str:
+    return _TMP_PREFIX + hashlib.sha1(os.fsencode(dest.name)).hexdigest()[:12] + "-"
+
+
+def _clean_leftovers(dest: Path) -> None:
+    """Remove temporary siblings of ``dest`` left by runs that were killed."""
+    stem = _tmp_stem(dest)
+    for entry in dest.parent.glob(stem + "*"):
+        pid_text = entry.name[len(stem):].split("-", 1)[0]
+        if pid_text.isdigit() and not _pid_alive(int(pid_text)):
+            shutil.rmtree(entry, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def atomic_output_dir(path: str | os.PathLike, kind: str, force: bool = False) -> Iterator[Path]:
+    """Build an output folder in a temporary sibling and move it into place whole.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Destination folder.
+    kind : str
+        Kind of output, recorded in `MARKER` (see `check_output_dir`).
+    force : bool
+        See `check_output_dir`.
+
+    Yields
+    ------
+    pathlib.Path
+        An empty temporary folder beside the destination (same file system,
+        so the final move is a rename).  Write every output file into it.
+
+    Raises
+    ------
+    OutputError
+        Before the body runs: the destination is unusable
+        (`check_output_dir`), or the temporary folder cannot be created.
+        After the body: an `OSError` while the body wrote (``ENOSPC`` disk
+        full, ``ENAMETOOLONG``, ``EACCES``) is turned into an `OutputError`
+        naming the destination.  In every failing case (and on
+        ``KeyboardInterrupt``) the temporary folder is removed and the
+        destination is left as it was.
+
+    Notes
+    -----
+    When the destination already holds an earlier output, it is renamed
+    aside only after the new folder is complete, then the new folder is
+    renamed into place and the old one deleted: a reader sees the old
+    complete folder or the new complete one (between the two renames, for
+    microseconds, no folder), never a mixture.  Temporary siblings of runs
+    that were killed (``kill -9``: no clean-up possible) are removed by the
+    next run to the same destination.
+    """
+    dest = check_output_dir(path, kind, force)
+    created = []  # missing parents we create, removed again if nothing arrives
+    for parent in reversed(dest.parents):
+        if not parent.exists():
+            created.append(parent)
+    try:
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        _clean_leftovers(dest)
+        tmp = Path(tempfile.mkdtemp(prefix=f"{_tmp_stem(dest)}{os.getpid()}-", dir=dest.parent))
+    except OSError as exc:
+        _remove_empty(created)
+        raise OutputError(f"{_describe(dest)}: cannot create a folder there ({exc.strerror or exc})") from exc
+    try:
+        try:
+            yield tmp
+            (tmp / MARKER).write_text(json.dumps({"kind": kind}) + "\n", encoding="utf-8")
+            os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700; give it ordinary permissions
+            if dest.exists():
+                old = Path(tempfile.mkdtemp(prefix=f"{_tmp_stem(dest)}{os.getpid()}-old-", dir=dest.parent))
+                os.replace(dest, old)
+                os.replace(tmp, dest)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, dest)
+        except OSError as exc:
+            if exc.errno == errno.ENOSPC:
+                reason = "the disk is full"
+            else:
+                reason = exc.strerror or str(exc)
+            raise OutputError(f"{_describe(dest)}: could not write the output ({reason}); "
+                              "nothing was written") from exc
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        _remove_empty(created)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    for folder in reversed(folders):
+        try:
+            folder.rmdir()
+        except OSError:
+            pass

@@ -1,0 +1,27 @@
+"""The ``formation`` command line: the top layer of the toolkit (DESIGN.md sections 1 and 6).
+
+This package owns the argument parser, every subcommand, the loading of a
+scenario (once per command), the checks of the output location before any
+work, and the one mapping of domain errors to exit statuses:
+
+==== =====================================================================
+0    success
+1    a verdict failed (a condition, a Zeno finding, a run that did not finish)
+2    bad input or an unusable output location (one line on stderr)
+130  interrupted (Ctrl-C); nothing partial is left behind
+==== =====================================================================
+
+It is the only package that may import all the others (``hybrid``,
+``formation_model``, ``proofs``, ``reports``, ``campaigns``); none of them
+imports it. ``formation`` (console script) and ``python -m formation`` both
+call :func:`formation.cli.main`.
+
+Adding a subcommand: write ``formation/commands/NAME.py`` exposing ``NAME``,
+``register(subparsers)`` and ``run(args)`` (see :mod:`formation.commands`),
+using the shared helpers of :mod:`formation.common`, and add the module to
+:data:`formation.commands.COMMANDS`.
+"""
+
+from .cli import build_parser, main
+
+__all__ = ["build_parser", "main"]

@@ -1,0 +1,95 @@
+"""The ``formation`` parser and the one mapping of errors to exit statuses.
+
+::
+
+    formation simulate SCENARIO [--semantics continuous|sampled] [--duration T] [--seed S]
+                                [--set NAME=VALUE ...] --out DIR [--force] [--max-trace-mb MB]
+    formation check    SCENARIO [--set NAME=VALUE ...] [--json]
+    formation report   SCENARIO [--semantics ...] [--set NAME=VALUE ...] [--trace DIR] --out DIR
+    formation zeno     DIR|TRACE.npz|SCENARIO [--json] [--semantics ...] [--set NAME=VALUE ...]
+
+(and the commands other modules of :mod:`formation.commands` register).
+
+Exit statuses: 0 success; 1 a verdict failed; 2 bad input or an unusable
+output location, with one line ``formation CMD: error: MESSAGE`` on stderr;
+130 interrupted (one line saying what was interrupted and what was kept).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import hybrid
+from formation_model.scenario import ScenarioError
+from hybrid.atomic import OutputError
+from proofs.params import ParameterError
+
+from .commands import COMMANDS
+from .common import UsageError, error
+
+__all__ = ["build_parser", "main", "INPUT_ERRORS", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "EXIT_INTERRUPTED"]
+
+EXIT_OK = 0
+EXIT_FAILED = 1       # a verdict failed
+EXIT_USAGE = 2        # bad input or unusable output location (argparse uses 2 too)
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, the shells' convention
+
+#: The domain errors that mean "bad input" (exit 2, one line).  Any other
+#: exception is a bug and keeps its traceback.
+INPUT_ERRORS = (ScenarioError, ParameterError, hybrid.TraceFormatError, hybrid.DeclarationError,
+                UsageError, OutputError, OSError)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argparse parser of ``formation``, one subparser per module of `COMMANDS`."""
+    parser = argparse.ArgumentParser(
+        prog="formation",
+        description="Model, simulate and verify the supervisory leader-follower controller of "
+                    "Guerra, Efimov, Zheng, Perruquetti (IFAC MICNON 2015).",
+        epilog="exit status: 0 success, 1 a verdict failed, 2 bad input or unusable output, 130 interrupted")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for module in COMMANDS:
+        p = module.register(sub)
+        p.set_defaults(run=module.run)
+    return parser
+
+
+def _message(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and not isinstance(exc, OutputError) and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}" if exc.filename else exc.strerror
+    return str(exc)
+
+
+def _interrupted(args: argparse.Namespace) -> str:
+    out = getattr(args, "out", None)
+    if out is not None:
+        return f"interrupted; nothing was written to {out!r} (an earlier output there is unchanged)"
+    return "interrupted; nothing was written"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``formation`` console script and of ``python -m formation``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit status: 0 success, 1 a verdict failed, 2 bad input or unusable
+        output location, 130 interrupted.
+    """
+    args = None
+    try:
+        args = build_parser().parse_args(argv)
+        return args.run(args)
+    except INPUT_ERRORS as exc:
+        error(getattr(args, "command", None), _message(exc))
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        what = f"formation {args.command}" if args is not None else "formation"
+        print(f"{what}: {_interrupted(args) if args is not None else 'interrupted'}", file=sys.stderr)
+        return EXIT_INTERRUPTED
