@@ -16,11 +16,12 @@ instants and not only between them.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Sequence
 
 import numpy as np
+
+from hybrid.jsonio import to_jsonable
 
 __all__ = [
     "BoundResult",
@@ -37,13 +38,6 @@ __all__ = [
 #: met with equality at a switching instant (``z_1i = Delta_i`` when leaving
 #: ``following``) must not be reported as violated.
 DEFAULT_ATOL = 1e-8
-
-
-def _finite_or_none(x) -> float | None:
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 @dataclass(frozen=True)
@@ -114,11 +108,11 @@ class BoundResult:
             "equation": self.equation,
             "robot": self.robot,
             "holds": self.holds,
-            "margin": _finite_or_none(self.margin),
-            "first_violation_t": _finite_or_none(self.first_violation_t),
-            "applies_from": _finite_or_none(self.applies_from),
-            "applies_to": _finite_or_none(self.applies_to),
-            "worst_t": _finite_or_none(self.worst_t),
+            "margin": to_jsonable(self.margin),
+            "first_violation_t": to_jsonable(self.first_violation_t),
+            "applies_from": to_jsonable(self.applies_from),
+            "applies_to": to_jsonable(self.applies_to),
+            "worst_t": to_jsonable(self.worst_t),
             "n_checked": int(self.n_checked),
             "kind": self.kind,
             "atol": float(self.atol),

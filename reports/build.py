@@ -17,57 +17,21 @@ trace-level bound.
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, is_dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 import hybrid
 import proofs
+from hybrid.jsonio import to_jsonable
 
-from .checks import run_checks, summary_numbers, tolerances_for
-from .figures import make_figures
+from . import registry
+from .checks import summary_numbers, tolerances_for
 from .html import write_html
 from .markdown import write_markdown
 from .verdicts import SCHEMA_VERSION, write_verdicts
 
-__all__ = ["build_report", "supervisor_automaton", "switching_document", "to_jsonable"]
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Convert verdict material to JSON types.
-
-    numpy scalars and arrays become floats, ints, bools and lists;
-    non-finite floats become ``None`` (JSON has no ``NaN``); dataclasses and
-    objects with ``_asdict``/``to_dict`` become dicts; anything else that
-    is not a JSON type becomes its ``str``.
-    """
-    if obj is None or isinstance(obj, (bool, str)):
-        return obj
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, np.ndarray):
-        return [to_jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if is_dataclass(obj):
-        return to_jsonable(asdict(obj))
-    if hasattr(obj, "to_dict"):
-        return to_jsonable(obj.to_dict())
-    try:
-        f = float(obj)  # sympy numbers
-    except (TypeError, ValueError):
-        return str(obj)
-    return f if math.isfinite(f) else None
+__all__ = ["build_report", "supervisor_automaton", "switching_document"]
 
 
 def supervisor_automaton(params: dict):
@@ -205,7 +169,8 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
         obstacles = np.asarray(scenario.obstacles, float).reshape(-1, 2)
         steps.update()
         # The run record holds the parameters the trace was produced with.
-        checks = run_checks(trace.t, sig, labels, trace.params, res.derived, tolerances_for(trace.semantics))
+        checks = registry.evaluate(trace.t, sig, labels, trace.params, res.derived,
+                                   tolerances=tolerances_for(trace.semantics))
         doc["bounds"] = [c.result.to_dict() for c in checks]
         steps.update()
         doc["zeno"] = zeno = switching_document(trace, automaton)
@@ -213,6 +178,9 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
             "t_start": float(trace.t[0]), "t_end": float(trace.t[-1]), "samples": int(trace.t.size),
             "events": len(trace.events), **summary_numbers(trace.t, sig, obstacles),
             "rhs_evaluations": trace.stats.get("nfev"), "wall_time_s": trace.stats.get("wall_time_s")})
+        # Drawing loads matplotlib: only here, so that importing reports does not.
+        from .figures import make_figures
+
         figures = make_figures(trace.t, sig, labels, "leader", trace.params, res.derived, obstacles, checks,
                                zeno, trace.events, automaton.graph)
     else:

@@ -13,15 +13,15 @@ from typing import Sequence
 
 import numpy as np
 
-from . import figdata, plots
+from . import figdata, plots, registry
 from .checks import Check
 from .content import ReportFigure
 from .intervals import mode_intervals
 
 __all__ = ["snapshot_instants", "make_figures"]
 
-_ORIENTATION = (("eq11_eps_f_envelope", "eps_f"), ("eq15_eps_rdv_envelope", "eps_rdv"),
-                ("eq20_gamma_envelope", "gamma"))
+#: The orientation envelopes of fig. 4, one column each.
+_ORIENTATION = (registry.EQ11, registry.EQ15, registry.EQ20)
 
 
 def snapshot_instants(t, modes, max_avoidance: int = 2) -> list[float]:
@@ -81,7 +81,7 @@ def make_figures(
     obstacles : array_like, shape (N_o, 2)
         Obstacle positions [m].
     checks : sequence of Check
-        From :func:`reports.checks.run_checks`.
+        From :func:`reports.registry.evaluate`.
     zeno : dict
         ``analyze_switching(trace).to_dict()``.
     events : sequence of hybrid.Event
@@ -114,7 +114,8 @@ def make_figures(
     figs.append(ReportFigure(
         "fig2_distances", "Fig. 2 - distances to the leader",
         "Distance z_1i of each follower to the leader (eq. 2). Dashed lines: Delta_i = delta_i + "
-        "v_L,max T_f_bar, the zone the following control must keep (bound following_z1_le_Delta); "
+        "v_L,max T_f_bar, the zone the following control must keep (bound "
+        f"{registry.FOLLOWING_ZONE.id}); "
         "black line: lambda, the distance below which the collision avoidance starts.",
         plots.figure_png(plots.distances_plot(d2))))
 
@@ -126,10 +127,10 @@ def make_figures(
         plots.figure_png(plots.mode_timeline_plot(d3))))
 
     panels = []
-    for cid, sname in _ORIENTATION:
+    for bound in _ORIENTATION:
         for lab in labels:
-            c = by[(cid, lab)]
-            panels.append({"robot": lab, "signal": sname, "equation": c.result.equation,
+            c = by[(bound.id, lab)]
+            panels.append({"robot": lab, "signal": bound.signal, "equation": c.result.equation,
                            "segments": figdata.envelope_segments(t, c.value, c.bound, c.intervals),
                            "verdict": c.result.to_dict()})
     d4 = figdata.orientation_data(panels)
@@ -141,10 +142,10 @@ def make_figures(
         "verdict and worst margin of the same check as in verdicts.json.",
         plots.figure_png(plots.orientation_plot(d4))))
 
-    z2c = [by[("z2_le_Upsilon", lab)] for lab in labels]
+    z2c = [by[(registry.Z2_UPSILON.id, lab)] for lab in labels]
     # The avoidance visits, as the eq. 20 check found them (that of z_2i has
     # none when Upsilon_i is undefined).
-    avo = [[iv.as_tuple() for iv in by[("eq20_gamma_envelope", lab)].intervals] for lab in labels]
+    avo = [[iv.as_tuple() for iv in by[(registry.EQ20.id, lab)].intervals] for lab in labels]
     # The level drawn is the bound the check used: none where Upsilon_i is undefined.
     ups = [np.nan if c.bound is None else float(c.bound) for c in z2c]
     d5 = figdata.z2_data(t, sig["z2"], labels, ups, avo, [c.result.to_dict() for c in z2c])

@@ -1,10 +1,14 @@
-"""Drawing the report's figures with matplotlib (Agg backend).
+"""Drawing the report's figures with matplotlib, without pyplot.
 
 Every ``*_plot`` function takes the dict of the matching ``*_data`` function
 of :mod:`reports.figdata` and returns a :class:`matplotlib.figure.Figure`; it
-computes nothing that a verdict depends on.  This is the only module of the
-project that imports matplotlib, and it selects the non-interactive Agg
-backend so that reports are produced on machines without a display.
+computes nothing that a verdict depends on.  Figures are made with
+``Figure(...)`` directly, never through ``pyplot``: no global figure
+registry, no backend switch (``MPLBACKEND`` and the caller's backend stay as
+they are), and rendering to PNG works on machines without a display because
+``Figure.savefig`` picks the Agg canvas for the ``png`` format by itself.
+Only the drawing modules (this one, :mod:`reports.figures`,
+:func:`reports.matrix.verdict_matrix_plot`) import matplotlib.
 """
 
 from __future__ import annotations
@@ -12,14 +16,11 @@ from __future__ import annotations
 import io
 import textwrap
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, FancyArrowPatch, Patch  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, FancyArrowPatch, Patch
+from matplotlib.ticker import MaxNLocator
 
 __all__ = [
     "figure_png",
@@ -50,7 +51,7 @@ def follower_color(i: int) -> str:
 
 
 def figure_png(fig, dpi: int = 110) -> bytes:
-    """Render ``fig`` to PNG bytes and close it.
+    """Render ``fig`` to PNG bytes.
 
     Parameters
     ----------
@@ -65,7 +66,6 @@ def figure_png(fig, dpi: int = 110) -> bytes:
     """
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
     return buf.getvalue()
 
 
@@ -90,7 +90,8 @@ def paths_plot(data: dict):
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    fig = Figure(figsize=(7.5, 6.5))
+    ax = fig.subplots()
     x, y, labels = data["x"], data["y"], data["labels"]
     for k, lab in enumerate(labels):
         c = LEADER_COLOR if k == 0 else follower_color(k - 1)
@@ -114,10 +115,10 @@ def paths_plot(data: dict):
         ax.annotate(f"t={snap['t']:.1f} s", (snap["x"][0], snap["y"][0]), textcoords="offset points",
                     xytext=(6, 6), fontsize=8, color=LEADER_COLOR)
     handles, _ = ax.get_legend_handles_labels()
-    handles += [plt.Line2D([], [], color="k", lw=1.0, label=r"$\lambda_i$ circle (avoidance starts)"),
-                plt.Line2D([], [], color="k", lw=0.8, ls=":", label=r"$\Lambda_i$ circle (avoidance ends)"),
-                plt.Line2D([], [], color="k", marker="o", mfc="white", ls="", label="start"),
-                plt.Line2D([], [], color="k", marker="s", ls="", label="end")]
+    handles += [Line2D([], [], color="k", lw=1.0, label=r"$\lambda_i$ circle (avoidance starts)"),
+                Line2D([], [], color="k", lw=0.8, ls=":", label=r"$\Lambda_i$ circle (avoidance ends)"),
+                Line2D([], [], color="k", marker="o", mfc="white", ls="", label="start"),
+                Line2D([], [], color="k", marker="s", ls="", label="end")]
     ax.legend(handles=handles, fontsize=8, loc="best")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
@@ -139,7 +140,8 @@ def distances_plot(data: dict):
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig = Figure(figsize=(8, 4.5))
+    ax = fig.subplots()
     t = data["t"]
     for i, lab in enumerate(data["labels"]):
         c = follower_color(i)
@@ -170,7 +172,8 @@ def mode_timeline_plot(data: dict):
     matplotlib.figure.Figure
     """
     n = len(data["labels"])
-    fig, ax = plt.subplots(figsize=(8, 1.0 + 0.7 * n))
+    fig = Figure(figsize=(8, 1.0 + 0.7 * n))
+    ax = fig.subplots()
     t0, t1 = data["t_range"]
     span = max(t1 - t0, 1e-12)
     for i, lab in enumerate(data["labels"]):
@@ -188,7 +191,7 @@ def mode_timeline_plot(data: dict):
     ax.set_xlabel("t [s]")
     ax.set_title("Fig. 3 - supervisor mode per follower (triangles: switching events)")
     handles = [Patch(color=MODE_COLORS.get(m, "0.6"), label=m) for m in data["modes"]]
-    handles.append(plt.Line2D([], [], color="k", marker="v", ls="", ms=4, label="event"))
+    handles.append(Line2D([], [], color="k", marker="v", ls="", ms=4, label="event"))
     ax.legend(handles=handles, fontsize=8, ncol=len(handles), loc="upper center",
               bbox_to_anchor=(0.5, -0.35 if n < 3 else -0.2))
     return fig
@@ -208,7 +211,8 @@ def orientation_plot(data: dict):
     """
     robots, signals = data["robots"], data["signals"]
     nr, nc = max(len(robots), 1), max(len(signals), 1)
-    fig, axes = plt.subplots(nr, nc, figsize=(4.2 * nc, 2.6 * nr), squeeze=False)
+    fig = Figure(figsize=(4.2 * nc, 2.6 * nr))
+    axes = fig.subplots(nr, nc, squeeze=False)
     for r, rob in enumerate(robots):
         for c, sig in enumerate(signals):
             ax = axes[r][c]
@@ -253,7 +257,8 @@ def z2_plot(data: dict):
     matplotlib.figure.Figure
     """
     n = len(data["labels"])
-    fig, axes = plt.subplots(n, 1, figsize=(8, 1.9 * n + 0.6), sharex=True, squeeze=False)
+    fig = Figure(figsize=(8, 1.9 * n + 0.6))
+    axes = fig.subplots(n, 1, sharex=True, squeeze=False)
     t = data["t"]
     for i, lab in enumerate(data["labels"]):
         ax = axes[i][0]
@@ -295,7 +300,8 @@ def switching_plot(data: dict):
     """
     labels = data["labels"]
     edges = sorted({e for pe in data["per_edge"] for e in pe})
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig = Figure(figsize=(10, 3.8))
+    a1, a2 = fig.subplots(1, 2)
     width = 0.8 / max(len(labels), 1)
     xs = np.arange(len(edges))
     for i, lab in enumerate(labels):
@@ -349,7 +355,8 @@ def automaton_plot(data: dict):
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = plt.subplots(figsize=(11, 8.5))
+    fig = Figure(figsize=(11, 8.5))
+    ax = fig.subplots()
     # Spread the unit-circle layout so that the labels of opposite edges,
     # which sit at the apexes of their arcs, do not overlap.
     scale = 1.7

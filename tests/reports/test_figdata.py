@@ -79,6 +79,7 @@ def test_plots_render_png_headless():
     d = figdata.distances_data(t, np.c_[t, 1 - t], ["f1", "f2"], [1.2, 1.3], [0.4, 0.4])
     png = plots.figure_png(plots.distances_plot(d))
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
-    import matplotlib
+    # drawn without pyplot: no global figure registry was touched
+    import sys
 
-    assert matplotlib.get_backend().lower() == "agg"
+    assert "matplotlib.pyplot" not in sys.modules

@@ -1,11 +1,13 @@
-"""End-to-end: `formation report` and `formation zeno` on real simulations.
+"""End-to-end: ``reports.build_report`` on real simulations.
+
+The command line (``formation report``/``formation zeno``: exit statuses,
+``--trace`` reuse, refusals) is tested with the ``formation`` package.
 
 Numbers asserted here come from closed forms computed in the test (eq. 11
 solved by hand for a constant disturbance) or from the trace itself (its
 time axis, its events), never from the report code.
 """
 
-import argparse
 import json
 import math
 import re
@@ -15,7 +17,6 @@ import pytest
 
 import hybrid
 from reports.build import build_report
-from reports.cli import report_command, zeno_command
 from reports.verdicts import validate_verdicts
 
 FIGURES = {"fig1_paths", "fig2_distances", "fig3_modes", "fig4_orientation", "fig5_z2", "fig6_switching",
@@ -44,19 +45,15 @@ Lambda = [0.7, 0.7]
 """
 
 
-def _ns(**kw):
-    base = dict(semantics=None, set=[], trace=None, json=False)
-    base.update(kw)
-    return argparse.Namespace(**base)
-
-
 @pytest.fixture(scope="module")
 def paper_reports(tmp_path_factory):
     out = {}
+    from formation_model import scenario, simulate_scenario
+
     for sem, dur in (("continuous", 5.0), ("sampled", 12.0)):
         d = tmp_path_factory.mktemp(f"paper_{sem}")
-        rc = report_command(_ns(scenario="paper", semantics=sem, set=[f"duration={dur}"], out=str(d)))
-        assert rc == 0
+        sc = scenario.load("paper", overrides={"semantics": sem, "duration": dur})
+        build_report(sc, simulate_scenario(sc), d, name="paper")
         out[sem] = d
     return out
 
@@ -185,9 +182,10 @@ def test_run_that_ended_early_is_reported(tmp_path):
     sc = scenario.load("paper", overrides={"duration": 3.0, "semantics": "sampled"})
     full = simulate_scenario(sc)
     k = int(np.searchsorted(full.t, 1.5))
-    cut = hybrid.Trace(full.t[:k], full.j[:k], full.x[:k], full.modes[:k], full.agents, full.location_names,
-                       [e for e in full.events if e.t < 1.5], [], full.stats, full.params, full.semantics,
-                       "solver_failed", "step size became too small at t = 1.5")
+    cut = hybrid.Trace(t=full.t[:k], j=full.j[:k], x=full.x[:k], modes=full.modes[:k], agents=full.agents,
+                       location_names=full.location_names, events=[e for e in full.events if e.t < 1.5],
+                       sliding=[], stats=full.stats, params=full.params, semantics=full.semantics,
+                       status="solver_failed", message="step size became too small at t = 1.5")
     doc = build_report(sc, cut, tmp_path / "early", name="paper", feasibility=False)
     assert doc["status"] == "solver_failed"
     html = (tmp_path / "early" / "report.html").read_text()
@@ -207,48 +205,3 @@ def test_simulation_error_still_writes_a_report(tmp_path):
     assert doc["status"] == "simulation_error" and doc["bounds"] == []
     validate_verdicts(json.loads((tmp_path / "err" / "verdicts.json").read_text()))
     assert "RuntimeError: boom" in (tmp_path / "err" / "report.html").read_text()
-
-
-def test_zeno_command_on_a_trace_folder(tmp_path, capsys):
-    from formation_model import scenario, simulate_scenario
-
-    sc = scenario.load("paper", overrides={"duration": 12.0, "semantics": "sampled"})
-    trace = simulate_scenario(sc)
-    trace.save(tmp_path / "trace.npz")
-    rc = zeno_command(_ns(target=str(tmp_path), json=True))
-    doc = json.loads(capsys.readouterr().out)
-    assert rc in (0, 1)
-    assert rc == int(any(a["verdict"] in ("zeno", "chattering") for a in doc["agents"].values()))
-    for agent in trace.agents:
-        n_events = sum(e.agent == agent for e in trace.events)
-        assert doc["agents"][agent]["switches"] == n_events
-    assert isinstance(doc["candidates"], list)
-    rc = zeno_command(_ns(target=str(tmp_path), json=False))
-    text = capsys.readouterr().out
-    assert "static Zeno candidates" in text and "follower[0]" in text
-    # the same folder serves `formation report --trace`: the report is of that trace
-    rc = report_command(_ns(scenario="paper", set=["duration=12.0", "semantics=sampled"], trace=str(tmp_path),
-                            out=str(tmp_path / "rep")))
-    assert rc == 0
-    rep = json.loads((tmp_path / "rep" / "verdicts.json").read_text())
-    assert rep["summary"]["samples"] == trace.t.size and rep["summary"]["events"] == len(trace.events)
-    assert rep["zeno"]["agents"] == doc["agents"]
-
-
-def test_unusable_input_exit_2(tmp_path, capsys):
-    assert report_command(_ns(scenario="nope.toml", out=str(tmp_path / "x"))) == 2
-    assert report_command(_ns(scenario="paper", set=["K_f"], out=str(tmp_path / "x"))) == 2
-    assert zeno_command(_ns(target=str(tmp_path / "missing.npz"))) == 2
-    err = capsys.readouterr().err
-    assert "formation report: error" in err and "formation zeno: error" in err
-    assert not (tmp_path / "x").exists()
-
-
-def test_trace_of_another_scenario_is_refused(tmp_path, capsys):
-    from formation_model import scenario, simulate_scenario
-
-    sc = scenario.load("paper", overrides={"duration": 0.5, "semantics": "sampled"})
-    simulate_scenario(sc).save(tmp_path / "trace.npz")
-    rc = report_command(_ns(scenario="paper", set=["duration=0.5", "semantics=sampled", "K_f=4.0"],
-                            trace=str(tmp_path), out=str(tmp_path / "r")))
-    assert rc == 2 and "K_f" in capsys.readouterr().err

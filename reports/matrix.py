@@ -1,0 +1,172 @@
+"""The verdict matrix: bounds x followers, coloured by the fraction of runs where each holds.
+
+Input is the list of verdicts of the campaign ``summary.json`` contract
+(issue 12): dicts ``{"id", "robot", "holds", "runs", "fraction", "ci":
+[low, high]}`` where ``holds`` counts the runs in which the verdict holds
+out of ``runs``, ``fraction = holds / runs`` and ``ci`` is its confidence
+interval; ``robot`` is ``null`` for run-wide verdicts (``finished``,
+``no_contact``), shown in a column ``run``.  A single trace is the case
+``runs = 1`` (:func:`single_run_verdicts`).
+
+:func:`verdict_matrix_data` returns the numbers (no matplotlib);
+:func:`verdict_matrix_plot` draws them on a :class:`matplotlib.figure.Figure`
+(imported only there).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from . import registry
+
+__all__ = ["RUN_COLUMN", "verdict_matrix_data", "verdict_matrix_plot", "single_run_verdicts"]
+
+#: Column label of the run-wide verdicts (``robot`` null).
+RUN_COLUMN = "run"
+
+_REQUIRED = ("id", "robot", "holds", "runs", "fraction", "ci")
+
+
+def single_run_verdicts(bounds: Sequence[dict], status: str | None = None) -> list[dict]:
+    """The verdicts of one trace in the shape of the campaign contract.
+
+    Parameters
+    ----------
+    bounds : sequence of dict
+        ``verdicts.json["bounds"]`` (``id``, ``robot``, ``holds``).
+    status : str, optional
+        The run status; when given, a run-wide verdict ``finished``
+        (``status == "finished"``) is added.
+
+    Returns
+    -------
+    list of dict
+        ``runs = 1``, ``holds`` 1 or 0, ``fraction`` 1.0 or 0.0, ``ci`` equal
+        to ``[fraction, fraction]`` (one run carries no interval: it is one
+        sample); a bound that never applied has ``runs = 0``, ``holds = 0``,
+        ``fraction = None`` and ``ci = None``.
+    """
+    out = []
+    for b in bounds:
+        if b["holds"] is None:
+            out.append({"id": b["id"], "robot": b["robot"], "holds": 0, "runs": 0, "fraction": None, "ci": None})
+        else:
+            f = 1.0 if b["holds"] else 0.0
+            out.append({"id": b["id"], "robot": b["robot"], "holds": int(b["holds"]), "runs": 1, "fraction": f,
+                        "ci": [f, f]})
+    if status is not None:
+        f = 1.0 if status == "finished" else 0.0
+        out.append({"id": "finished", "robot": None, "holds": int(f), "runs": 1, "fraction": f, "ci": [f, f]})
+    return out
+
+
+def verdict_matrix_data(verdicts: Sequence[dict]) -> dict:
+    """Arrange verdicts as a matrix of rows (verdict ids) by columns (followers).
+
+    Parameters
+    ----------
+    verdicts : sequence of dict
+        The ``summary.json`` contract (module docstring).
+
+    Returns
+    -------
+    dict
+        ``rows``: verdict ids, the registry's bounds first in
+        :data:`reports.registry.BOUNDS` order, then the others in order of
+        appearance; ``columns``: followers in order of appearance, then
+        :data:`RUN_COLUMN` if any verdict is run-wide; ``fraction``,
+        ``ci_low``, ``ci_high`` (rows, columns) float arrays, ``nan`` where
+        there is no verdict or it never applied; ``holds``, ``runs`` (rows,
+        columns) int arrays (0 where absent); ``present`` (rows, columns)
+        bool; ``equations``: per row the equation of a registered bound, else
+        ``""``.
+
+    Raises
+    ------
+    ValueError
+        A verdict lacks a key of the contract, or has ``holds`` outside
+        ``[0, runs]``; the message names the verdict and the key.
+    """
+    for k, v in enumerate(verdicts):
+        missing = [key for key in _REQUIRED if key not in v]
+        if missing:
+            raise ValueError(f"verdicts[{k}] ({v.get('id')!r}): missing key(s) {', '.join(missing)}")
+        if not 0 <= int(v["holds"]) <= int(v["runs"]):
+            raise ValueError(f"verdicts[{k}] ({v['id']!r}, {v['robot']!r}): holds = {v['holds']} is not in "
+                             f"[0, runs = {v['runs']}]")
+    known = [b.id for b in registry.BOUNDS]
+    seen = list(dict.fromkeys(v["id"] for v in verdicts))
+    rows = [i for i in known if i in seen] + [i for i in seen if i not in known]
+    robots = list(dict.fromkeys(v["robot"] for v in verdicts if v["robot"] is not None))
+    columns = robots + ([RUN_COLUMN] if any(v["robot"] is None for v in verdicts) else [])
+    shape = (len(rows), len(columns))
+    frac, lo, hi = (np.full(shape, np.nan) for _ in range(3))
+    holds, runs = np.zeros(shape, int), np.zeros(shape, int)
+    present = np.zeros(shape, bool)
+    for v in verdicts:
+        r = rows.index(v["id"])
+        c = columns.index(RUN_COLUMN if v["robot"] is None else v["robot"])
+        present[r, c] = True
+        holds[r, c], runs[r, c] = int(v["holds"]), int(v["runs"])
+        if v["fraction"] is not None:
+            frac[r, c] = float(v["fraction"])
+        if v["ci"] is not None:
+            lo[r, c], hi[r, c] = (float(x) for x in v["ci"])
+    eqs = [registry.get(i).equation if i in known else "" for i in rows]
+    return {"rows": rows, "columns": columns, "fraction": frac, "ci_low": lo, "ci_high": hi, "holds": holds,
+            "runs": runs, "present": present, "equations": eqs}
+
+
+def _cell_text(d: dict, r: int, c: int) -> str:
+    if not d["present"][r, c]:
+        return ""
+    if not np.isfinite(d["fraction"][r, c]):
+        return "n/a"
+    n = d["runs"][r, c]
+    if n == 1:
+        return "holds" if d["holds"][r, c] else "VIOLATED"
+    text = f"{d['holds'][r, c]}/{n}"
+    if np.isfinite(d["ci_low"][r, c]):
+        text += f"\n[{d['ci_low'][r, c]:.2f}, {d['ci_high'][r, c]:.2f}]"
+    return text
+
+
+def verdict_matrix_plot(data: dict, title: str = "Verdict matrix"):
+    """Draw the verdict matrix (red = never holds, green = always, grey = not applicable).
+
+    Parameters
+    ----------
+    data : dict
+        From :func:`verdict_matrix_data`.
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Each cell shows ``holds/runs`` and the interval (``holds`` or
+        ``VIOLATED`` for a single run).
+    """
+    from matplotlib import colormaps
+    from matplotlib.figure import Figure
+
+    nr, nc = len(data["rows"]), len(data["columns"])
+    fig = Figure(figsize=(2.0 + 1.5 * max(nc, 1), 0.9 + 0.42 * max(nr, 1)))
+    ax = fig.subplots()
+    cmap = colormaps["RdYlGn"].with_extremes(bad="0.85")
+    frac = np.ma.masked_invalid(data["fraction"])
+    im = ax.imshow(frac, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto")
+    for r in range(nr):
+        for c in range(nc):
+            ax.text(c, r, _cell_text(data, r, c), ha="center", va="center", fontsize=7)
+    ax.set_xticks(range(nc))
+    ax.set_xticklabels(data["columns"], fontsize=8)
+    ax.xaxis.tick_top()
+    ax.set_yticks(range(nr))
+    ax.set_yticklabels([f"{i} ({e})" if e else i for i, e in zip(data["rows"], data["equations"])], fontsize=8)
+    cb = fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02)
+    cb.set_label("fraction of runs where it holds", fontsize=8)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return fig
