@@ -1,0 +1,190 @@
+"""Ensembles: how often every verdict holds over perturbed runs of a scenario.
+
+>>> from formation_model import scenario
+>>> from campaigns.ensemble import run_ensemble
+>>> base = scenario.load("paper", overrides={"duration": 5.0})
+>>> summary = run_ensemble(base, runs=8, perturb=["seed", "poses=0.1"], workers=1,
+...                        out="out/ens", progress=False)          # doctest: +SKIP
+>>> [(v["id"], v["robot"], v["fraction"], v["ci"]) for v in summary["verdicts"]]  # doctest: +SKIP
+
+Outputs in ``out``: ``campaign.json`` (spec, store key, provenance),
+``runs.csv``, ``summary.json``, ``report.html`` / ``report.md`` /
+``figures/``, and the chunk store ``store/`` (:mod:`campaigns.store`).
+
+References
+----------
+DESIGN.md section 9; issue 12 (machine-readable contract).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import time
+from pathlib import Path
+
+from hybrid import jsonio
+from hybrid.atomic import atomic_write_text
+from hybrid.provenance import provenance
+from formation_model import scenario as scenario_mod
+from reports import registry
+
+from . import stats
+from .execute import chunks_of, execute
+from .jobs import CampaignSpec, chunk_size_for, row_columns
+from .space import SpaceError, parse_space
+from .store import Store
+
+__all__ = ["run_ensemble", "ensemble_spec", "check_ensemble_args", "write_runs_csv", "csv_value"]
+
+
+def check_ensemble_args(runs, confidence, half_width, workers):
+    """Refuse bad numbers before any work (field, value, rule)."""
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        raise SpaceError("--runs", runs, "must be an integer >= 1")
+    if not 0 < confidence < 1:
+        raise SpaceError("--confidence", confidence, "must satisfy 0 < confidence < 1")
+    if half_width is not None and not 0 < half_width <= 0.5:
+        raise SpaceError("--half-width", half_width, "must satisfy 0 < H <= 0.5")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise SpaceError("--workers", workers, "must be an integer >= 1")
+
+
+def ensemble_spec(base, *, semantics=None, perturb=(), seed=0):
+    """The :class:`campaigns.jobs.CampaignSpec` of an ensemble (perturbations validated)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SpaceError("--seed", seed, "must be an integer >= 0")
+    sem = semantics or base.semantics
+    if sem not in ("sampled", "continuous"):
+        raise SpaceError("--semantics", sem, "must be 'sampled' or 'continuous'")
+    space = parse_space(perturb, base)
+    return CampaignSpec("ensemble", scenario_mod.to_raw(base), sem, space.specs, int(seed), chunk_size_for(base))
+
+
+def csv_value(v):
+    """One ``runs.csv`` / ``grid.csv`` cell: empty for None, ``true``/``false``, exact floats."""
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
+    return str(v)
+
+
+def write_runs_csv(path, columns, rows):
+    """Write rows as CSV (atomically)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([csv_value(r.get(c)) for c in columns])
+    atomic_write_text(path, buf.getvalue())
+
+
+def _campaign_doc(spec, store, extra):
+    return {"kind": spec.kind, "store_key": store.key, "spec": spec.to_dict(), **extra,
+            "provenance": provenance()}
+
+
+def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confidence=0.95, half_width=None,
+                 workers=None, scheduler=None, force=False, progress=True):
+    """Run (or resume) an ensemble and write its outputs.
+
+    Parameters
+    ----------
+    base : formation_model.Scenario
+    runs : int
+        Number of runs (the maximum with ``half_width``).
+    out : path-like
+        Output folder (store and outputs).
+    semantics : str, optional
+        Default: the scenario's.
+    perturb : sequence of str
+        :mod:`campaigns.space` specs; empty means ``["seed"]``.
+    seed : int
+        Campaign seed.
+    confidence : float
+        Confidence of the two-sided Clopper-Pearson intervals.
+    half_width : float, optional
+        Sequential stop once every interval is narrower than ``2 half_width``
+        (rule in :mod:`campaigns.stats`).
+    workers, scheduler
+        See :func:`campaigns.execute.execute`.
+    force : bool
+        Discard another spec's store in ``out``.
+    progress : bool
+
+    Returns
+    -------
+    dict
+        The ``summary.json`` document: ``runs``, ``confidence``,
+        ``verdicts`` (``id``, ``robot``, ``holds``, ``runs``, ``fraction``,
+        ``ci``, and ``applied``, ``worst_margin``, ``worst_run``,
+        ``quantiles``), ``stopping``, ``hoeffding_runs``, ``wall_time_s``,
+        ``runs_per_s``, ``provenance``.
+
+    Raises
+    ------
+    formation_model.ScenarioError, campaigns.store.StoreError
+        Bad input or unusable output folder, before any run.
+    """
+    check_ensemble_args(runs, confidence, half_width, workers)
+    spec = ensemble_spec(base, semantics=semantics, perturb=perturb, seed=seed)
+    store = Store(out, spec, force=force)
+    out = Path(out)
+    args = {"runs": runs, "confidence": confidence, "half_width": half_width}
+    atomic_write_text(out / "campaign.json", jsonio.dumps(_campaign_doc(spec, store, args)) + "\n")
+    bound_ids = [b.id for b in registry.BOUNDS]
+    t0 = time.perf_counter()
+    computed = 0
+    if half_width is None:
+        sizes, level = [runs], confidence
+    else:
+        sizes = stats.look_schedule(runs, spec.chunk_size)
+        level = 1.0 - (1.0 - confidence) / len(sizes)
+    stopped_early = False
+    for n in sizes:
+        chunks = chunks_of(n, spec.chunk_size)
+        computed += sum(b - a for a, b in chunks if not store.done(a, b))
+        execute(spec, chunks, store, workers=workers, scheduler=scheduler, progress=progress)
+        rows = store.read(chunks)
+        verdicts = stats.verdicts_of(rows, base.n_followers, bound_ids, level)
+        if half_width is not None and all(v.ci[1] - v.ci[0] <= 2 * half_width for v in verdicts):
+            stopped_early = n < runs
+            break
+    wall = time.perf_counter() - t0
+    if half_width is None:
+        rule = {"rule": "fixed", "text": f"{runs} runs, no sequential stopping", "stopped_early": False,
+                "looks": [runs]}
+    else:
+        rule = {"rule": "bonferroni_looks",
+                "text": (f"intervals examined only at the ensemble sizes {sizes}; at each look every "
+                         f"Clopper-Pearson interval is computed at confidence 1 - alpha/{len(sizes)} = "
+                         f"{level:.6g} (Bonferroni over the {len(sizes)} looks), and the campaign stops at "
+                         f"the first look where all are narrower than 2H = {2 * half_width:g}. The intervals "
+                         f"reported are those of the stopping look; by the union bound each covers its "
+                         f"fraction with probability >= {confidence:g} despite the repeated looks (no "
+                         "correction across the different verdicts)."),
+                "half_width": half_width, "looks": sizes, "look_confidence": level,
+                "stopped_early": stopped_early}
+    summary = {
+        "kind": "ensemble", "scenario": base.name, "semantics": spec.semantics, "perturb": list(spec.perturb),
+        "seed": spec.seed, "runs": len(rows), "runs_requested": runs, "confidence": confidence,
+        "interval_confidence": level, "interval": "Clopper-Pearson (exact, two-sided)",
+        "verdicts": [v.to_dict() for v in verdicts],
+        "stopping": rule,
+        "hoeffding_runs": stats.hoeffding_runs(half_width if half_width else 0.05, confidence),
+        "hoeffding_half_width": half_width if half_width else 0.05,
+        "wall_time_s": wall, "runs_computed": computed,
+        "runs_per_s": computed / wall if computed and wall > 0 else None,
+        "chunk_size": spec.chunk_size, "store_key": store.key,
+        "provenance": provenance(),
+    }
+    write_runs_csv(out / "runs.csv", row_columns(spec), rows)
+    atomic_write_text(out / "summary.json", jsonio.dumps(summary) + "\n")
+    from .report import write_ensemble_report
+
+    write_ensemble_report(out, summary, rows, base.n_followers)
+    return summary

@@ -1,0 +1,271 @@
+"""The campaign spec and the per-run job: a scenario, simulated, reduced to a row.
+
+:class:`CampaignSpec` is everything that decides the results of a campaign
+(base scenario, semantics, perturbations, campaign seed, grid, chunk size);
+its :meth:`~CampaignSpec.key` names the result store. :func:`run_chunk` is
+the one place where campaigns simulate: it builds the scenario of every run
+index (:func:`scenario_of_run`), simulates it, and reduces the trace to a row
+(:func:`reduce_trace`) before the next run, so memory stays bounded.
+
+Determinism: run ``k`` draws its randomness (disturbance seed, perturbation
+point) from ``numpy.random.SeedSequence(campaign_seed, spawn_key=(k,))``,
+which is ``SeedSequence(campaign_seed).spawn(n)[k]`` for every ``n > k``. A
+row depends only on the spec and ``k``, never on the chunk it ran in, the
+worker or the completion order.
+
+References
+----------
+DESIGN.md section 9; Guerra et al. 2015 (the bounds, via
+:mod:`reports.registry`).
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import hashlib
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+import hybrid
+from formation_model import LOCATIONS, scenario as scenario_mod, signals, simulate_scenario
+from reports import registry
+
+from .space import parse_space
+
+__all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns",
+           "chunk_size_for", "SPEC_VERSION", "SEED_LIMIT"]
+
+#: Version of the spec and row layout; part of the store key, so a store
+#: written by an older layout is never mixed with new rows.
+SPEC_VERSION = 1
+#: Disturbance seeds are drawn in ``[0, SEED_LIMIT)``: the scenario schema
+#: wants a non-negative integer, and 2**31 keeps it a TOML/JSON-safe int.
+SEED_LIMIT = 2 ** 31
+#: Samples of simulated work per chunk. A sampled ``paper`` run advances
+#: about 5 000 samples per second on this machine (reduction included), so
+#: 2 000 samples are ~0.4 s: far above Dask's ~1 ms per task (DESIGN.md
+#: section 9 asks for >= 100 ms per job).
+CHUNK_SAMPLES = 2000
+#: Most runs per chunk: bounds the work lost when a chunk is interrupted.
+MAX_CHUNK_RUNS = 64
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """What decides the results of a campaign (JSON-able, hashable by :meth:`key`).
+
+    Attributes
+    ----------
+    kind : str
+        ``ensemble`` or ``sweep``.
+    scenario : dict
+        Raw base scenario (``formation_model.scenario.to_raw``), overrides applied.
+    semantics : str
+        ``sampled`` or ``continuous``.
+    perturb : tuple of str
+        Perturbation specs (:mod:`campaigns.space`).
+    seed : int
+        Campaign seed.
+    chunk_size : int
+        Runs per job (part of the store layout).
+    grid : tuple of (str, tuple of float)
+        Sweep grid (outer product, first name slowest); empty for ensembles.
+    runs_per_point : int
+        Runs per grid point (sweeps); 0 for ensembles (all runs share one base).
+    """
+
+    kind: str
+    scenario: dict
+    semantics: str
+    perturb: tuple
+    seed: int
+    chunk_size: int
+    grid: tuple = ()
+    runs_per_point: int = 0
+    version: int = field(default=SPEC_VERSION)
+
+    def to_dict(self):
+        """JSON-able dict (``campaign.json`` ``spec``)."""
+        d = asdict(self)
+        d["perturb"] = list(self.perturb)
+        d["grid"] = [[name, list(values)] for name, values in self.grid]
+        return d
+
+    @classmethod
+    def from_dict(cls, d):
+        """Inverse of :meth:`to_dict`."""
+        d = dict(d)
+        d["perturb"] = tuple(d["perturb"])
+        d["grid"] = tuple((name, tuple(float(v) for v in values)) for name, values in d.get("grid", ()))
+        return cls(**d)
+
+    def key(self):
+        """SHA-256 of the canonical JSON of the spec: the name of its store."""
+        text = json.dumps(hybrid.jsonio.to_jsonable(self.to_dict()), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def grid_points(self):
+        """Number of grid points (1 for an ensemble)."""
+        return math.prod(len(v) for _, v in self.grid) if self.grid else 1
+
+    def grid_values(self, p):
+        """``{name: value}`` of grid point ``p`` (C order: the last name fastest)."""
+        idx = np.unravel_index(p, [len(v) for _, v in self.grid])
+        return {name: float(values[i]) for (name, values), i in zip(self.grid, idx)}
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """How run ``k`` was made.
+
+    Attributes
+    ----------
+    run : int
+    seed : int
+        Disturbance seed of the run.
+    point : ndarray
+        Perturbation point (``space.names`` order).
+    grid : dict
+        Grid values of the run's point (empty for ensembles).
+    scenario : formation_model.Scenario
+    """
+
+    run: int
+    seed: int
+    point: np.ndarray
+    grid: dict
+    scenario: object
+
+
+def chunk_size_for(sc):
+    """Runs per job so that one job is worth about :data:`CHUNK_SAMPLES` samples."""
+    samples = sc.duration / sc.params["t_s"] * max(1, sc.n_followers) / 3
+    return int(min(MAX_CHUNK_RUNS, max(1, math.ceil(CHUNK_SAMPLES / samples))))
+
+
+@functools.lru_cache(maxsize=64)
+def _base(spec_json, p):
+    """Base scenario and space of grid point ``p`` (cached per process)."""
+    spec = CampaignSpec.from_dict(json.loads(spec_json))
+    base = scenario_mod.from_dict(spec.scenario, {"semantics": spec.semantics})
+    if spec.grid:
+        base = scenario_mod.with_overrides(base, spec.grid_values(p))
+    return base, parse_space(spec.perturb, base)
+
+
+def scenario_of_run(spec, k):
+    """The scenario of run ``k`` of a campaign.
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+    k : int
+        Run index (sweeps: ``point * runs_per_point + r``).
+
+    Returns
+    -------
+    RunRecord
+    """
+    p = k // spec.runs_per_point if spec.grid else 0
+    base, space = _base(json.dumps(spec.to_dict(), sort_keys=True), p)
+    rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(k,)))
+    seed = int(rng.integers(SEED_LIMIT)) if space.seed else int(base.seed)
+    point = space.sample(rng)
+    sc = space.apply(base, point, seed=seed) if (space.dimension or space.seed) else base
+    return RunRecord(k, seed, point, spec.grid_values(p) if spec.grid else {}, sc)
+
+
+def row_columns(spec):
+    """Column names of the rows of a campaign (``runs.csv``)."""
+    base, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
+    probe = _row_layout(base)
+    grid = [name for name, _ in spec.grid]
+    return ["run", "seed", *grid, *space.names, "status", *probe, "min_separation", "wall_time_s"]
+
+
+def _row_layout(base):
+    cols = []
+    for i in range(base.n_followers):
+        cols += [f"final_mode_{i}", f"switches_{i}", f"zeno_{i}"]
+        for b in registry.BOUNDS:
+            cols += [f"{b.id}_{i}_holds", f"{b.id}_{i}_margin"]
+    return cols
+
+
+def reduce_trace(trace):
+    """Reduce a trace of the formation model to the verdict part of a row.
+
+    Parameters
+    ----------
+    trace : hybrid.Trace
+        From :func:`formation_model.simulate_scenario`.
+
+    Returns
+    -------
+    dict
+        ``status``; per follower ``i``: ``final_mode_i``, ``switches_i``,
+        ``zeno_i`` (:func:`hybrid.analyze_switching` verdict),
+        ``BOUND_i_holds`` (bool, ``None`` if it never applied) and
+        ``BOUND_i_margin`` for each bound of :data:`reports.registry.BOUNDS`;
+        ``min_separation``: the smallest distance of a follower to the
+        nearest robot (leader included) or obstacle over the run [m].
+    """
+    sig = signals(trace)
+    checks = registry.evaluate_trace(trace, signals=sig)
+    zeno = hybrid.analyze_switching(trace)
+    labels = list(trace.agents)
+    index = {lab: i for i, lab in enumerate(labels)}
+    row = {"status": trace.status}
+    modes = np.asarray(trace.modes)
+    for i, lab in enumerate(labels):
+        agent = zeno.agents[lab]
+        row[f"final_mode_{i}"] = LOCATIONS[modes[-1, i]]
+        row[f"switches_{i}"] = int(agent.switches)
+        row[f"zeno_{i}"] = agent.verdict
+    for c in checks:
+        i = index[c.robot]
+        row[f"{c.id}_{i}_holds"] = c.holds
+        row[f"{c.id}_{i}_margin"] = None if c.margin is None else float(c.margin)
+    clearance = np.asarray(sig["clearance"], float)
+    row["min_separation"] = float(np.min(clearance)) if clearance.size else None
+    return row
+
+
+def run_chunk(spec_dict, start, stop):
+    """Simulate runs ``start .. stop-1`` of a campaign and reduce each to a row.
+
+    The one function through which campaigns simulate (a Dask task, or a
+    call in-process with ``--workers 1``).
+
+    Parameters
+    ----------
+    spec_dict : dict
+        :meth:`CampaignSpec.to_dict` (plain data, cheap to ship to workers).
+    start, stop : int
+        Run indices.
+
+    Returns
+    -------
+    list of dict
+        One row per run (:func:`row_columns`); ``wall_time_s`` is the time
+        of the run's simulation and reduction [s], the only entry that is
+        not reproducible.
+    """
+    spec = CampaignSpec.from_dict(copy.deepcopy(spec_dict))
+    rows = []
+    for k in range(start, stop):
+        t0 = time.perf_counter()
+        rec = scenario_of_run(spec, k)
+        trace = simulate_scenario(rec.scenario, semantics=spec.semantics)
+        row = {"run": k, "seed": rec.seed, **rec.grid}
+        _, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
+        row.update({name: float(v) for name, v in zip(space.names, rec.point)})
+        row.update(reduce_trace(trace))
+        row["wall_time_s"] = time.perf_counter() - t0
+        rows.append(row)
+    return rows

@@ -1,0 +1,291 @@
+"""Campaign reports: figures, a self-contained ``report.html`` and ``report.md``.
+
+The report opens with the verdict matrix (bounds x followers, colour = the
+fraction of runs where the bound holds, its interval in the cell), then the
+figures (fractions with interval whiskers, margin histograms against the
+bound, switch counts, runs per second; sweep heatmaps), then the tables.
+Figures are PNG files in ``figures/``; the HTML inlines them (base64) so the
+page stands alone. Drawing lives here, apart from the numerics
+(:mod:`campaigns.stats`, :mod:`campaigns.sweep`).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from hybrid.atomic import atomic_write_text
+
+__all__ = ["write_ensemble_report", "write_sweep_report", "verdict_matrix"]
+
+#: Figure resolution [dots per inch]: legible, and a report stays well under 1 MB.
+DPI = 90
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, folder, name):
+    path = Path(folder) / f"{name}.png"
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    _plt().close(fig)
+    return path
+
+
+def verdict_matrix(verdicts):
+    """Bounds x followers matrix of fractions and intervals.
+
+    Returns
+    -------
+    (list of str, list of str, ndarray, ndarray)
+        Row ids, follower labels, fractions ``(rows, followers)`` and
+        intervals ``(rows, followers, 2)`` (``nan`` where absent).
+    """
+    per = [v for v in verdicts if v["robot"] is not None]
+    ids = list(dict.fromkeys(v["id"] for v in per))
+    robots = list(dict.fromkeys(v["robot"] for v in per))
+    frac = np.full((len(ids), len(robots)), np.nan)
+    ci = np.full((len(ids), len(robots), 2), np.nan)
+    for v in per:
+        i, j = ids.index(v["id"]), robots.index(v["robot"])
+        frac[i, j] = v["fraction"]
+        ci[i, j] = v["ci"]
+    return ids, robots, frac, ci
+
+
+def _matrix_figure(verdicts, folder):
+    plt = _plt()
+    ids, robots, frac, ci = verdict_matrix(verdicts)
+    fig, ax = plt.subplots(figsize=(1.9 * len(robots) + 3, 0.42 * len(ids) + 1.2))
+    im = ax.imshow(frac, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
+    for i in range(len(ids)):
+        for j in range(len(robots)):
+            ax.text(j, i, f"{frac[i, j]:.2f} [{ci[i, j, 0]:.2f}, {ci[i, j, 1]:.2f}]", ha="center",
+                    va="center", fontsize=8)
+    ax.set_xticks(range(len(robots)), robots)
+    ax.set_yticks(range(len(ids)), ids, fontsize=8)
+    ax.set_title("fraction of runs where the verdict holds [interval]")
+    fig.colorbar(im, ax=ax, fraction=0.03)
+    return _save(fig, folder, "verdict_matrix")
+
+
+def _fractions_figure(verdicts, folder):
+    plt = _plt()
+    labels = [f"{v['id']} {v['robot'] or ''}" for v in verdicts]
+    f = np.array([v["fraction"] for v in verdicts])
+    lo = np.array([v["ci"][0] for v in verdicts])
+    hi = np.array([v["ci"][1] for v in verdicts])
+    fig, ax = plt.subplots(figsize=(7, 0.22 * len(verdicts) + 1))
+    y = np.arange(len(verdicts))
+    ax.errorbar(f, y, xerr=[f - lo, hi - f], fmt="o", ms=3, capsize=2)
+    ax.set_yticks(y, labels, fontsize=6)
+    ax.invert_yaxis()
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_xlabel("fraction of runs (Clopper-Pearson interval)")
+    return _save(fig, folder, "verdict_fractions")
+
+
+def _margin_figure(rows, n_followers, bound_ids, folder):
+    plt = _plt()
+    shown = [b for b in bound_ids if any(r.get(f"{b}_{i}_margin") is not None for r in rows
+                                         for i in range(n_followers))]
+    if not shown:
+        return None
+    cols = 3
+    nrows = -(-len(shown) // cols)
+    fig, axes = plt.subplots(nrows, cols, figsize=(11, 2.6 * nrows), squeeze=False)
+    for ax, b in zip(axes.flat, shown):
+        for i in range(n_followers):
+            m = [r[f"{b}_{i}_margin"] for r in rows if r.get(f"{b}_{i}_margin") is not None]
+            if m:
+                ax.hist(m, bins=20, alpha=0.5, label=f"follower[{i}]")
+        ax.axvline(0.0, color="red", lw=1, label="bound (margin 0)")
+        ax.set_title(b, fontsize=8)
+        ax.set_xlabel("margin (bound - signal)", fontsize=7)
+    for ax in list(axes.flat)[len(shown):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=6)
+    fig.tight_layout()
+    return _save(fig, folder, "margins")
+
+
+def _switches_figure(rows, n_followers, folder):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3))
+    for i in range(n_followers):
+        s = [r[f"switches_{i}"] for r in rows]
+        ax.hist(s, bins=np.arange(min(s), max(s) + 2) - 0.5, alpha=0.5, label=f"follower[{i}]")
+    ax.set_xlabel("supervisor switches per run")
+    ax.set_ylabel("runs")
+    ax.legend(fontsize=7)
+    return _save(fig, folder, "switches")
+
+
+def _speed_figure(rows, summary, folder):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.hist([r["wall_time_s"] for r in rows], bins=20)
+    rate = summary.get("runs_per_s")
+    ax.set_title(f"runs per second (this invocation): {rate:.3g}" if rate else "all runs resumed from the store")
+    ax.set_xlabel("wall time of one run (simulation + reduction) [s]")
+    return _save(fig, folder, "runs_per_second")
+
+
+def _fresh_figures(out_dir):
+    folder = Path(out_dir) / "figures"
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    return folder
+
+
+def _html_img(path):
+    data = base64.b64encode(Path(path).read_bytes()).decode()
+    return f'<figure><img alt="{path.stem}" src="data:image/png;base64,{data}"></figure>'
+
+
+def _table(header, rows):
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _md_table(header, rows):
+    lines = ["| " + " | ".join(map(str, header)) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(map(str, r)) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _fmt(x):
+    return "" if x is None else f"{x:.4g}" if isinstance(x, float) else str(x)
+
+
+_STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:auto}img{max-width:100%}"
+          "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px}")
+
+
+def _write(out_dir, title, intro, figures, tables):
+    """report.html (figures inline) and report.md (figures linked)."""
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+             f"<style>{_STYLE}</style></head><body><h1>{html.escape(title)}</h1>"]
+    md = [f"# {title}", ""]
+    for text in intro:
+        parts.append(f"<p>{html.escape(text)}</p>")
+        md += [text, ""]
+    for fig in figures:
+        parts.append(_html_img(fig))
+        md += [f"![{fig.stem}](figures/{fig.name})", ""]
+    for caption, header, rows in tables:
+        parts.append(f"<h2>{html.escape(caption)}</h2>" + _table(header, rows))
+        md += [f"## {caption}", "", _md_table(header, rows), ""]
+    parts.append("</body></html>")
+    atomic_write_text(Path(out_dir) / "report.html", "".join(parts))
+    atomic_write_text(Path(out_dir) / "report.md", "\n".join(md))
+
+
+def write_ensemble_report(out_dir, summary, rows, n_followers):
+    """Figures, ``report.html`` and ``report.md`` of an ensemble."""
+    folder = _fresh_figures(out_dir)
+    verdicts = summary["verdicts"]
+    bound_ids = list(dict.fromkeys(v["id"] for v in verdicts if v["robot"] is not None
+                                   and v["id"] not in ("zeno_none", "final_following")))
+    figs = [_matrix_figure(verdicts, folder), _fractions_figure(verdicts, folder),
+            _margin_figure(rows, n_followers, bound_ids, folder), _switches_figure(rows, n_followers, folder),
+            _speed_figure(rows, summary, folder)]
+    intro = [f"Scenario {summary['scenario']}, {summary['semantics']} semantics, {summary['runs']} runs "
+             f"perturbed by {', '.join(summary['perturb'])} (campaign seed {summary['seed']}). Each fraction "
+             f"comes with its {summary['interval']} interval at confidence {summary['interval_confidence']:.6g}.",
+             "Stopping: " + summary["stopping"]["text"],
+             f"For comparison, the Chernoff-Hoeffding bound needs {summary['hoeffding_runs']} runs for a "
+             f"half-width of {summary['hoeffding_half_width']:g} at {summary['confidence']:g}."]
+    header = ["id", "robot", "holds", "runs", "fraction", "interval", "applied", "worst margin", "worst run",
+              "median margin"]
+    table = [[v["id"], v["robot"] or "", v["holds"], v["runs"], f"{v['fraction']:.3f}",
+              f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", v["applied"], _fmt(v["worst_margin"]),
+              _fmt(v["worst_run"]), _fmt((v["quantiles"] or {}).get("0.5"))] for v in verdicts]
+    _write(out_dir, f"Ensemble: {summary['scenario']}", intro, [f for f in figs if f is not None],
+           [("Verdicts", header, table)])
+
+
+def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed, fractions):
+    """Heatmaps (1-D: curves) of admissibility and verdict fractions of a sweep.
+
+    Parameters
+    ----------
+    out_dir : path-like
+    summary : dict
+        The sweep's ``summary.json``.
+    grid_names : list of str
+    axes : list of ndarray
+        Grid values per name.
+    margins : dict of str to ndarray
+        Condition id -> margin over the grid.
+    first_failed : ndarray of str
+    fractions : dict of str to ndarray or None
+        Verdict column -> fraction over the grid (with ``--runs``).
+    """
+    plt = _plt()
+    folder = _fresh_figures(out_dir)
+    figs = []
+    admissible = np.all([m >= 0 for m in margins.values()], axis=0) if margins else None
+    if len(grid_names) == 2:
+        x, y = axes[1], axes[0]
+        fig, ax = plt.subplots(figsize=(7, 5))
+        ax.pcolormesh(x, y, admissible.astype(float), cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
+        for cid, m in margins.items():
+            if np.nanmin(m) < 0 < np.nanmax(m):
+                cs = ax.contour(x, y, m, levels=[0.0], linewidths=1)
+                ax.clabel(cs, fmt={0.0: cid}, fontsize=6)
+        ax.set_xlabel(grid_names[1])
+        ax.set_ylabel(grid_names[0])
+        ax.set_title("admissible (green) with the boundary (margin 0) of each failing condition")
+        figs.append(_save(fig, folder, "admissible"))
+        for col, f in (fractions or {}).items():
+            fig, ax = plt.subplots(figsize=(6, 4.5))
+            im = ax.pcolormesh(x, y, f, cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
+            fig.colorbar(im, ax=ax)
+            ax.set_xlabel(grid_names[1])
+            ax.set_ylabel(grid_names[0])
+            ax.set_title(col, fontsize=8)
+            figs.append(_save(fig, folder, f"fraction_{col}"))
+    elif len(grid_names) == 1:
+        x = axes[0]
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for cid, m in margins.items():
+            if np.any(m < 0):
+                ax.plot(x, m, label=cid)
+        ax.axhline(0, color="k", lw=0.8)
+        ax.fill_between(x, 0, 1, where=admissible, transform=ax.get_xaxis_transform(), color="green",
+                        alpha=0.15, label="admissible")
+        ax.set_xlabel(grid_names[0])
+        ax.set_ylabel("margin of the failing conditions")
+        ax.legend(fontsize=6)
+        figs.append(_save(fig, folder, "admissible"))
+        if fractions:
+            fig, ax = plt.subplots(figsize=(7, 4))
+            for col, f in fractions.items():
+                ax.plot(x, f, marker="o", ms=3, label=col)
+            ax.set_ylim(-0.02, 1.02)
+            ax.set_xlabel(grid_names[0])
+            ax.set_ylabel("fraction of runs")
+            ax.legend(fontsize=5)
+            figs.append(_save(fig, folder, "fractions"))
+    counts = {}
+    for name in np.asarray(first_failed).ravel():
+        counts[name or "(admissible)"] = counts.get(name or "(admissible)", 0) + 1
+    intro = [f"Sweep of {summary['scenario']} over {' x '.join(grid_names)}: {summary['points']} points, "
+             f"{summary['admissible_points']} admissible (margins of proofs' numeric twins, no simulation)."]
+    if summary.get("runs_per_point"):
+        intro.append(f"{summary['runs_per_point']} runs per grid point (fractions in grid.csv).")
+    _write(out_dir, f"Sweep: {summary['scenario']}", intro, figs,
+           [("First failing condition", ["condition", "grid points"], sorted(counts.items()))])

@@ -1,0 +1,213 @@
+"""Sweeps: admissibility (and, with runs, behaviour) over a parameter grid.
+
+Every admissibility condition of :mod:`proofs.conditions` is evaluated over
+the whole grid at once by its vectorized numeric twin
+(:func:`proofs.check.margins_grid`, no simulation): a 200 x 200 grid takes a
+few tens of milliseconds. With ``runs_per_point = R`` every grid point also
+gets an ensemble of ``R`` runs (disturbance seed drawn per run), giving the
+fraction of runs where each verdict holds.
+
+``grid.csv``: one column per grid name, then ``admissible``, ``n_failed``,
+``first_failed`` (the first failing condition in ``proofs``' order, empty
+when admissible), ``min_margin``, then with runs one ``fraction_ID_ROBOT``
+column per verdict.
+
+References
+----------
+Guerra et al. 2015, sections 2-3 (conditions, via :mod:`proofs`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hybrid import jsonio
+from hybrid.atomic import atomic_write_text
+from hybrid.provenance import provenance
+from proofs import conditions as pconditions
+from proofs.check import margins_grid
+from proofs.params import validate_variants
+from formation_model import scenario as scenario_mod
+from formation_model.scenario import FOLLOWER_PARAMS, SCALAR_PARAMS
+from reports import registry
+
+from . import stats
+from .ensemble import write_runs_csv
+from .execute import chunks_of, execute
+from .jobs import CampaignSpec, chunk_size_for, row_columns
+from .space import SpaceError, check_parameter_value, parse_range
+from .store import Store
+
+__all__ = ["parse_grid", "admissibility_grid", "run_sweep", "MAX_POINTS", "MAX_RUNS"]
+
+#: Grid points allowed without ``--yes``: the margins of 10**6 points take
+#: about a second, but grid.csv then reaches ~100 MB.
+MAX_POINTS = 100_000
+#: Simulated runs (points x runs) allowed without ``--yes``: about ten
+#: minutes of sampled ``paper`` runs on two cores.
+MAX_RUNS = 2_000
+
+
+def parse_grid(texts, base):
+    """Parse ``NAME=START:STOP:COUNT`` grid specs.
+
+    Parameters
+    ----------
+    texts : sequence of str
+    base : formation_model.Scenario
+        For the parameter domains (both ends are validated like a scenario).
+
+    Returns
+    -------
+    list of (str, ndarray)
+        Names and values (``numpy.linspace(START, STOP, COUNT)``).
+
+    Raises
+    ------
+    SpaceError
+        Unknown name, repeated name, malformed range, COUNT < 1, an end
+        outside the parameter's domain.
+    """
+    if not texts:
+        raise SpaceError("--grid", None, "at least one NAME=START:STOP:COUNT is needed")
+    out = []
+    for text in texts:
+        name, sep, value = str(text).partition("=")
+        name = name.strip()
+        if not sep or name not in SCALAR_PARAMS + FOLLOWER_PARAMS:
+            raise SpaceError(name or "--grid", text, "must be NAME=START:STOP:COUNT with NAME one of "
+                             + ", ".join(SCALAR_PARAMS + FOLLOWER_PARAMS))
+        if name in [n for n, _ in out]:
+            raise SpaceError(name, text, "given twice")
+        start, stop, count = parse_range(name, value, count=3)
+        if count != int(count) or count < 1:
+            raise SpaceError(name, value, "COUNT must be an integer >= 1")
+        for end in (start, stop):
+            check_parameter_value(base, name, end)
+        out.append((name, np.linspace(start, stop, int(count))))
+    return out
+
+
+def admissibility_grid(base, grid):
+    """Margins of every admissibility condition over a grid.
+
+    Parameters
+    ----------
+    base : formation_model.Scenario
+    grid : list of (str, ndarray)
+
+    Returns
+    -------
+    (dict of str to ndarray, ndarray of bool, ndarray of str, ndarray of int, ndarray)
+        Condition id (``id[i]`` per follower) -> margin of shape
+        ``(len(v1), len(v2), ...)``; admissible; first failing condition id
+        (``""`` where admissible); number of failing conditions; smallest
+        margin. A condition holds where its margin is ``>= 0`` (``> 0`` for
+        strict ones), the rule of :mod:`proofs.conditions`; ``nan`` (undefined)
+        fails.
+    """
+    margins = margins_grid(base.params, base.variants, {n: v for n, v in grid})
+    specs = pconditions.specs(validate_variants(base.variants), base.n_followers,
+                              len(base.obstacles))
+    strict = {s.id: s.strict for s in specs}
+    shape = tuple(len(v) for _, v in grid)
+    fails = []
+    for cid, m in margins.items():
+        m = np.asarray(m, float)
+        with np.errstate(invalid="ignore"):
+            ok = m > 0 if strict[cid.split("[")[0]] else m >= 0
+        fails.append(~ok)
+    fails = np.array(fails).reshape(len(margins), *shape)
+    ids = np.array(list(margins), dtype=object)
+    n_failed = fails.sum(axis=0)
+    first = np.where(n_failed > 0, ids[np.argmax(fails, axis=0)], "")
+    stack = np.array([np.asarray(m, float) for m in margins.values()]).reshape(len(margins), *shape)
+    min_margin = np.min(np.where(np.isnan(stack), -np.inf, stack), axis=0)
+    return margins, n_failed == 0, first, n_failed, min_margin
+
+
+def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=0, confidence=0.95,
+              workers=None, scheduler=None, force=False, progress=True):
+    """Sweep a scenario over a grid and write ``grid.csv``, ``summary.json`` and the report.
+
+    Parameters
+    ----------
+    base : formation_model.Scenario
+    grid_texts : sequence of str
+        ``NAME=START:STOP:COUNT``.
+    out : path-like
+    runs : int
+        Runs per grid point (0: admissibility only).
+    yes : bool
+        Allow grids above :data:`MAX_POINTS` points or :data:`MAX_RUNS` runs.
+    semantics, seed, confidence, workers, scheduler, force, progress
+        As :func:`campaigns.ensemble.run_ensemble`.
+
+    Returns
+    -------
+    dict
+        ``summary.json``: ``points``, ``admissible_points``, ``grid``,
+        ``runs_per_point``, ``wall_time_s``, ``provenance``.
+    """
+    grid = parse_grid(grid_texts, base)
+    points = int(np.prod([len(v) for _, v in grid]))
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 0:
+        raise SpaceError("--runs", runs, "must be an integer >= 0")
+    if points > MAX_POINTS and not yes:
+        raise SpaceError("--grid", points, f"more than {MAX_POINTS} grid points need --yes")
+    if points * runs > MAX_RUNS and not yes:
+        raise SpaceError("--runs", runs, f"{points} points x {runs} runs = {points * runs} simulations; "
+                         f"more than {MAX_RUNS} need --yes")
+    out = Path(out)
+    t0 = time.perf_counter()
+    margins, admissible, first, n_failed, min_margin = admissibility_grid(base, grid)
+    t_margins = time.perf_counter() - t0
+    names = [n for n, _ in grid]
+    mesh = np.meshgrid(*(v for _, v in grid), indexing="ij")
+    rows = [{**{n: float(m.flat[p]) for n, m in zip(names, mesh)}, "admissible": bool(admissible.flat[p]),
+             "n_failed": int(n_failed.flat[p]), "first_failed": str(first.flat[p]),
+             "min_margin": float(min_margin.flat[p])} for p in range(points)]
+    columns = names + ["admissible", "n_failed", "first_failed", "min_margin"]
+    fractions = None
+    spec = CampaignSpec("sweep", scenario_mod.to_raw(base), semantics or base.semantics, ("seed",), int(seed),
+                        chunk_size_for(base), tuple((n, tuple(float(x) for x in v)) for n, v in grid),
+                        max(runs, 1))
+    store = Store(out, spec, force=force)
+    if runs:
+        # Every grid point's scenario must be valid before any run starts.
+        for p in range(points):
+            scenario_mod.with_overrides(base, spec.grid_values(p))
+        chunks = [c for p in range(points) for c in
+                  [(p * runs + a, p * runs + b) for a, b in chunks_of(runs, spec.chunk_size)]]
+        execute(spec, chunks, store, workers=workers, scheduler=scheduler, progress=progress)
+        run_rows = store.read(chunks)
+        write_runs_csv(out / "runs.csv", row_columns(spec), run_rows)
+        bound_ids = [b.id for b in registry.BOUNDS]
+        fractions = {}
+        for p in range(points):
+            vs = stats.verdicts_of(run_rows[p * runs:(p + 1) * runs], base.n_followers, bound_ids, confidence)
+            for v in vs:
+                col = f"fraction_{v.id}" + (f"_{v.robot}" if v.robot else "")
+                rows[p][col] = v.fraction
+                fractions.setdefault(col, np.empty(points))[p] = v.fraction
+        columns += list(fractions)
+        shape = admissible.shape
+        fractions = {k: f.reshape(shape) for k, f in fractions.items()}
+    write_runs_csv(out / "grid.csv", columns, rows)
+    summary = {"kind": "sweep", "scenario": base.name, "grid": [[n, v.tolist()] for n, v in grid],
+               "points": points, "admissible_points": int(admissible.sum()), "runs_per_point": runs,
+               "margins_time_s": t_margins, "wall_time_s": time.perf_counter() - t0,
+               "store_key": store.key, "provenance": provenance()}
+    atomic_write_text(out / "campaign.json", jsonio.dumps({"kind": "sweep", "store_key": store.key,
+                                                           "spec": spec.to_dict(), "provenance": provenance()})
+                      + "\n")
+    atomic_write_text(out / "summary.json", jsonio.dumps(summary) + "\n")
+    from .report import write_sweep_report
+
+    if len(grid) <= 2:
+        write_sweep_report(out, summary, names, [v for _, v in grid],
+                           {k: np.asarray(m, float) for k, m in margins.items()}, first, fractions)
+    return summary

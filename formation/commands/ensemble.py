@@ -1,0 +1,77 @@
+"""``formation ensemble``: how often every verdict holds over perturbed runs (campaigns.ensemble)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from campaigns.ensemble import run_ensemble
+
+from .. import common
+
+__all__ = ["NAME", "register", "run", "add_execution_options", "interrupted"]
+
+NAME = "ensemble"
+#: Exit status of an interrupted campaign (128 + SIGINT).
+EXIT_INTERRUPTED = 130
+
+
+def add_execution_options(p: argparse.ArgumentParser) -> None:
+    """``--workers W | --scheduler ADDRESS``, ``--force`` and ``--out DIR`` of a campaign."""
+    ex = p.add_mutually_exclusive_group()
+    ex.add_argument("--workers", type=int, default=None, metavar="W",
+                    help="1: in this process without Dask; W > 1: a Dask LocalCluster of W processes "
+                         "(default: one per core)")
+    ex.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="an existing Dask scheduler (tcp://HOST:PORT, started with 'dask scheduler' and "
+                         "'dask worker ADDRESS')")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="campaign folder: results store (resumed by the same command) and outputs")
+    p.add_argument("--force", action="store_true", help="discard the store of another campaign spec in DIR")
+    common.add_progress_option(p)
+
+
+def interrupted(command: str, out) -> int:
+    """One line on Ctrl-C; the store keeps every finished chunk."""
+    print(f"formation {command}: interrupted; finished chunks are kept in {out}/store, "
+          "run the same command again to resume", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add ``formation ensemble``."""
+    p = subparsers.add_parser(NAME, help="verdict frequencies with Clopper-Pearson intervals over perturbed runs",
+                              description="Run N perturbed runs of SCENARIO and report, for every bound x "
+                                          "follower, Zeno verdict, final mode, 'finished' and 'no_contact', "
+                                          "the fraction of runs where it holds with its exact interval. "
+                                          "Resumable: the same command continues an interrupted campaign.")
+    common.add_scenario_argument(p)
+    common.add_scenario_options(p, seed=False)
+    p.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs (maximum with --half-width)")
+    p.add_argument("--perturb", action="append", default=[], metavar="SPEC",
+                   help="seed | poses=M | headings=A | NAME=LO:HI (repeatable; default: seed)")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="campaign seed (default 0)")
+    p.add_argument("--confidence", type=float, default=0.95, help="confidence of the intervals (default 0.95)")
+    p.add_argument("--half-width", type=float, default=None, metavar="H",
+                   help="stop early once every interval is narrower than 2H (Bonferroni over fixed looks)")
+    add_execution_options(p)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the ensemble; 0 when done (verdict fractions are findings, not failures)."""
+    base = common.load_scenario(args)
+    try:
+        summary = run_ensemble(base, runs=args.runs, out=args.out, semantics=args.semantics,
+                               perturb=args.perturb, seed=args.seed, confidence=args.confidence,
+                               half_width=args.half_width, workers=args.workers, scheduler=args.scheduler,
+                               force=args.force, progress=args.progress is not False)
+    except KeyboardInterrupt:
+        return interrupted(NAME, args.out)
+    low = [v for v in summary["verdicts"] if v["fraction"] < 1]
+    print(f"{summary['runs']} runs, {len(summary['verdicts'])} verdicts, {len(low)} not holding in every run; "
+          f"wrote {args.out}/summary.json, runs.csv, report.html")
+    for v in low:
+        print(f"  {v['id']} {v['robot'] or ''}: {v['holds']}/{v['runs']} = {v['fraction']:.3f} "
+              f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]")
+    return 0

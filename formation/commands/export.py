@@ -1,0 +1,30 @@
+"""``formation export``: the scenario of one run of a campaign as a TOML file (campaigns.export)."""
+
+from __future__ import annotations
+
+import argparse
+
+from campaigns.export import export_run
+
+__all__ = ["NAME", "register", "run"]
+
+NAME = "export"
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add ``formation export``."""
+    p = subparsers.add_parser(NAME, help="write the scenario of run K of a campaign as a TOML file",
+                              description="Write the scenario of run K of the campaign in DIR as FILE.toml; "
+                                          "'formation simulate FILE.toml' reproduces the run bit for bit on "
+                                          "the same machine.")
+    p.add_argument("dir", metavar="DIR", help="folder of 'formation ensemble' or 'formation sweep'")
+    p.add_argument("--run", type=int, required=True, metavar="K", help="run index (column 'run' of runs.csv)")
+    p.add_argument("--out", required=True, metavar="FILE.toml")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Export the run; 0 when written."""
+    path = export_run(args.dir, args.run, args.out)
+    print(f"wrote {path}")
+    return 0
