@@ -18,7 +18,7 @@ Contract of a command module (add it to `COMMANDS`, one line):
    paths): never pass them the ``argparse.Namespace``.
 """
 
-from . import check, report, simulate, zeno
+from . import check, ensemble, export, falsify, report, simulate, sweep, zeno
 
 __all__ = ["COMMANDS"]
 
@@ -28,4 +28,8 @@ COMMANDS = [
     check,
     report,
     zeno,
+    falsify,
+    ensemble,
+    sweep,
+    export,
 ]
