@@ -45,10 +45,11 @@ def avoidance_control(sigma_gamma, sigma_gate, d_c, *, v_max, rho_2, d_min, d_ma
         Side of ``cos(gamma_i) - cos(k pi)``.
     d_c : ndarray, shape (n,)
         Distance to the meeting point [m], ``> 0``.
-    v_max, rho_2, d_min, d_max : float
-    omega_max : float
+    v_max, rho_2, d_min, d_max : float or ndarray, shape (n,)
+        Per follower when the followers come from several runs of a batch.
+    omega_max : float or ndarray, shape (n,)
         Saturation of ``omega_i`` [rad/s].
-    variant : {'literal', 'corrected'}
+    variant : {'literal', 'corrected'} or ndarray of str, shape (n,)
         The ``denominator`` variant.
 
     Returns

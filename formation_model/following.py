@@ -55,15 +55,18 @@ def denominator(d_min, variant):
     ----------
     d_min : float
         Lower disturbance bound, ``-1 < d_min``.
-    variant : {'literal', 'corrected'}
+    variant : {'literal', 'corrected'} or ndarray of str
         ``1 - d_min`` as printed, or ``1 + d_min`` (the worst-case gain of
-        ``1 + d_{k,i}``); see :mod:`formation_model.variants`.
+        ``1 + d_{k,i}``); see :mod:`formation_model.variants`. An array
+        (shape ``(B, 1)``, one reading per run of a batch) selects per run.
 
     Returns
     -------
-    float
+    float or ndarray
     """
-    return 1.0 - d_min if variant == "literal" else 1.0 + d_min
+    if isinstance(variant, str):
+        return 1.0 - d_min if variant == "literal" else 1.0 + d_min
+    return np.where(variant == "literal", 1.0 - d_min, 1.0 + d_min)
 
 
 def rho_0(omega_hat, d_min, d_max, eta_bar, variant):
@@ -74,16 +77,20 @@ def rho_0(omega_hat, d_min, d_max, eta_bar, variant):
     omega_hat : ndarray
         ``omega_L_hat`` [rad/s].
     d_min, d_max, eta_bar : float
-    variant : {'literal', 'corrected'}
+    variant : {'literal', 'corrected'} or ndarray of str
         ``literal``: ``|omega_hat|^((d_max - d_min)/(1 - d_min)) + eta_bar``
         (a power, as typeset); ``corrected``: ``|omega_hat| (d_max -
-        d_min)/(1 + d_min) + eta_bar`` (the product the proof needs).
+        d_min)/(1 + d_min) + eta_bar`` (the product the proof needs). An
+        array (shape ``(B, 1)``) selects per run of a batch.
 
     Returns
     -------
     ndarray
         [rad/s]
     """
+    if not isinstance(variant, str):
+        return np.where(variant == "literal", rho_0(omega_hat, d_min, d_max, eta_bar, "literal"),
+                        rho_0(omega_hat, d_min, d_max, eta_bar, "corrected"))
     if variant == "literal":
         return np.abs(omega_hat) ** ((d_max - d_min) / (1.0 - d_min)) + eta_bar
     return np.abs(omega_hat) * ((d_max - d_min) / (1.0 + d_min)) + eta_bar
@@ -95,8 +102,11 @@ def following_control(eps_f, sigma_eps, sigma_C, z1, v_hat, omega_hat, *, K_f, r
 
     Parameters
     ----------
-    eps_f : ndarray, shape (n,)
-        ``theta_L - theta_i`` wrapped to ``[-pi, pi)`` [rad].
+    eps_f : ndarray, shape (n,) or (B, n)
+        ``theta_L - theta_i`` wrapped to ``[-pi, pi)`` [rad]; a leading
+        batch axis (``B`` runs) is allowed throughout, with per-run
+        parameters of shape ``(B, 1)`` and ``delta``, ``delta_tilde`` of
+        shape ``(B, n)``.
     sigma_eps, sigma_C : ndarray, shape (n,)
         Sides of the surfaces ``sin(eps_f)`` and ``C_alpha`` (they replace
         ``sign(eps_f)`` and ``sign(C_alpha)``).
@@ -104,10 +114,10 @@ def following_control(eps_f, sigma_eps, sigma_C, z1, v_hat, omega_hat, *, K_f, r
         Distance to the leader [m].
     v_hat, omega_hat : ndarray, shape (n,)
         Differentiator estimates of ``v_L`` [m/s] and ``omega_L`` [rad/s].
-    K_f, rho_f, eta_bar, d_min, d_max : float
+    K_f, rho_f, eta_bar, d_min, d_max : float or ndarray, shape (B, 1)
     delta, delta_tilde : ndarray, shape (n,)
         ``zeta`` thresholds [m].
-    variant : {'literal', 'corrected'}
+    variant : {'literal', 'corrected'} or ndarray of str, shape (B, 1)
         The ``denominator`` variant.
     state_terms : dict, optional
         Scratch space shared by calls at one state. The parts of the law

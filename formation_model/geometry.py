@@ -61,27 +61,42 @@ def leader_relative(xi, yi, x_L, y_L):
 
 
 class Neighbours:
-    """Neighbour queries among robots and static obstacles.
+    """Neighbour queries among robots and static obstacles, for one run or a batch.
+
+    A batch is ``B`` independent runs of the same shape (robots and obstacle
+    counts); distances are only ever taken within a run. Position arrays are
+    ``(N, 2)`` for one run or ``(B, N, 2)`` for a batch; a single run is
+    computed as a batch of one, so a run gives the same bits alone and in a
+    batch.
 
     Parameters
     ----------
-    obstacles : array_like, shape (n_o, 2)
-        Obstacle positions [m]; may be empty.
+    obstacles : array_like, shape (n_o, 2) or (B, n_o, 2)
+        Obstacle positions [m]; may be empty. One set for every run, or one
+        per run.
     n_robots : int
         Robots including the leader (row 0 of the position arrays).
     """
 
     def __init__(self, obstacles, n_robots):
-        self.obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
+        obstacles = np.asarray(obstacles, dtype=float)
+        self._obst = obstacles if obstacles.ndim == 3 else obstacles.reshape(1, -1, 2)
+        self.obstacles = self._obst[0] if obstacles.ndim < 3 else self._obst
+        self.n_obstacles = self._obst.shape[1]
         self.dense = n_robots <= DENSE_LIMIT
-        # Obstacles never move: their tree is built once.
-        self._otree = cKDTree(self.obstacles) if len(self.obstacles) and not self.dense else None
+        # Obstacles never move: their trees (one per run) are built once.
+        self._otrees = ([cKDTree(o) for o in self._obst] if self.n_obstacles and not self.dense
+                        else [None] * len(self._obst))
         # Entries (i, i + 1) of the dense block: follower i and itself.
         own = np.arange(n_robots - 1)
         self._own = (own, own + 1)
 
-    def sq_distances(self, P, rows=None):
-        """Squared distances from followers to every robot and obstacle.
+    def _obstacles_of(self, b):
+        """Obstacles of run ``b`` (the shared set when there is one)."""
+        return self._obst[b if len(self._obst) > 1 else 0]
+
+    def sq_distances(self, P, rows=None, run=None):
+        """Squared distances from followers to every robot and obstacle of their run.
 
         The dense block shared by :meth:`clearance` and
         :meth:`meeting_points`, so that a caller needing both at one
@@ -89,49 +104,66 @@ class Neighbours:
 
         Parameters
         ----------
-        P : ndarray, shape (N, 2)
+        P : ndarray, shape (N, 2) or (B, N, 2)
             Robot positions, row 0 the leader [m].
         rows : ndarray of int, optional
             Follower indices (0-based among followers); all by default.
+        run : int, optional
+            With ``P`` of one run, the run it belongs to (whose obstacles
+            are used) when every run has its own.
 
         Returns
         -------
-        ndarray, shape (len(rows), N + n_o)
+        ndarray, shape (len(rows), N + n_o) or (B, len(rows), N + n_o)
             [m^2]; columns are the robots (leader first) and then the
             obstacles. The follower's own column (``i + 1``) is 0.
         """
-        Q = np.concatenate((P, self.obstacles)) if len(self.obstacles) else P
-        F = P[1:] if rows is None else P[rows + 1]
-        diff = F[:, None, :] - Q[None, :, :]
-        return np.einsum("ijk,ijk->ij", diff, diff)
+        single = P.ndim == 2
+        Pb = P[None] if single else P
+        if self.n_obstacles:
+            own = self._obst if run is None else self._obst[[run if len(self._obst) > 1 else 0]]
+            O = np.broadcast_to(own, (len(Pb),) + own.shape[1:])
+            Q = np.concatenate((Pb, O), axis=1)
+        else:
+            Q = Pb
+        F = Pb[:, 1:] if rows is None else Pb[:, rows + 1]
+        diff = F[:, :, None, :] - Q[:, None, :, :]
+        sq = np.einsum("bijk,bijk->bij", diff, diff)
+        return sq[0] if single else sq
 
     def clearance(self, P, sq=None):
         """Distance from every follower to its nearest other robot or obstacle.
 
         Parameters
         ----------
-        P : ndarray, shape (N, 2)
+        P : ndarray, shape (N, 2) or (B, N, 2)
             Robot positions, row 0 the leader [m].
         sq : ndarray, optional
             ``sq_distances(P)`` when the caller has it (dense case only).
 
         Returns
         -------
-        ndarray, shape (N - 1,)
+        ndarray, shape (N - 1,) or (B, N - 1)
             [m].
         """
-        F = P[1:]
         if self.dense:
             d2 = self.sq_distances(P) if sq is None else sq.copy()
             # The follower's own column (j = i + 1) must not count.
-            d2[self._own] = np.inf
-            return np.sqrt(np.minimum.reduce(d2, axis=1))
+            d2[..., self._own[0], self._own[1]] = np.inf
+            return np.sqrt(np.minimum.reduce(d2, axis=-1))
+        if P.ndim == 3:
+            return np.stack([self._tree_clearance(Pb, b) for b, Pb in enumerate(P)])
+        return self._tree_clearance(P, 0)
+
+    def _tree_clearance(self, P, b):
+        F = P[1:]
         d, _ = cKDTree(P).query(F, k=2)
         # Column 0 is the robot itself (distance 0) unless two robots coincide,
         # in which case both columns are 0 and 0 is the right answer.
         best = d[:, 1]
-        if self._otree is not None:
-            best = np.minimum(best, self._otree.query(F, k=1)[0])
+        otree = self._otrees[b if len(self._otrees) > 1 else 0]
+        if otree is not None:
+            best = np.minimum(best, otree.query(F, k=1)[0])
         return best
 
     def meeting_points(self, P, idx, radius, band, sq=None):
@@ -148,13 +180,14 @@ class Neighbours:
 
         Parameters
         ----------
-        P : ndarray, shape (N, 2)
+        P : ndarray, shape (N, 2) or (B, N, 2)
             Robot positions, row 0 the leader [m].
-        idx : ndarray of int, shape (m,)
-            Follower indices (0-based among followers).
+        idx : ndarray of int, shape (m,), or tuple of two such arrays
+            Follower indices (0-based among followers); for a batch the pair
+            ``(run, follower)``.
         radius : ndarray, shape (m,)
             Radius within which robots and obstacles take part [m].
-        band : float
+        band : float or ndarray, shape (m,)
             Width of the fading band inside ``radius`` [m], ``>= 0``.
         sq : ndarray, optional
             ``sq_distances(P)`` (all followers) when the caller has it;
@@ -167,39 +200,70 @@ class Neighbours:
         M : ndarray, shape (m,)
             ``1 + sum_j w_j`` (the number of participants when ``band = 0``).
         """
-        if self.dense or len(idx) * 8 < len(P):
+        if P.ndim == 2:
+            b_idx, i_idx = np.zeros(len(idx), dtype=np.intp), np.asarray(idx)
+            P = P[None]
+            sq = None if sq is None else sq[None]
+        else:
+            b_idx, i_idx = idx
+        band = band if np.ndim(band) == 0 else np.asarray(band)[:, None]
+        n_r = P.shape[1]
+        if self.dense or len(i_idx) * 8 < n_r:
             # Few participants: a dense block (m x N) is cheaper than a tree.
-            sq_i = self.sq_distances(P, idx) if sq is None else sq[idx]
+            if sq is None:
+                sq_i = np.empty((len(i_idx), n_r + self.n_obstacles))
+                for b in np.unique(b_idx):
+                    rows = b_idx == b
+                    sq_i[rows] = self.sq_distances(P[b], i_idx[rows], run=b)
+            else:
+                sq_i = sq[b_idx, i_idx]
             w = _weights(np.sqrt(sq_i), radius[:, None], band)
-            n_r = len(P)
             # Robots, then obstacles, each summed on its own (the order of
-            # the sums is part of the result).
-            blocks = [(P, w[:, :n_r]), (self.obstacles, w[:, n_r:])] if len(self.obstacles) else [(P, w)]
-            num = np.zeros((len(idx), 2))
-            M = np.zeros(len(idx))
+            # the sums is part of the result); one (1 x N) @ (N x 2) product
+            # per participant gives the bits of the (m x N) @ (N x 2) product
+            # of a run alone.
+            blocks = [(P[b_idx], w[:, :n_r])]
+            if self.n_obstacles:
+                O = self._obst[b_idx] if len(self._obst) > 1 else np.broadcast_to(
+                    self._obst[0], (len(b_idx),) + self._obst.shape[1:])
+                blocks.append((O, w[:, n_r:]))
+            num = np.zeros((len(i_idx), 2))
+            M = np.zeros(len(i_idx))
             for Q, wq in blocks:
-                num += wq @ Q
+                num += np.matmul(wq[:, None, :], Q)[:, 0]
                 M += wq.sum(axis=1)
             return num / M[:, None], M
-        Fi = P[idx + 1]
-        tree = cKDTree(P)
-        sources = [(tree, P)] + ([(self._otree, self.obstacles)] if self._otree is not None else [])
-        num = np.zeros((len(idx), 2))
-        M = np.zeros(len(idx))
-        for tr, Q in sources:
-            for row, g in enumerate(tr.query_ball_point(Fi, radius, return_sorted=False)):
-                if g:
-                    Qg = Q[g]
-                    w = _weights(np.hypot(*(Qg - Fi[row]).T), radius[row], band)
-                    num[row] += w @ Qg
-                    M[row] += w.sum()
+        num = np.zeros((len(i_idx), 2))
+        M = np.zeros(len(i_idx))
+        for b in np.unique(b_idx):
+            rows = np.flatnonzero(b_idx == b)
+            Pb = P[b]
+            Fi = Pb[i_idx[rows] + 1]
+            otree = self._otrees[b if len(self._otrees) > 1 else 0]
+            sources = [(cKDTree(Pb), Pb)] + ([(otree, self._obstacles_of(b))] if otree is not None else [])
+            for tr, Q in sources:
+                groups = tr.query_ball_point(Fi, radius[rows], return_sorted=False)
+                for k, (row, g) in enumerate(zip(rows, groups)):
+                    if g:
+                        Qg = Q[g]
+                        bw = band if np.ndim(band) == 0 else band[row, 0]
+                        w = _weights(np.hypot(*(Qg - Fi[k]).T), radius[row], bw)
+                        num[row] += w @ Qg
+                        M[row] += w.sum()
         return num / M[:, None], M
 
 
 def _weights(d, radius, band):
-    """Participation weights of section 3.4 (see `Neighbours.meeting_points`)."""
-    if band > 0:
-        # maximum/minimum rather than np.clip: cheaper on small arrays, same
-        # values (the argument is never -0.0: radius > 0 and d >= 0)
-        return np.minimum(np.maximum((radius - d) / band, 0.0), 1.0)
-    return (d <= radius).astype(float)
+    """Participation weights of section 3.4 (see `Neighbours.meeting_points`).
+
+    ``band`` is a float, or an array broadcasting against ``d`` (one band
+    per run of a batch)."""
+    if np.ndim(band) == 0:
+        if band > 0:
+            # maximum/minimum rather than np.clip: cheaper on small arrays, same
+            # values (the argument is never -0.0: radius > 0 and d >= 0)
+            return np.minimum(np.maximum((radius - d) / band, 0.0), 1.0)
+        return (d <= radius).astype(float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ramp = np.minimum(np.maximum((radius - d) / band, 0.0), 1.0)
+    return np.where(band > 0, ramp, (d <= radius).astype(float))

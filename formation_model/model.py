@@ -6,6 +6,19 @@ every trace stores as ``trace.params``: the paper parameters plus
 ``variants``, ``seed``, ``duration``, ``leader``, ``robots``, ``obstacles``
 and ``solver``. The model therefore holds nothing a trace does not record.
 
+**Batches.** Built from a *list* of records of one shape (same number of
+followers and of obstacles), the model is ``B`` independent runs side by
+side: states ``(B, 9 n)``, modes ``(B, n)``, sides ``(B, n, 2)``, controls
+``(B, 2, n)``, atoms and surfaces ``(B, n)``. Every parameter, the seed, the
+initial poses, the leader path, the obstacles and the variants may differ
+per run (variants are selected per run with ``np.where``; only
+``rendezvous_omega = eq16`` cannot share a batch with the other two, since
+its location has one discontinuity surface fewer). Runs never interact:
+distances are taken within a run only. A single record is computed as a
+batch of one by the same code, with the callbacks taking and returning the
+shapes of one run (``(9 n,)``, ``(n,)``, ``(2, n)``); a run gives the same
+bits alone and in a batch (tests/formation_model/test_batch.py).
+
 State vector (``n`` followers, ``9 n`` entries)::
 
     x[0:n]      x_i          x[n:2n]   y_i          x[2n:3n]  theta_i
@@ -55,7 +68,7 @@ from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
 
-__all__ = ["FormationModel", "FOLLOWING", "RENDEZVOUS", "AVOIDANCE", "LOCATIONS"]
+__all__ = ["FormationModel", "avoidance_geometry", "FOLLOWING", "RENDEZVOUS", "AVOIDANCE", "LOCATIONS"]
 
 #: Location names in automaton order; index ``p_i - 1`` of eq. 7.
 LOCATIONS = ("following", "rendezvous", "avoidance")
@@ -112,59 +125,249 @@ class _Memo:
         return value
 
 
-class FormationModel:
-    """The paper's closed loop for one run record.
+def _per_run(values):
+    """One value for every run (a float) or one per run (shape ``(B, 1)``).
+
+    A parameter shared by the whole batch stays a Python float, so that a
+    run computes with the very operands it has alone."""
+    first = values[0]
+    if all(v == first for v in values):
+        return first
+    return np.array(values)[:, None]
+
+
+def _per_run_subset(value, rows):
+    """A :func:`_per_run` value for the followers of the given runs."""
+    return value[rows, 0] if isinstance(value, np.ndarray) else value
+
+
+def _disturbance_of(record):
+    """The disturbance of one run record."""
+    if hasattr(Disturbance, "from_record"):
+        return Disturbance.from_record(record)
+    n = len(record["robots"])
+    return Disturbance(n, record["chi"], record["rand_amp"], record["rand_hold"], record["duration"],
+                       record["seed"])
+
+
+class _Leaders:
+    """The leader paths of a batch; each distinct path is evaluated once per instant.
+
+    ``pose(t)`` gives ``(x_L, y_L, theta_L)``: floats when every run has the
+    same path, else arrays of shape ``(B, 1)``. Remembered for the last two
+    instants (atoms, surfaces, control and the plant stages all ask).
+    """
+
+    def __init__(self, dicts):
+        keys = [repr((list(d["start"]), [list(s) for s in d["segments"]])) for d in dicts]
+        unique = list(dict.fromkeys(keys))
+        self.paths = [LeaderPath.from_dict(dicts[keys.index(k)]) for k in unique]
+        self.index = np.array([unique.index(k) for k in keys])
+        self._at = [(None, None), (None, None)]
+
+    def pose(self, t):
+        c = self._at
+        if c[0][0] == t:
+            return c[0][1]
+        if c[1][0] == t:
+            return c[1][1]
+        if len(self.paths) == 1:
+            value = self.paths[0].state(t)[:3]
+        else:
+            S = np.array([path.state(t)[:3] for path in self.paths])[self.index]
+            value = (S[:, 0:1], S[:, 1:2], S[:, 2:3])
+        c[1] = c[0]
+        c[0] = (t, value)
+        return value
+
+
+class _Disturbances:
+    """The disturbances of a batch at one instant, shape ``(B, 2, n)``.
+
+    The held tables of the runs are stacked once; a run alone is evaluated
+    by its own :class:`Disturbance`, whose arithmetic (held value plus
+    ``chi sin(t)``) the stacked form repeats operand for operand.
+    """
+
+    def __init__(self, dists):
+        self.dists = dists
+        holds = [float(getattr(d, "hold", d.rand_hold)) for d in dists]
+        tables = [d._scaled for d in dists]
+        self.lengths = np.array([len(tb) for tb in tables])
+        self.holds = holds
+        self.shared_index = len(set(holds)) == 1 and len(set(self.lengths.tolist())) == 1
+        n_max = int(self.lengths.max())
+        self.table = np.zeros((len(dists), n_max) + tables[0].shape[1:])
+        for b, tb in enumerate(tables):
+            self.table[b, :len(tb)] = tb
+        chi = _per_run([d.chi for d in dists])
+        self.chi = chi if not isinstance(chi, np.ndarray) else chi[:, :, None]
+        self._rows = np.arange(len(dists))
+
+    def __call__(self, t):
+        if len(self.dists) == 1:
+            return self.dists[0](t)[None]
+        s = math.sin(t)
+        if self.shared_index:
+            m = min(max(int(t // self.holds[0]), 0), int(self.lengths[0]) - 1)
+            return self.table[:, m] + self.chi * s
+        m = [min(max(int(t // h), 0), int(L) - 1) for h, L in zip(self.holds, self.lengths)]
+        return self.table[self._rows, m] + self.chi * s
+
+
+def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None):
+    """``gamma_i`` and ``d_ci`` of section 3.4 where somebody takes part.
+
+    Followers with nobody within ``radius`` get placeholders ``gamma = 0``,
+    ``d_c = inf`` instead of a neighbour query (in the model they cannot be
+    in ``avoidance``: they would have left it).
 
     Parameters
     ----------
-    p : dict
-        Run record (see module docstring).
+    neighbours : Neighbours
+    P : ndarray, shape (B, N, 2)
+        Robot positions of ``B`` runs (or instants of one run), leader first [m].
+    theta : ndarray, shape (B, n)
+        Follower headings [rad].
+    radius : ndarray, shape (B, n)
+        Participation radius (``r_exit``) [m].
+    band : float or ndarray, shape (B, 1)
+        ``meeting_band`` [m].
+    clear : ndarray, shape (B, n)
+        ``neighbours.clearance(P)`` [m].
+    sq : ndarray, optional
+        ``neighbours.sq_distances(P)`` (dense case).
+
+    Returns
+    -------
+    gamma : ndarray, shape (B, n)
+        ``theta_i - (gamma_bar_i + pi)`` wrapped to ``[-pi, pi)`` [rad].
+    d_c : ndarray, shape (B, n)
+        Distance to the meeting point [m].
+    """
+    gamma = np.zeros(theta.shape)
+    d_c = np.full(theta.shape, np.inf)
+    b_idx, i_idx = np.nonzero(clear <= radius)
+    if b_idx.size:
+        c, _ = neighbours.meeting_points(P, (b_idx, i_idx), radius[b_idx, i_idx],
+                                         _per_run_subset(band, b_idx), sq)
+        rel = c - P[b_idx, i_idx + 1]
+        d_c[b_idx, i_idx] = np.hypot(rel[:, 0], rel[:, 1])
+        gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
+        gamma[b_idx, i_idx] = wrap(theta[b_idx, i_idx] - (gamma_bar + np.pi))
+    return gamma, d_c
+
+
+class FormationModel:
+    """The paper's closed loop for one run record, or a batch of them.
+
+    Parameters
+    ----------
+    p : dict or sequence of dict
+        Run record (see module docstring), or a list of records of one
+        shape (a batch).
 
     Attributes
     ----------
     n : int
-        Number of followers.
+        Number of followers (per run).
+    B : int
+        Number of runs (1 for a single record).
+    batched : bool
+        Built from a list: callbacks take and return the batch shapes.
     leader : LeaderPath
+        Single record only.
     disturbance : Disturbance
+        Single record only.
     neighbours : Neighbours
-    delta, Delta, lam, Lam, delta_tilde, r_exit : ndarray, shape (n,)
+    delta, Delta, lam, Lam, delta_tilde, r_exit : ndarray, shape (n,) or (B, n)
         Per-follower thresholds [m]; ``r_exit`` is ``lambda`` or ``Lambda``
         by the ``avoidance_exit`` variant.
+
+    Raises
+    ------
+    ValueError
+        An empty batch, or runs of different shapes, durations or sampling
+        times, or ``rendezvous_omega = eq16`` mixed with the other readings.
     """
 
     def __init__(self, p):
+        self.batched = not isinstance(p, dict)
+        records = list(p) if self.batched else [p]
+        if not records:
+            raise ValueError("FormationModel records: an empty batch; give at least one run record")
         self.p = p
-        robots = np.asarray(p["robots"], dtype=float).reshape(-1, 3)
-        self.n = n = len(robots)
-        self.robots = robots
-        self.leader = LeaderPath.from_dict(p["leader"])
-        self.obstacles = np.asarray(p["obstacles"], dtype=float).reshape(-1, 2)
-        self.neighbours = Neighbours(self.obstacles, n + 1)
-        self.disturbance = Disturbance(n, p["chi"], p["rand_amp"], p["rand_hold"], p["duration"], p["seed"])
-        per = lambda key: np.asarray(p[key], dtype=float).reshape(n)  # noqa: E731
-        self.delta, self.Delta, self.delta_tilde = per("delta"), per("Delta"), per("delta_tilde")
-        self.lam, self.Lam = per("lambda"), per("Lambda")
-        v = p["variants"]
-        self.r_exit = self.Lam if v["avoidance_exit"] == "corrected" else self.lam
-        self.meeting_band = float(p["meeting_band"])
-        self.cos_kappa = math.cos(p["kappa"] * math.pi / 2.0)
-        self.cos_k = math.cos(p["k"] * math.pi)
-        self._u1 = dict(K_f=p["K_f"], rho_f=p["rho_f"], eta_bar=p["eta_bar"], d_min=p["d_min"],
-                        d_max=p["d_max"], delta=self.delta, delta_tilde=self.delta_tilde,
-                        variant=v["denominator"])
-        self._u2 = dict(rho_rdv=p["rho_rdv"], K_rdv=p["K_rdv"], eta_bar=p["eta_bar"], d_min=p["d_min"],
-                        d_max=p["d_max"], omega_max=p["omega_max"], variant=v["denominator"],
-                        omega_variant=v["rendezvous_omega"], eta_v_variant=v["eta_v"])
-        self._u3 = dict(v_max=p["v_max"], rho_2=p["rho_2"], d_min=p["d_min"], d_max=p["d_max"],
-                        omega_max=p["omega_max"], variant=v["denominator"])
-        self.alpha_gain, self.beta_gain = float(p["alpha"]), float(p["beta"])
+        self.records = records
+        self.B = B = len(records)
+        robots = [np.asarray(r["robots"], dtype=float).reshape(-1, 3) for r in records]
+        obstacles = [np.asarray(r["obstacles"], dtype=float).reshape(-1, 2) for r in records]
+        self.n = n = len(robots[0])
+        self.n_state = 9 * n
+        for b in range(B):
+            for field_name, got, want in (("robots", len(robots[b]), n),
+                                          ("obstacles", len(obstacles[b]), len(obstacles[0]))):
+                if got != want:
+                    raise ValueError(f"records[{b}].{field_name}: {got} entries where run 0 has {want}; "
+                                     "the runs of a batch must have one shape")
+            for key in ("duration", "t_s"):
+                if key in records[b] and records[b][key] != records[0][key]:
+                    raise ValueError(f"records[{b}].{key}: {records[b][key]!r} where run 0 has "
+                                     f"{records[0][key]!r}; the runs of a batch share one time grid")
+        self._robots = np.stack(robots)
+        self._leaders = _Leaders([r["leader"] for r in records])
+        self._disturbances = _Disturbances([_disturbance_of(r) for r in records])
+        shared_obstacles = all(np.array_equal(o, obstacles[0]) for o in obstacles)
+        self.neighbours = Neighbours(obstacles[0] if shared_obstacles else np.stack(obstacles), n + 1)
+
+        def per(key):
+            return np.stack([np.asarray(r[key], dtype=float).reshape(n) for r in records])
+
+        def scalar(key):
+            return _per_run([float(r[key]) for r in records])
+
+        def variant(key):
+            return _per_run([r["variants"][key] for r in records])
+
+        self._delta, self._Delta, self._delta_tilde = per("delta"), per("Delta"), per("delta_tilde")
+        self._lam, self._Lam = per("lambda"), per("Lambda")
+        exit_corrected = np.array([r["variants"]["avoidance_exit"] == "corrected" for r in records])
+        self._r_exit = np.where(exit_corrected[:, None], self._Lam, self._lam)
+        self.meeting_band = scalar("meeting_band")
+        self.cos_kappa = _per_run([math.cos(r["kappa"] * math.pi / 2.0) for r in records])
+        self.cos_k = _per_run([math.cos(r["k"] * math.pi) for r in records])
+        self._u1 = dict(K_f=scalar("K_f"), rho_f=scalar("rho_f"), eta_bar=scalar("eta_bar"),
+                        d_min=scalar("d_min"), d_max=scalar("d_max"), delta=self._delta,
+                        delta_tilde=self._delta_tilde, variant=variant("denominator"))
+        self._u2 = dict(rho_rdv=scalar("rho_rdv"), K_rdv=scalar("K_rdv"), eta_bar=scalar("eta_bar"),
+                        d_min=scalar("d_min"), d_max=scalar("d_max"), omega_max=scalar("omega_max"),
+                        variant=variant("denominator"), omega_variant=variant("rendezvous_omega"),
+                        eta_v_variant=variant("eta_v"))
+        self._u3 = dict(v_max=scalar("v_max"), rho_2=scalar("rho_2"), d_min=scalar("d_min"),
+                        d_max=scalar("d_max"), omega_max=scalar("omega_max"), variant=variant("denominator"))
+        self.alpha_gain, self.beta_gain = scalar("alpha"), scalar("beta")
         # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
-        self.rdv_sign = v["rendezvous_omega"] in ("eq14", "corrected")
+        signs = {r["variants"]["rendezvous_omega"] in ("eq14", "corrected") for r in records}
+        if len(signs) > 1:
+            raise ValueError("records: variants.rendezvous_omega mixes 'eq16' with 'eq14'/'corrected'; "
+                             "they cannot share a batch (eq. 16 has no sign(eps_rdv) surface)")
+        self.rdv_sign = signs.pop()
+        # Public per-run views: shape (n,) for a single record.
+        view = (lambda a: a) if self.batched else (lambda a: a[0])
+        self.delta, self.Delta, self.delta_tilde = view(self._delta), view(self._Delta), view(self._delta_tilde)
+        self.lam, self.Lam, self.r_exit = view(self._lam), view(self._Lam), view(self._r_exit)
+        self.robots = view(self._robots)
+        self.obstacles = obstacles[0] if not self.batched else np.stack(obstacles)
+        if not self.batched:
+            self.leader = self._leaders.paths[0]
+            self.disturbance = self._disturbances.dists[0]
         # Two points for what the surfaces read (see _Memo); one for the rest.
-        self._bear = _Memo(self._bearing, size=2)
-        self._geom = _Memo(self._geometry, size=2)
-        self._clear = _Memo(self._clearance, size=2)
-        self._avoid = _Memo(self._avoid_geometry, size=2)
+        # Bytes are compared only for single runs (continuous time); a batch
+        # is sampled, where the engine hands every callback the same array.
+        by_value = not self.batched
+        self._bear = _Memo(self._bearing, size=2, by_value=by_value)
+        self._geom = _Memo(self._geometry, size=2, by_value=by_value)
+        self._clear = _Memo(self._clearance, size=2, by_value=by_value)
+        self._avoid = _Memo(self._avoid_geometry, size=2, by_value=by_value)
         # The engine evaluates the control at one (t, x) with several side
         # vectors and the plant with several controls (Filippov combinations),
         # always with the same array: the parts that depend on the state only
@@ -172,8 +375,52 @@ class FormationModel:
         self._terms = _Memo(lambda t, x: {}, by_value=False)
         self._diff = _Memo(self._differentiator, by_value=False)
         self._inputs_at = [(None, None), (None, None)]
+        self._active = (None, None)
+
+    def active(self, p):
+        """The model of the runs a batched callback is called for.
+
+        The batched engine compacts runs that have ended out of the batch
+        (``p`` is then a ``hybrid.BatchParams`` with fewer rows, ``p.index``
+        naming the runs). The model of those runs is built once and kept
+        while the set of runs stays the same.
+
+        Parameters
+        ----------
+        p : dict or hybrid.BatchParams
+
+        Returns
+        -------
+        FormationModel
+            ``self`` for a single record or the full batch.
+        """
+        if not self.batched:
+            return self
+        index = np.asarray(p.index)
+        if len(index) == self.B:
+            return self
+        key = index.tobytes()
+        if self._active[0] != key:
+            self._active = (key, FormationModel([self.records[i] for i in index]))
+        return self._active[1]
+
+    def level(self, name):
+        """Per-follower threshold ``name`` (``lam``, ``r_exit``, ``delta``, ``Delta``)
+        for the guards: an array for a single record, else ``level(p)`` of the
+        runs a batched callback is called for, shape ``(m, n)``."""
+        if not self.batched:
+            return getattr(self, name)
+
+        def level(p):
+            return getattr(self.active(p), name)
+        level.__name__ = name
+        return level
 
     # -- state layout --------------------------------------------------------------
+
+    def _rows(self, x):
+        """The state as ``(B, 9 n)`` (a view)."""
+        return x.reshape(-1, self.n_state)
 
     def initial_state(self):
         """Initial state: robots from the record, differentiators at rest.
@@ -183,23 +430,29 @@ class FormationModel:
 
         Returns
         -------
-        ndarray, shape (9 n,)
+        ndarray, shape (9 n,) or (B, 9 n)
         """
         n = self.n
-        x_L, y_L, th_L, _, _ = self.leader.state(0.0)
-        xi1 = np.repeat([[x_L], [y_L], [th_L]], n, axis=1)
-        return np.concatenate((self.robots[:, 0], self.robots[:, 1], self.robots[:, 2],
-                               xi1.ravel(), np.zeros(3 * n)))
+        rows = []
+        for b in range(self.B):
+            path = self._leaders.paths[self._leaders.index[b]]
+            x_L, y_L, th_L, _, _ = path.state(0.0)
+            xi1 = np.repeat([[x_L], [y_L], [th_L]], n, axis=1)
+            R = self._robots[b]
+            rows.append(np.concatenate((R[:, 0], R[:, 1], R[:, 2], xi1.ravel(), np.zeros(3 * n))))
+        return np.stack(rows) if self.batched else rows[0]
 
     def positions(self, t, x):
-        """Robot positions ``(N, 2)`` with the leader in row 0 [m]."""
+        """Robot positions ``(N, 2)`` (batch: ``(B, N, 2)``) with the leader in row 0 [m]."""
         n = self.n
-        x_L, y_L = self.leader.state(t)[:2]
-        P = np.empty((n + 1, 2))
-        P[0] = x_L, y_L
-        P[1:, 0] = x[:n]
-        P[1:, 1] = x[n:2 * n]
-        return P
+        X = self._rows(x)
+        x_L, y_L, _ = self._leaders.pose(t)
+        P = np.empty((len(X), n + 1, 2))
+        P[:, 0, 0] = np.ravel(x_L)
+        P[:, 0, 1] = np.ravel(y_L)
+        P[:, 1:, 0] = X[:, :n]
+        P[:, 1:, 1] = X[:, n:2 * n]
+        return P if x.ndim == 2 else P[0]
 
     # -- time-only inputs ----------------------------------------------------------------
 
@@ -212,9 +465,9 @@ class FormationModel:
 
         Returns
         -------
-        d : ndarray, shape (2, n)
+        d : ndarray, shape (B, 2, n)
             ``d_{1,i}(t)``, ``d_{2,i}(t)`` (eq. 1).
-        f : ndarray, shape (3 n,)
+        f : ndarray, shape (3 n,) or (B, 3 n)
             ``(x_L, y_L, theta_L)`` [m, m, rad], each repeated for the ``n``
             followers: the layout of ``xi_1`` in the state.
         """
@@ -223,8 +476,12 @@ class FormationModel:
             return c[0][1]
         if c[1][0] == t:
             return c[1][1]
-        x_L, y_L, th_L, _, _ = self.leader.state(t)
-        value = (self.disturbance(t), np.repeat((x_L, y_L, th_L), self.n))
+        pose = self._leaders.pose(t)
+        if isinstance(pose[0], np.ndarray):
+            f = np.repeat(np.hstack(pose), self.n, axis=1)
+        else:
+            f = np.repeat(pose, self.n)
+        value = (self._disturbances(t), f)
         c[1] = c[0]
         c[0] = (t, value)
         return value
@@ -232,17 +489,19 @@ class FormationModel:
     # -- geometry (cached per point) -------------------------------------------------
 
     def _bearing(self, t, x):
-        """``z_1i`` [m], the bearing ``alpha_i`` [rad] and ``theta_L`` [rad]."""
+        """``z_1i`` [m], the bearing ``alpha_i`` [rad] and ``theta_L`` [rad], each (B, n)."""
         n = self.n
-        x_L, y_L, th_L, _, _ = self.leader.state(t)
-        z1, alpha = leader_relative(x[:n], x[n:2 * n], x_L, y_L)
+        X = self._rows(x)
+        x_L, y_L, th_L = self._leaders.pose(t)
+        z1, alpha = leader_relative(X[:, :n], X[:, n:2 * n], x_L, y_L)
         return z1, alpha, th_L
 
     def _geometry(self, t, x):
         n = self.n
+        X = self._rows(x)
         z1, alpha, th_L = self._bear(t, x)
-        TH = x[2 * n:3 * n]
-        v_hat, omega_hat = leader_velocity_estimates(x[6 * n:].reshape(3, n))
+        TH = X[:, 2 * n:3 * n]
+        v_hat, omega_hat = leader_velocity_estimates(X[:, 6 * n:].reshape(-1, 3, n).transpose(1, 0, 2))
         rel = alpha - th_L
         return {"z1": z1, "eps_f": wrap(th_L - TH), "eps_rdv": wrap(TH - alpha),
                 "C_alpha": np.cos(rel), "S_alpha": np.sin(rel), "v_hat": v_hat, "omega_hat": omega_hat}
@@ -250,40 +509,35 @@ class FormationModel:
     def _clearance(self, t, x):
         """Clearance of every follower [m], the positions and (dense case) the
         squared distances it was computed from, which the meeting points reuse."""
-        P = self.positions(t, x)
+        P = self.positions(t, x).reshape(-1, self.n + 1, 2)
         sq = self.neighbours.sq_distances(P) if self.neighbours.dense else None
         return self.neighbours.clearance(P, sq), P, sq
 
     def _avoid_geometry(self, t, x):
-        """``gamma_i`` and ``d_ci`` (section 3.4) where somebody takes part.
-
-        Followers with nobody within ``r_exit`` cannot be in ``avoidance``
-        (they would have left it), so they get placeholders ``gamma = 0``,
-        ``d_c = inf`` instead of a neighbour query.
-        """
-        n = self.n
-        gamma = np.zeros(n)
-        d_c = np.full(n, np.inf)
+        """``gamma_i`` and ``d_ci`` (section 3.4), each (B, n): :func:`avoidance_geometry`."""
         clear, P, sq = self._clear(t, x)
-        idx = np.flatnonzero(clear <= self.r_exit)
-        if idx.size:
-            c, _ = self.neighbours.meeting_points(P, idx, self.r_exit[idx], self.meeting_band, sq)
-            rel = c - P[idx + 1]
-            d_c[idx] = np.hypot(rel[:, 0], rel[:, 1])
-            gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
-            gamma[idx] = wrap(x[2 * n + idx] - (gamma_bar + np.pi))
-        return gamma, d_c
+        TH = self._rows(x)[:, 2 * self.n:3 * self.n]
+        return avoidance_geometry(self.neighbours, P, TH, self._r_exit, self.meeting_band, clear, sq)
+
+    @staticmethod
+    def _out(x, value):
+        """A (B, ...) result in the shape of one run when ``x`` is one run's state."""
+        return value if x.ndim == 2 else value[0]
 
     # -- atoms of the guards (section 3 sets) ----------------------------------------
 
     def z1(self, t, x, p):
-        """``z_1i`` of eq. 2 [m], shape (n,): ``q_i in X_delta`` iff ``z1 <= delta_i``."""
-        return self._bear(t, x)[0]
+        """``z_1i`` of eq. 2 [m], shape (n,) or (B, n): ``q_i in X_delta`` iff ``z1 <= delta_i``."""
+        if self.batched and len(x) != self.B:
+            return self.active(p).z1(t, x, p)
+        return self._out(x, self._bear(t, x)[0])
 
     def clearance(self, t, x, p):
-        """Distance to the nearest other robot or obstacle [m], shape (n,):
-        ``q in X_lambda_i`` iff ``clearance <= lambda_i``."""
-        return self._clear(t, x)[0]
+        """Distance to the nearest other robot or obstacle [m], shape (n,) or
+        (B, n): ``q in X_lambda_i`` iff ``clearance <= lambda_i``."""
+        if self.batched and len(x) != self.B:
+            return self.active(p).clearance(t, x, p)
+        return self._out(x, self._clear(t, x)[0])
 
     # -- discontinuity surfaces --------------------------------------------------------
     # Surfaces are evaluated far more often than anything else (Filippov
@@ -293,30 +547,43 @@ class FormationModel:
 
     def s_eps_f(self, t, x, p):
         """``sin(eps_f)``: surface of ``sign(eps_f)`` in eq. 10."""
+        if self.batched and len(x) != self.B:
+            return self.active(p).s_eps_f(t, x, p)
         n = self.n
-        return np.sin(self.leader.state(t)[2] - x[2 * n:3 * n])
+        th_L = self._leaders.pose(t)[2]
+        return self._out(x, np.sin(th_L - self._rows(x)[:, 2 * n:3 * n]))
 
     def s_C_alpha(self, t, x, p):
         """``C_alpha``: surface of ``sign(C_alpha)`` in eq. 12."""
-        return self._geom(t, x)["C_alpha"]
+        if self.batched and len(x) != self.B:
+            return self.active(p).s_C_alpha(t, x, p)
+        return self._out(x, self._geom(t, x)["C_alpha"])
 
     def s_eps_rdv(self, t, x, p):
         """``sin(eps_rdv)``: surface of ``sign(eps_rdv)`` in eq. 14 and its correction."""
+        if self.batched and len(x) != self.B:
+            return self.active(p).s_eps_rdv(t, x, p)
         n = self.n
-        return np.sin(x[2 * n:3 * n] - self._bear(t, x)[1])
+        return self._out(x, np.sin(self._rows(x)[:, 2 * n:3 * n] - self._bear(t, x)[1]))
 
     def s_gate_rdv(self, t, x, p):
         """``cos(eps_rdv) - cos(kappa pi/2)``: the gate of eq. 13."""
+        if self.batched and len(x) != self.B:
+            return self.active(p).s_gate_rdv(t, x, p)
         n = self.n
-        return np.cos(x[2 * n:3 * n] - self._bear(t, x)[1]) - self.cos_kappa
+        return self._out(x, np.cos(self._rows(x)[:, 2 * n:3 * n] - self._bear(t, x)[1]) - self.cos_kappa)
 
     def s_gamma(self, t, x, p):
         """``sin(gamma_i)``: surface of ``sign(gamma_i)`` in eq. 19."""
-        return np.sin(self._avoid(t, x)[0])
+        if self.batched and len(x) != self.B:
+            return self.active(p).s_gamma(t, x, p)
+        return self._out(x, np.sin(self._avoid(t, x)[0]))
 
     def s_gate_ca(self, t, x, p):
         """``cos(gamma_i) - cos(k pi)``: the gate of eq. 19."""
-        return np.cos(self._avoid(t, x)[0]) - self.cos_k
+        if self.batched and len(x) != self.B:
+            return self.active(p).s_gate_ca(t, x, p)
+        return self._out(x, np.cos(self._avoid(t, x)[0]) - self.cos_k)
 
     # -- callbacks -------------------------------------------------------------------------
 
@@ -331,26 +598,31 @@ class FormationModel:
         Parameters
         ----------
         t : float
-        x : ndarray, shape (9 n,)
+        x : ndarray, shape (9 n,) or (B, 9 n)
         p : dict
             Run record (the model already holds what it needs).
-        modes : ndarray of int, shape (n,)
+        modes : ndarray of int, shape (n,) or (B, n)
             Location indices (``p_i - 1``).
-        sigma : ndarray, shape (n, 2)
+        sigma : ndarray, shape (n, 2) or (B, n, 2)
             Surface sides of each follower's location: following
             ``(eps_f, C_alpha)``, rendezvous ``(gate, eps_rdv)``, avoidance
             ``(gamma, gate)``.
 
         Returns
         -------
-        ndarray, shape (2, n)
+        ndarray, shape (2, n) or (B, 2, n)
             ``v_i`` [m/s] and ``omega_i`` [rad/s].
         """
+        if self.batched and len(x) != self.B:
+            return self.active(p).control(t, x, p, modes, sigma)
+        n = self.n
         g = self._geom(t, x)
         terms = self._terms(t, x)
-        s0, s1 = sigma[:, 0], sigma[:, 1]
-        n_foll, n_rdv, n_avoid = np.bincount(modes, minlength=3).tolist()
-        u = np.empty((2, self.n))
+        modes = np.asarray(modes).reshape(-1, n)
+        sigma = sigma.reshape(-1, n, sigma.shape[-1])
+        s0, s1 = sigma[..., 0], sigma[..., 1]
+        n_foll, n_rdv, n_avoid = np.bincount(modes.ravel(), minlength=3).tolist()
+        u = np.empty((len(modes), 2, n))
         if n_foll:
             v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"],
                                        state_terms=terms, **self._u1)
@@ -359,24 +631,28 @@ class FormationModel:
                                         g["v_hat"], state_terms=terms, **self._u2)
         if n_foll and n_rdv:
             foll = modes == FOLLOWING
-            u[0] = np.where(foll, v1, v2)
-            u[1] = np.where(foll, w1, w2)
+            u[:, 0] = np.where(foll, v1, v2)
+            u[:, 1] = np.where(foll, w1, w2)
         elif n_foll:
-            u[0], u[1] = v1, w1
+            u[:, 0], u[:, 1] = v1, w1
         elif n_rdv:
-            u[0], u[1] = v2, w2
+            u[:, 0], u[:, 1] = v2, w2
         if n_avoid:
-            avoid = np.flatnonzero(modes == AVOIDANCE)
+            avoid = modes == AVOIDANCE
+            runs = np.nonzero(avoid)[0]
             _, d_c = self._avoid(t, x)
-            v3, w3 = avoidance_control(s0[avoid], s1[avoid], d_c[avoid], **self._u3)
-            u[0, avoid] = v3
-            u[1, avoid] = w3
-        return u
+            v3, w3 = avoidance_control(s0[avoid], s1[avoid], d_c[avoid],
+                                       **{k: _per_run_subset(v, runs) for k, v in self._u3.items()})
+            u_v, u_w = u[:, 0], u[:, 1]
+            u_v[avoid] = v3
+            u_w[avoid] = w3
+        return self._out(x, u)
 
     def _differentiator(self, t, x):
-        """``xi_1'`` and ``xi_2'`` of section 3.1, each of shape (3 n,) in the state layout."""
+        """``xi_1'`` and ``xi_2'`` of section 3.1, each of shape (B, 3 n) in the state layout."""
         n = self.n
-        return differentiator_rhs(x[3 * n:6 * n], x[6 * n:], self._inputs(t)[1], self.alpha_gain,
+        X = self._rows(x)
+        return differentiator_rhs(X[:, 3 * n:6 * n], X[:, 6 * n:], self._inputs(t)[1], self.alpha_gain,
                                   self.beta_gain)
 
     def plant(self, t, x, p, modes, u):
@@ -385,18 +661,21 @@ class FormationModel:
         Parameters
         ----------
         t : float
-        x : ndarray, shape (9 n,)
+        x : ndarray, shape (9 n,) or (B, 9 n)
         p : dict
-        modes : ndarray of int, shape (n,)
-        u : ndarray, shape (2, n)
+        modes : ndarray of int, shape (n,) or (B, n)
+        u : ndarray, shape (2, n) or (B, 2, n)
             Held control (sampled) or the control at ``(t, x)`` (continuous).
 
         Returns
         -------
-        ndarray, shape (9 n,)
+        ndarray, shape (9 n,) or (B, 9 n)
         """
+        if self.batched and len(x) != self.B:
+            return self.active(p).plant(t, x, p, modes, u)
         n = self.n
+        U = u.reshape(-1, 2, n)
         d = self._inputs(t)[0]
-        dX, dY, dTH = unicycle_rhs(x[2 * n:3 * n], u[0], u[1], d[0], d[1])
+        dX, dY, dTH = unicycle_rhs(self._rows(x)[:, 2 * n:3 * n], U[:, 0], U[:, 1], d[:, 0], d[:, 1])
         dxi1, dxi2 = self._diff(t, x)
-        return np.concatenate((dX, dY, dTH, dxi1, dxi2))
+        return self._out(x, np.concatenate((dX, dY, dTH, dxi1, dxi2), axis=1))

@@ -63,13 +63,15 @@ def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_h
     rho_rdv, K_rdv, eta_bar, d_min, d_max : float
     omega_max : float
         Saturation of ``omega_i`` in the ``eq16`` reading [rad/s].
-    variant : {'literal', 'corrected'}
-        The ``denominator`` variant.
-    omega_variant : {'eq14', 'eq16', 'corrected'}
+    variant : {'literal', 'corrected'} or ndarray of str, shape (B, 1)
+        The ``denominator`` variant. With a leading batch axis on the
+        arrays (``B`` runs), every variant and scalar parameter may be given
+        per run, shape ``(B, 1)``; the reading is then selected per run.
+    omega_variant : {'eq14', 'eq16', 'corrected'} or ndarray of str
         The ``rendezvous_omega`` variant. ``corrected`` divides by ``1 +
         d_min`` whatever the ``denominator`` variant (which still sets
         ``den`` in ``v_i``), as :func:`rendezvous_omega_corrected` explains.
-    eta_v_variant : {'zero', 'bound'}
+    eta_v_variant : {'zero', 'bound'} or ndarray of str
     state_terms : dict, optional
         Scratch space shared by calls at one state, as in
         :func:`formation_model.following.following_control`: the parts that
@@ -88,7 +90,9 @@ def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_h
     if terms is None:
         den = denominator(d_min, variant)
         lead = C_alpha * v_hat
-        if eta_v_variant == "bound":
+        if not isinstance(eta_v_variant, str):
+            lead = np.where(eta_v_variant == "bound", lead + np.abs(C_alpha) * eta_bar, lead)
+        elif eta_v_variant == "bound":
             lead = lead + np.abs(C_alpha) * eta_bar
         # v_i of eq. 13 with the gate open; the leader's part of the
         # compensation of eq. 14/16; the factor of v_i in it
@@ -99,18 +103,26 @@ def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_h
     v_open, head, sin_gain = terms
     v = (0.5 * (1.0 + sigma_gate)) * v_open
     comp = -(head + sin_gain * v) / z1
-    if omega_variant == "eq14":
-        omega = comp - rho_rdv * sigma_eps - (K_rdv + (d_max - d_min) * np.abs(v) / z1) * eps_rdv
-        return v, omega
-    if omega_variant == "corrected":
-        return v, rendezvous_omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, rho_rdv=rho_rdv,
-                                             K_rdv=K_rdv, eta_bar=eta_bar, d_min=d_min, d_max=d_max)
-    # eq. 16: gain z1/([d_max - d_min]|v|) is infinite where v = 0, so the term
-    # is +-inf there (0/0 = nan, i.e. eps_rdv = 0, counts as 0); the saturation
-    # at omega_max then gives -omega_max sign(eps_rdv).
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gain_term = np.nan_to_num(z1 * eps_rdv / ((d_max - d_min) * np.abs(v)), nan=0.0)
-    omega = np.clip(comp - K_rdv * eps_rdv - gain_term, -omega_max, omega_max)
+
+    def omega_of(name):
+        if name == "eq14":
+            return comp - rho_rdv * sigma_eps - (K_rdv + (d_max - d_min) * np.abs(v) / z1) * eps_rdv
+        if name == "corrected":
+            return rendezvous_omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, rho_rdv=rho_rdv,
+                                              K_rdv=K_rdv, eta_bar=eta_bar, d_min=d_min, d_max=d_max)
+        # eq. 16: gain z1/([d_max - d_min]|v|) is infinite where v = 0, so the
+        # term is +-inf there (0/0 = nan, i.e. eps_rdv = 0, counts as 0); the
+        # saturation at omega_max then gives -omega_max sign(eps_rdv).
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gain_term = np.nan_to_num(z1 * eps_rdv / ((d_max - d_min) * np.abs(v)), nan=0.0)
+        return np.clip(comp - K_rdv * eps_rdv - gain_term, -omega_max, omega_max)
+
+    if isinstance(omega_variant, str):
+        return v, omega_of(omega_variant)
+    omega = None
+    for name in np.unique(omega_variant).tolist():
+        w = omega_of(name)
+        omega = w if omega is None else np.where(omega_variant == name, w, omega)
     return v, omega
 
 

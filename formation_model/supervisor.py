@@ -62,12 +62,13 @@ def build_automaton(model):
         :data:`formation_model.model.LOCATIONS`.
     """
     z1, clear = model.z1, model.clearance
-    in_lambda = hybrid.below(clear, model.lam, name="clearance")
-    out_lambda = hybrid.above(clear, model.lam, name="clearance")
-    out_exit = hybrid.above(clear, model.r_exit, name="clearance")
-    in_delta = hybrid.below(z1, model.delta, name="z1")
-    out_delta = hybrid.above(z1, model.delta, name="z1")
-    out_Delta = hybrid.above(z1, model.Delta, name="z1")
+    lam, r_exit, delta, Delta = (model.level(k) for k in ("lam", "r_exit", "delta", "Delta"))
+    in_lambda = hybrid.below(clear, lam, name="clearance")
+    out_lambda = hybrid.above(clear, lam, name="clearance")
+    out_exit = hybrid.above(clear, r_exit, name="clearance")
+    in_delta = hybrid.below(z1, delta, name="z1")
+    out_delta = hybrid.above(z1, delta, name="z1")
+    out_Delta = hybrid.above(z1, Delta, name="z1")
     rdv_surfaces = [model.s_gate_rdv] + ([model.s_eps_rdv] if model.rdv_sign else [])
     rdv_names = ["gate_rdv"] + (["eps_rdv"] if model.rdv_sign else [])
     locations = [
@@ -89,8 +90,14 @@ def build_automaton(model):
 
 
 def build_system(model):
-    """``hybrid.System`` of the supervisor family with the model's callbacks."""
-    return hybrid.System([build_automaton(model)], control=model.control, plant=model.plant)
+    """``hybrid.System`` of the supervisor family with the model's callbacks.
+
+    A batch model (built from a list of records) gives a system with batched
+    callbacks (``hybrid.System(..., batched=True)``, sampled semantics), a
+    single record the per-run callbacks of both semantics.
+    """
+    extra = {"batched": True} if model.batched else {}
+    return hybrid.System([build_automaton(model)], control=model.control, plant=model.plant, **extra)
 
 
 def initial_modes(model, x0, t0=0.0):
@@ -99,16 +106,18 @@ def initial_modes(model, x0, t0=0.0):
     Parameters
     ----------
     model : FormationModel
-    x0 : ndarray, shape (9 n,)
+    x0 : ndarray, shape (9 n,) or (B, 9 n)
     t0 : float
 
     Returns
     -------
-    list of str
+    list of str, or list of B such lists for a batch
         Per follower: ``avoidance`` if ``q in X_lambda_i``, else
         ``following`` if ``q_i in X_delta_i``, else ``rendezvous``.
     """
     clear = model.clearance(t0, x0, model.p)
     z1 = model.z1(t0, x0, model.p)
     idx = np.where(clear <= model.lam, AVOIDANCE, np.where(z1 <= model.delta, FOLLOWING, RENDEZVOUS))
+    if idx.ndim == 2:
+        return [[LOCATIONS[i] for i in row] for row in idx]
     return [LOCATIONS[i] for i in idx]

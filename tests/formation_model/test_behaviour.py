@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from formation_model import scenario, signals, simulate_scenario
-from formation_model.cli import main
+from formation.cli import main
 from formation_model.model import FormationModel
 from formation_model.supervisor import initial_modes
 

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from formation_model import scenario, simulate_scenario
-from formation_model.cli import main
+from formation.cli import main
 from formation_model.model import RENDEZVOUS, FormationModel
 from formation_model.supervisor import build_automaton
 
