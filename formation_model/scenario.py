@@ -60,6 +60,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from hybrid.atomic import atomic_write_text
 
@@ -69,7 +70,8 @@ from .paper import paper_scenario
 from .variants import VARIANTS, check_variants
 
 __all__ = ["Scenario", "ScenarioError", "load", "from_dict", "parse_override", "T_f_bar",
-           "to_raw", "to_toml", "dump", "with_overrides",
+           "to_raw", "to_toml", "dump", "with_overrides", "validate_record", "RECORD_KEYS",
+           "RULE_RTOL", "COINCIDENT_FRACTION", "SOLVER_RANGES",
            "SCALAR_PARAMS", "FOLLOWER_PARAMS", "SOLVER_KEYS"]
 
 #: Scalar parameters (docs/interfaces.md).
@@ -88,6 +90,29 @@ _DISTURBANCE_KEYS = ("points",)
 #: Top-level entries ``--set`` may replace as a whole.
 _TOP_OVERRIDES = ("seed", "duration", "semantics", "robots", "obstacles")
 _SEMANTICS = ("continuous", "sampled")
+#: Relative tolerance of the ordering rules (``a <= b``): decimal inputs such as
+#: ``chi = 0.2, rand_amp = 0.1, d_max = 0.3`` meet their rule exactly, but
+#: ``0.2 + 0.1 > 0.3`` in binary floating point by one ulp (2e-16 relative);
+#: 1e-12 is far above a few ulps of round-off and far below any physical
+#: significance of the parameters.
+RULE_RTOL = 1e-12
+#: Two robots (or a robot and an obstacle) closer than this fraction of the
+#: safety radius ``lambda`` are one point for the model: the avoidance gain
+#: ``rho_ca = v_max (1 + d_max)/d_c`` of eq. 19 is then above 1000 times its
+#: value at ``lambda``, and the bearing between them is not physically
+#: defined. Such placements are refused; closer than ``lambda`` they are only
+#: warned about (:attr:`Scenario.warnings`).
+COINCIDENT_FRACTION = 1e-3
+#: Sane ranges of the solver options: ``(low, high, why)``. ``rtol`` below
+#: 100 eps is raised silently by scipy's ``solve_ivp``; above 1e-2 the error
+#: control no longer resolves the hysteresis bands (0.2 m in ``paper``).
+#: ``atol`` applies to positions [m] and angles [rad]: above 1e-2 a step may
+#: err by a centimetre. ``surface_tol`` is ``|s| <= tol`` for a surface such
+#: as ``eps_f`` [rad]: above 0.1 rad "eps_f = 0" would accept headings off by
+#: more than 5 degrees.
+SOLVER_RANGES = {"rtol": (100 * 2.220446049250313e-16, 1e-2, "scipy floor 100 eps .. 1e-2"),
+                 "atol": (0.0, 1e-2, "0 < atol <= 1e-2 (m, rad)"),
+                 "surface_tol": (0.0, 0.1, "0 <= surface_tol <= 0.1 (rad)")}
 
 
 class ScenarioError(ValueError):
@@ -144,6 +169,10 @@ class Scenario:
     disturbance_points : ndarray, shape (n_followers, 2, K), or None
         Held values of the disturbance's random part
         (:mod:`formation_model.disturbance`); ``None``: seeded draws.
+    warnings : list of str
+        What is allowed but probably not meant: robots starting within
+        ``lambda`` of each other or of an obstacle, an obstacle within
+        ``lambda`` of the leader's path (issue 11). Also in :meth:`record`.
     """
 
     name: str
@@ -157,6 +186,7 @@ class Scenario:
     obstacles: np.ndarray
     solver: dict = field(default_factory=lambda: dict(SOLVER_KEYS))
     disturbance_points: np.ndarray | None = None
+    warnings: list = field(default_factory=list)
 
     @property
     def n_followers(self):
@@ -177,19 +207,21 @@ class Scenario:
         -------
         dict
             ``params`` with ``Delta`` resolved, plus ``scenario``,
-            ``variants``, ``seed``, ``duration``, ``leader``, ``robots``,
+            ``variants``, ``seed``, ``duration``, ``semantics``, ``leader``, ``robots``,
             ``obstacles``, ``solver`` and ``disturbance`` (``{"points":
             nested list or None}``, read by
-            :meth:`formation_model.disturbance.Disturbance.from_record`).
+            :meth:`formation_model.disturbance.Disturbance.from_record`)
+            and ``warnings``.
         """
         rec = copy.deepcopy(self.params)
         rec["Delta"] = self.Delta()
         rec.update(scenario=self.name, variants=dict(self.variants), seed=int(self.seed),
-                   duration=float(self.duration), leader=self.leader.to_dict(),
+                   duration=float(self.duration), semantics=self.semantics, leader=self.leader.to_dict(),
                    robots=self.robots.tolist(), obstacles=self.obstacles.tolist(),
                    solver=dict(self.solver),
                    disturbance={"points": None if self.disturbance_points is None
-                                else self.disturbance_points.tolist()})
+                                else self.disturbance_points.tolist()},
+                   warnings=list(self.warnings))
         return rec
 
 
@@ -224,8 +256,14 @@ def load(source, overrides=None):
                 raw = tomllib.load(fh)
         except FileNotFoundError:
             raise ScenarioError("scenario", str(source), "must be 'paper' or an existing TOML file") from None
+        except IsADirectoryError:
+            raise ScenarioError("scenario", str(source), "is a folder; give 'paper' or a TOML file") from None
+        except UnicodeDecodeError:
+            raise ScenarioError("scenario", str(source), "is not a TOML file (not UTF-8 text)") from None
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError("scenario", str(source), f"is not valid TOML: {exc}") from None
+        except OSError as exc:
+            raise ScenarioError("scenario", str(source), f"cannot be read: {exc.strerror or exc}") from None
         raw.setdefault("name", path.stem)
     return from_dict(raw, overrides)
 
@@ -246,10 +284,9 @@ def from_dict(raw, overrides=None):
     ------
     ScenarioError
     """
+    _require(isinstance(raw, dict), "scenario", raw, "must be a table")
     raw = copy.deepcopy(raw)
-    for key in raw:
-        if key not in _TOP:
-            raise ScenarioError(key, raw[key], f"unknown key; known: {', '.join(_TOP)}")
+    _unknown_keys("", raw, _TOP)
     base = raw.pop("base", None)
     if base is not None:
         if base != "paper":
@@ -258,7 +295,13 @@ def from_dict(raw, overrides=None):
     raw.setdefault("solver", {})
     raw.setdefault("obstacles", [])
     _apply_overrides(raw, overrides or {})
-    return _validate(raw)
+    try:
+        return _validate(raw)
+    except ScenarioError as exc:
+        if base is None and exc.rule.startswith("required"):
+            raise ScenarioError(exc.field, exc.value, exc.rule + "; without base every value must be "
+                                "given: base = \"paper\" (first line) is the usual start") from None
+        raise
 
 
 def _merge(base, raw):
@@ -348,6 +391,20 @@ def _require(cond, fieldname, value, rule):
         raise ScenarioError(fieldname, value, rule)
 
 
+def _le(a, b):
+    """``a <= b`` up to :data:`RULE_RTOL` (a value that meets a rule exactly in decimal passes)."""
+    return a <= b + RULE_RTOL * max(abs(a), abs(b))
+
+
+def _unknown_keys(prefix, table, known):
+    """Refuse every unknown key of ``table`` at once, naming each."""
+    bad = [key for key in table if key not in known]
+    if bad:
+        raise ScenarioError(", ".join(prefix + str(key) for key in bad),
+                            {key: table[key] for key in bad} if len(bad) > 1 else table[bad[0]],
+                            f"unknown key{'s' if len(bad) > 1 else ''}; known: {', '.join(known)}")
+
+
 def _validate(raw):
     name = str(raw.get("name", "scenario"))
     for key in ("seed", "duration", "semantics", "params", "variants", "leader", "robots"):
@@ -371,11 +428,11 @@ def _validate(raw):
     _require(n >= 1, "robots", raw["robots"], "at least one follower is needed")
     obstacles = _array("obstacles", raw["obstacles"], 2)
     points = _disturbance_points(raw.get("disturbance", {}), n)
-    params = _validate_params(raw["params"], n, len(obstacles), points)
+    params = _validate_params(raw["params"], n, len(obstacles), points, variants)
     leader = _leader(raw["leader"], params)
-    _check_placement(leader, robots, obstacles)
+    warnings = _check_placement(leader, robots, obstacles, params["lambda"], duration)
     return Scenario(name, params, dict(variants), int(seed), duration, raw["semantics"], leader,
-                    robots, obstacles, solver, points)
+                    robots, obstacles, solver, points, warnings)
 
 
 def _disturbance_points(value, n):
@@ -399,22 +456,57 @@ def _disturbance_points(value, n):
 
 
 def _validate_solver(solver):
+    """Solver options within :data:`SOLVER_RANGES` (refused outside: results would change)."""
     _require(isinstance(solver, dict), "solver", solver, "must be a table")
+    _unknown_keys("solver.", solver, tuple(SOLVER_KEYS))
     out = dict(SOLVER_KEYS)
     for key, value in solver.items():
-        _require(key in SOLVER_KEYS, f"solver.{key}", value, f"unknown key; known: {', '.join(SOLVER_KEYS)}")
         out[key] = _number(f"solver.{key}", value)
-    _require(out["rtol"] > 0, "solver.rtol", out["rtol"], "must be > 0")
-    _require(out["atol"] > 0, "solver.atol", out["atol"], "must be > 0")
-    _require(out["surface_tol"] >= 0, "solver.surface_tol", out["surface_tol"], "must be >= 0")
+    lo, hi, text = SOLVER_RANGES["rtol"]
+    _require(lo <= out["rtol"] <= hi, "solver.rtol", out["rtol"], f"must satisfy {text}")
+    lo, hi, text = SOLVER_RANGES["atol"]
+    _require(lo < out["atol"] <= hi, "solver.atol", out["atol"], f"must satisfy {text}")
+    lo, hi, text = SOLVER_RANGES["surface_tol"]
+    _require(lo <= out["surface_tol"] <= hi, "solver.surface_tol", out["surface_tol"], f"must satisfy {text}")
     return out
 
 
-def _validate_params(raw, n, n_obstacles, points=None):
+def _validate_params(raw, n, n_obstacles, points=None, variants=None):
+    """Types, lengths and the rules without which a run means nothing.
+
+    Two lists of rules (issue 8: ``check`` reports, the scenario refuses only
+    the meaningless):
+
+    *Refused here* (:class:`ScenarioError`), because a run would be
+    meaningless or undefined:
+
+    - every value a finite number, per-follower lists of length ``n``;
+    - ``d_min > -1`` (eq. 1: the input gain ``1 + d`` must stay positive) and
+      ``d_min <= d_max`` (a non-empty box); ``d_min < 1`` with the ``literal``
+      denominator (eq. 10/12 divide by ``1 - d_min``); ``d_max > d_min`` with
+      ``rendezvous_omega = eq16`` (eq. 16 divides by ``d_max - d_min``);
+    - bounds of magnitudes: ``v_max > 0``, ``omega_max > 0`` (saturations),
+      ``v_L_max >= 0``, ``omega_L_max >= 0``, ``eta_bar >= 0``,
+      ``rand_amp >= 0``, ``meeting_band >= 0``;
+    - run settings without a paper condition: ``t_s > 0``, ``rand_hold > 0``,
+      differentiator gains ``alpha > 0``, ``beta > 0``;
+    - ``K_f > 0`` and ``rho_f > 0`` when ``Delta`` is not given (it is then
+      ``delta + v_L_max T_f_bar`` and ``T_f_bar`` needs them);
+    - radii ``delta, lambda, Lambda > 0`` (and ``Delta > 0`` when given);
+      ``meeting_band < lambda_i`` (the fading band lies inside the radius);
+    - the disturbance stays in ``[d_min, d_max]`` (nothing is clipped).
+
+    *Reported by ``formation check``* with their margins (exit 1), accepted
+    here: ``v_L_max <= v_max``, ``omega_L_max <= omega_max``, the positivity
+    of ``rho_1, rho_rdv, K_rdv, rho_2`` (and of ``K_f, rho_f`` when ``Delta``
+    is given), ``0 < kappa < 1``, ``0 < k < 1``, ``lambda_i < Lambda_i``,
+    ``delta_i < Delta_i``, ``delta_i < delta_tilde_i``, ``delta_min < delta_i
+    < delta_max`` and every other condition of :mod:`proofs.conditions`.
+    """
     _require(isinstance(raw, dict), "params", raw, "must be a table")
+    variants = variants or {}
     known = SCALAR_PARAMS + FOLLOWER_PARAMS + _COUNTS
-    for key in raw:
-        _require(key in known, f"params.{key}", raw[key], f"unknown parameter; known: {', '.join(known)}")
+    _unknown_keys("params.", raw, known)
     p = {}
     for key in SCALAR_PARAMS:
         _require(key in raw, f"params.{key}", None, "required")
@@ -439,21 +531,21 @@ def _validate_params(raw, n, n_obstacles, points=None):
     def rule(key, cond, text):
         _require(cond, f"params.{key}", p[key], text)
 
-    rule("d_min", p["d_min"] > -1.0, "must be > -1 (eq. 1: -1 < d_min <= d_max)")
-    rule("d_max", p["d_max"] >= p["d_min"], f"must be >= d_min = {p['d_min']} (eq. 1)")
-    for key in ("v_L_max", "omega_L_max", "v_max", "omega_max", "K_f", "rho_f", "rho_1", "rho_rdv",
-                "K_rdv", "rho_2", "alpha", "beta", "rand_hold", "t_s"):
+    rule("d_min", p["d_min"] > -1.0, "must be > -1 (eq. 1: the input gain 1 + d must stay positive)")
+    rule("d_max", _le(p["d_min"], p["d_max"]), f"must be >= d_min = {p['d_min']} (eq. 1: a non-empty box)")
+    if variants.get("denominator") == "literal":
+        rule("d_min", p["d_min"] < 1.0, "must be < 1 with denominator = literal (eq. 10/12 divide by 1 - d_min)")
+    if variants.get("rendezvous_omega") == "eq16":
+        rule("d_max", p["d_max"] > p["d_min"],
+             f"must be > d_min = {p['d_min']} with rendezvous_omega = eq16 (eq. 16 divides by d_max - d_min)")
+    for key in ("v_max", "omega_max", "rand_hold", "t_s", "alpha", "beta"):
         rule(key, p[key] > 0, "must be > 0")
-    for key in ("eta_bar", "rand_amp", "meeting_band"):
-        rule(key, p[key] >= 0, "must be >= 0")
-    rule("v_L_max", p["v_L_max"] <= p["v_max"], f"must be <= v_max = {p['v_max']} (section 2)")
-    rule("omega_L_max", p["omega_L_max"] <= p["omega_max"],
-         f"must be <= omega_max = {p['omega_max']} (section 2)")
-    rule("kappa", 0 < p["kappa"] < 1, "must satisfy 0 < kappa < 1 (eq. 13)")
-    rule("k", 0 < p["k"] < 1, "must satisfy 0 < k < 1 (eq. 19)")
-    rule("delta_max", p["delta_max"] > p["delta_min"], f"must be > delta_min = {p['delta_min']}")
-    # eq. 16 divides by d_max - d_min; a zero-width box makes it meaningless.
-    rule("d_max", p["d_max"] > p["d_min"], f"must be > d_min = {p['d_min']} (eq. 14/16 gain)")
+    for key in ("v_L_max", "omega_L_max", "eta_bar", "rand_amp", "meeting_band"):
+        rule(key, p[key] >= 0, "must be >= 0 (a bound of a magnitude)")
+    if "Delta" not in raw:
+        for key in ("K_f", "rho_f"):
+            rule(key, p[key] > 0, "must be > 0 when Delta is not given (Delta = delta + v_L_max T_f_bar, "
+                 "T_f_bar = ln(1 + K_f pi/rho_f)/K_f)")
     if points is not None:
         _check_points(points, p)
     else:
@@ -461,27 +553,20 @@ def _validate_params(raw, n, n_obstacles, points=None):
     for i in range(n):
         def rule_i(key, cond, text):
             _require(cond, f"params.{key}[{i}]", p[key][i], text)
-        rule_i("lambda", p["lambda"][i] > 0, "must be > 0")
-        rule_i("lambda", p["lambda"][i] < p["Lambda"][i],
-               f"must be < Lambda[{i}] = {p['Lambda'][i]} (section 3: lambda_i < Lambda_i)")
+        for key in ("delta", "lambda", "Lambda") + (("Delta",) if "Delta" in p else ()):
+            rule_i(key, p[key][i] > 0, "must be > 0 (a radius)")
         _require(p["meeting_band"] < p["lambda"][i], "params.meeting_band", p["meeting_band"],
                  f"must be < lambda[{i}] = {p['lambda'][i]} (the fading band lies inside the radius)")
-        rule_i("delta", p["delta"][i] > 0, "must be > 0")
-        rule_i("delta_tilde", p["delta_tilde"][i] > p["delta"][i],
-               f"must be > delta[{i}] = {p['delta'][i]} (zeta of section 3.2)")
-        if "Delta" in p:
-            rule_i("Delta", p["Delta"][i] > p["delta"][i],
-                   f"must be > delta[{i}] = {p['delta'][i]} (section 3: delta_i < Delta_i)")
     return p
 
 
 def _check_disturbance_range(p):
     """Eq. 1's box must contain the seeded disturbance's whole range (nothing is clipped)."""
     lo, hi = disturbance_range(p["chi"], p["rand_amp"])
-    _require(lo >= p["d_min"], "params.chi", p["chi"],
+    _require(_le(p["d_min"], lo), "params.chi", p["chi"],
              f"the disturbance chi*sin(t) + rand_amp*U reaches {lo:g} < d_min = {p['d_min']} "
              "(nothing is clipped; eq. 1 needs d >= d_min)")
-    _require(hi <= p["d_max"], "params.rand_amp" if p["rand_amp"] else "params.chi",
+    _require(_le(hi, p["d_max"]), "params.rand_amp" if p["rand_amp"] else "params.chi",
              p["rand_amp"] if p["rand_amp"] else p["chi"],
              f"the disturbance chi*sin(t) + rand_amp*U reaches {hi:g} > d_max = {p['d_max']} "
              "(nothing is clipped; eq. 1 needs d <= d_max)")
@@ -490,7 +575,8 @@ def _check_disturbance_range(p):
 def _check_points(points, p):
     """Every control point keeps ``chi sin(t) + point`` in eq. 1's box (nothing is clipped)."""
     lo, hi = points_range(p["chi"], p["d_min"], p["d_max"])
-    bad = np.argwhere((points < lo) | (points > hi))
+    slack = RULE_RTOL * max(abs(lo), abs(hi))
+    bad = np.argwhere((points < lo - slack) | (points > hi + slack))
     if len(bad):
         i, k, m = bad[0]
         raise ScenarioError(f"disturbance.points[{i}][{k}][{m}]", float(points[i, k, m]),
@@ -500,9 +586,7 @@ def _check_points(points, p):
 
 def _robots(value, params):
     if isinstance(value, dict):
-        for key in value:
-            _require(key in ("random", "r_min", "r_max", "placement_seed"), f"robots.{key}", value[key],
-                     "unknown key; known: random, r_min, r_max, placement_seed")
+        _unknown_keys("robots.", value, ("random", "r_min", "r_max", "placement_seed"))
         count = value.get("random")
         _require(isinstance(count, int) and not isinstance(count, bool) and count >= 1, "robots.random",
                  count, "must be an integer >= 1 (number of followers)")
@@ -541,25 +625,21 @@ def _random_placement(count, r_min, r_max, seed, params):
 def _leader(value, params):
     _require(isinstance(value, dict), "leader", value, "must be a table")
     if "waypoints" in value:
-        for key in value:
-            _require(key in ("waypoints", "speed", "turn_rate", "theta0"), f"leader.{key}", value[key],
-                     "unknown key; known: waypoints, speed, turn_rate, theta0")
+        _unknown_keys("leader.", value, ("waypoints", "speed", "turn_rate", "theta0"))
         pts = _array("leader.waypoints", value["waypoints"], 2)
         _require(len(pts) >= 2, "leader.waypoints", value["waypoints"], "needs at least two points")
         _require(np.all(np.hypot(*np.diff(pts, axis=0).T) > 0), "leader.waypoints", value["waypoints"],
                  "consecutive waypoints must differ")
         speed = _number("leader.speed", value.get("speed"))
         turn = _number("leader.turn_rate", value.get("turn_rate"))
-        _require(0 < speed <= params["v_L_max"], "leader.speed", speed,
+        _require(0 < speed and _le(speed, params["v_L_max"]), "leader.speed", speed,
                  f"must satisfy 0 < speed <= v_L_max = {params['v_L_max']}")
-        _require(0 < turn <= params["omega_L_max"], "leader.turn_rate", turn,
+        _require(0 < turn and _le(turn, params["omega_L_max"]), "leader.turn_rate", turn,
                  f"must satisfy 0 < turn_rate <= omega_L_max = {params['omega_L_max']}")
         theta0 = value.get("theta0")
         return LeaderPath.from_waypoints(pts, speed, turn,
                                          None if theta0 is None else _number("leader.theta0", theta0))
-    for key in value:
-        _require(key in ("start", "segments"), f"leader.{key}", value[key],
-                 "unknown key; known: start, segments (or waypoints, speed, turn_rate, theta0)")
+    _unknown_keys("leader.", value, ("start", "segments"))
     _require("segments" in value, "leader.segments", None, "required (or give leader.waypoints)")
     start = np.asarray(value.get("start", [0.0, 0.0, 0.0]), dtype=float)
     _require(start.shape == (3,) and np.all(np.isfinite(start)), "leader.start", value.get("start"),
@@ -568,26 +648,85 @@ def _leader(value, params):
     _require(len(seg) >= 1, "leader.segments", value["segments"], "needs at least one segment")
     for m, (dur, v, w) in enumerate(seg):
         _require(dur > 0, f"leader.segments[{m}]", seg[m].tolist(), "duration must be > 0 s")
-        _require(0 <= v <= params["v_L_max"], f"leader.segments[{m}]", seg[m].tolist(),
+        _require(0 <= v and _le(v, params["v_L_max"]), f"leader.segments[{m}]", seg[m].tolist(),
                  f"v_L must satisfy 0 <= v_L <= v_L_max = {params['v_L_max']} (section 2)")
-        _require(abs(w) <= params["omega_L_max"], f"leader.segments[{m}]", seg[m].tolist(),
+        _require(_le(abs(w), params["omega_L_max"]), f"leader.segments[{m}]", seg[m].tolist(),
                  f"|omega_L| must be <= omega_L_max = {params['omega_L_max']}")
     return LeaderPath(start, seg)
 
 
-def _check_placement(leader, robots, obstacles):
-    """Refuse robots (leader included) or obstacles starting on top of each other."""
+def _check_placement(leader, robots, obstacles, lam, duration):
+    """Refuse coincident starts; return warnings for starts within ``lambda``.
+
+    Robots (leader included) and obstacles closer than
+    :data:`COINCIDENT_FRACTION` times the safety radius of the pair (the
+    follower's ``lambda_i``, the smaller one for two followers, the smallest
+    for the leader and an obstacle) are refused; closer than that radius they
+    start inside the avoidance zone and are reported. Two obstacles at one
+    place are harmless and not checked.
+
+    Returns
+    -------
+    list of str
+        One line per placement within ``lambda``, and per obstacle within
+        ``min(lambda)`` of the leader's path (the leader does not avoid).
+    """
     pts = np.vstack(([leader.start[:2]], robots[:, :2], obstacles))
     names = ["leader"] + [f"robots[{i}]" for i in range(len(robots))] + \
         [f"obstacles[{j}]" for j in range(len(obstacles))]
-    d = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
-    np.fill_diagonal(d, np.inf)
-    # Obstacle-obstacle coincidences are harmless (two obstacles at one place).
+    lam = np.asarray(lam, dtype=float)
+    # safety radius of each point: the follower's own; min(lambda) for the leader and obstacles
+    own = np.concatenate(([lam.min()], lam, np.full(len(obstacles), np.inf)))
+    radius = np.minimum(own[:, None], own[None, :])
     n_r = 1 + len(robots)
-    d[n_r:, n_r:] = np.inf
-    i, j = np.unravel_index(np.argmin(d), d.shape)
-    _require(d[i, j] > 1e-9, names[max(i, j)], pts[max(i, j)].tolist(),
-             f"starts on top of {names[min(i, j)]} (positions must differ)")
+    radius[n_r:, n_r:] = np.nan          # obstacle pairs: not checked
+    radius[0, n_r:] = radius[n_r:, 0] = lam.min()
+    d = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    warnings = []
+    for a, b in zip(*np.triu_indices(len(pts), 1)):
+        r = radius[a, b]
+        if np.isnan(r):
+            continue
+        _require(d[a, b] > COINCIDENT_FRACTION * r, names[b], pts[b].tolist(),
+                 f"starts on top of {names[a]}: {d[a, b]:.3g} m apart, less than {COINCIDENT_FRACTION:g} "
+                 f"lambda = {COINCIDENT_FRACTION * r:.3g} m (positions must differ)")
+        if d[a, b] < r:
+            warnings.append(f"{names[b]} starts {d[a, b]:.3g} m from {names[a]}, within lambda = {r:g} m "
+                            "(the run starts in avoidance)")
+    warnings += _leader_path_warnings(leader, obstacles, lam.min(), duration)
+    return warnings
+
+
+#: The leader's path is sampled every ``lambda / LEADER_PATH_SAMPLES_PER_LAMBDA``
+#: metres for the obstacle warning, then the closest approach is refined
+#: between the neighbouring samples (``scipy.optimize.minimize_scalar``).
+LEADER_PATH_SAMPLES_PER_LAMBDA = 20
+#: At most this many samples (long paths are sampled more coarsely).
+LEADER_PATH_MAX_SAMPLES = 100_000
+
+
+def _leader_path_warnings(leader, obstacles, lam_min, duration):
+    """Obstacles within ``lam_min`` of the leader's path over ``[0, duration]``."""
+    if len(obstacles) == 0:
+        return []
+    horizon = min(duration, leader.duration)
+    n = int(min(LEADER_PATH_MAX_SAMPLES,
+                math.ceil(horizon * leader.v_max * LEADER_PATH_SAMPLES_PER_LAMBDA / lam_min) + 2))
+    t = np.linspace(0.0, horizon, n)
+    xy = leader.states(t)[:, :2]
+    out = []
+    for j, ob in enumerate(obstacles):
+        dist = np.hypot(*(xy - ob).T)
+        m = int(np.argmin(dist))
+        # refine the closest approach between the neighbouring samples
+        lo, hi = t[max(m - 1, 0)], t[min(m + 1, n - 1)]
+        best = minimize_scalar(lambda s: math.hypot(*(leader.state(s)[:2] - ob)), bounds=(lo, hi),
+                               method="bounded", options={"xatol": 1e-9})
+        t_c, d_c = (best.x, best.fun) if best.fun < dist[m] else (t[m], dist[m])
+        if d_c < lam_min:
+            out.append(f"obstacles[{j}] lies {d_c:.3g} m from the leader's path at t = {t_c:.4g} s, "
+                       f"within lambda = {lam_min:g} m (the leader does not avoid obstacles)")
+    return out
 
 
 # -- writing and perturbing -------------------------------------------------------------------
@@ -702,3 +841,50 @@ def with_overrides(sc, overrides):
         When the perturbed scenario is invalid.
     """
     return from_dict(to_raw(sc), overrides)
+
+
+#: Entries of a run record (:meth:`Scenario.record`) without which the model
+#: cannot be rebuilt from a trace. ``semantics``, ``disturbance`` and
+#: ``warnings`` are optional (records written before they existed).
+RECORD_KEYS = SCALAR_PARAMS + FOLLOWER_PARAMS + _COUNTS + (
+    "scenario", "variants", "seed", "duration", "leader", "robots", "obstacles", "solver")
+
+
+def validate_record(record, semantics=None):
+    """Validate a run record read from a trace (``trace.params``) like a scenario.
+
+    Parameters
+    ----------
+    record : dict
+        What :meth:`Scenario.record` wrote.
+    semantics : str, optional
+        The trace's semantics, used when the record has none (older records).
+
+    Returns
+    -------
+    Scenario
+        The scenario the record describes (``Delta`` as recorded).
+
+    Raises
+    ------
+    ScenarioError
+        ``record.KEY`` for every missing entry at once, else the first rule
+        a value breaks, named as in a scenario file.
+    """
+    _require(isinstance(record, dict), "record", type(record).__name__, "must be a dict (trace.params)")
+    missing = [key for key in RECORD_KEYS if key not in record]
+    if record.get("semantics", semantics) is None:
+        missing.append("semantics")
+    if missing:
+        raise ScenarioError(", ".join(f"record.{key}" for key in missing), None,
+                            "required by the model; the trace's parameter record lacks "
+                            f"{'them' if len(missing) > 1 else 'it'} (written elsewhere or by an older version)")
+    raw = {"name": record["scenario"], "seed": record["seed"], "duration": record["duration"],
+           "semantics": record.get("semantics", semantics),
+           "params": {key: record[key] for key in SCALAR_PARAMS + FOLLOWER_PARAMS + _COUNTS},
+           "variants": record["variants"], "leader": record["leader"], "robots": record["robots"],
+           "obstacles": record["obstacles"], "solver": record["solver"]}
+    points = (record.get("disturbance") or {}).get("points")
+    if points is not None:
+        raw["disturbance"] = {"points": points}
+    return from_dict(raw)

@@ -31,15 +31,13 @@ def test_delta_defaults_to_paper_formula():
 @pytest.mark.parametrize("overrides, field", [
     ({"d_min": -1.0}, "params.d_min"),
     ({"d_min": -1.5}, "params.d_min"),
-    ({"lambda": 0.7}, "params.lambda[0]"),
-    ({"lambda": [0.5, 0.8, 0.5]}, "params.lambda[1]"),
-    ({"Delta": [0.8, 1.5, 1.5]}, "params.Delta[0]"),
-    ({"K_f": -1.0}, "params.K_f"),
-    ({"rho_2": 0.0}, "params.rho_2"),
-    ({"v_L_max": 2.5}, "params.v_L_max"),
-    ({"kappa": 1.0}, "params.kappa"),
-    ({"k": 0.0}, "params.k"),
-    ({"delta_tilde": 0.9}, "params.delta_tilde[1]"),
+    ({"lambda": [0.5, -0.1, 0.5]}, "params.lambda[1]"),     # a negative radius
+    ({"Delta": [0.8, 0.0, 1.5]}, "params.Delta[1]"),
+    ({"K_f": -1.0}, "params.K_f"),                         # T_f_bar undefined, Delta not given
+    ({"v_max": 0.0}, "params.v_max"),
+    ({"v_L_max": -0.5}, "params.v_L_max"),
+    ({"eta_bar": -0.01}, "params.eta_bar"),
+    ({"d_max": -0.2}, "params.d_max"),                     # empty box
     ({"chi": 0.2}, "params.chi"),                   # reaches -0.2 < d_min = -0.1
     ({"rand_amp": 0.15}, "params.rand_amp"),        # reaches 0.25 > d_max = 0.2
     ({"delta": [0.8, 1.0]}, "params.delta"),        # wrong length
@@ -127,7 +125,8 @@ def test_toml_unknown_keys_and_missing_params(tmp_path):
             [leader]
             segments = [[1.0, 0.1, 0.0]]
         """))
-    assert info.value.field == "params.d_max" and info.value.rule == "required"
+    assert info.value.field == "params.d_max" and info.value.rule.startswith("required")
+    assert 'base = "paper"' in info.value.rule  # the usual start is suggested
     with pytest.raises(ScenarioError) as info:
         scenario.load(tmp_path / "nope.toml")
     assert info.value.field == "scenario"
@@ -164,3 +163,44 @@ def test_random_placement_is_reproducible_and_separated():
     pts = np.vstack(([[0.0, 0.0]], a.robots[:, :2]))
     d = np.hypot(*(pts[:, None] - pts[None]).transpose(2, 0, 1)) + np.eye(6) * 9
     assert d.min() > 0.7
+
+
+# Paper conditions that are not physically meaningless: the scenario accepts them and
+# `check` reports them with their margins (issue 8). Margins by hand from the rule.
+@pytest.mark.parametrize("overrides, condition, margin", [
+    ({"kappa": 1.5}, "kappa_lt_1", 1 - 1.5),
+    ({"kappa": 0.0}, "kappa_gt_0", 0.0),
+    ({"k": 0.0}, "k_gt_0", 0.0),
+    ({"k": 1.25}, "k_lt_1", 1 - 1.25),
+    ({"rho_2": -0.1}, "rho_2_pos", -0.1),
+    ({"K_rdv": 0.0}, "K_rdv_pos", 0.0),
+    ({"lambda": 0.7}, "lambda_lt_Lambda[0]", 0.7 - 0.7),
+    ({"lambda": [0.5, 0.8, 0.5]}, "lambda_lt_Lambda[1]", 0.7 - 0.8),
+    ({"Delta": [0.8, 1.5, 1.5]}, "delta_lt_Delta[0]", 0.8 - 0.8),
+    ({"delta_tilde": 0.9}, "delta_lt_delta_tilde[1]", 0.9 - 1.0),
+    ({"v_L_max": 2.5}, "v_L_max_le_v_max", 2.0 - 2.5),
+    ({"omega_L_max": 25.0}, "omega_L_max_le_omega_max", 20.0 - 25.0),
+])
+def test_paper_conditions_are_accepted_and_reported_by_check(overrides, condition, margin):
+    import proofs
+    sc = scenario.load("paper", overrides=overrides)
+    res = proofs.check(sc.record(), sc.variants, lemmas=False, feasibility=False)
+    cond = {c.id: c for c in res.conditions}[condition]
+    assert not cond.holds and cond.margin == pytest.approx(margin, abs=1e-12)
+
+
+def test_meaningless_only_for_the_variant_that_divides():
+    # eq. 16 divides by d_max - d_min; eq. 14 multiplies by it.
+    box = {"d_min": 0.0, "d_max": 0.0, "chi": 0.0, "rand_amp": 0.0}
+    assert scenario.load("paper", overrides=box).params["d_max"] == 0.0
+    with pytest.raises(ScenarioError) as info:
+        scenario.load("paper", overrides={**box, "rendezvous_omega": "eq16"})
+    assert info.value.field == "params.d_max" and "eq. 16" in info.value.rule
+    # literal denominator 1 - d_min = 0
+    with pytest.raises(ScenarioError) as info:
+        scenario.load("paper", overrides={"d_min": 1.0, "d_max": 1.5, "chi": 0.0, "rand_amp": 0.0})
+    assert info.value.field == "params.d_min" and "1 - d_min" in info.value.rule
+    # the seeded disturbance always reaches 0; control points can keep d in [1, 1.5]
+    sc = scenario.load("paper", overrides={"d_min": 1.0, "d_max": 1.5, "chi": 0.0, "denominator": "corrected",
+                                           "disturbance.points": [[[1.2], [1.2]]] * 3})
+    assert sc.params["d_min"] == 1.0
