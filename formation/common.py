@@ -45,14 +45,14 @@ from pathlib import Path
 
 import hybrid
 from formation_model import scenario as scenario_mod
-from formation_model.model import FormationModel
 from hybrid.atomic import atomic_output_dir
 from hybrid.jsonio import dumps
 
 __all__ = ["UsageError", "add_scenario_argument", "add_scenario_options", "add_output_options",
            "add_budget_option", "add_json_option", "add_progress_option", "scenario_overrides",
            "load_scenario", "RunEstimate", "estimate_run", "check_budget", "wants_progress",
-           "output_dir", "load_trace", "print_json", "error", "MAX_TRACE_MB", "PROGRESS_WORK"]
+           "output_dir", "load_trace", "print_json", "error", "MAX_TRACE_MB", "PROGRESS_WORK",
+           "STATES_PER_FOLLOWER"]
 
 #: Default limit on a trace's estimated size [MB].  A trace is held in memory
 #: while it is simulated, then saved, and a report holds several signals of the
@@ -67,6 +67,13 @@ MAX_TRACE_MB = 1024.0
 #: (root finding, sliding), hence `_CONTINUOUS_COST`.
 PROGRESS_WORK = 20_000
 _CONTINUOUS_COST = 5
+
+#: Continuous states per follower in :meth:`formation_model.FormationModel.initial_state`:
+#: the pose ``(x_i, y_i, theta_i)`` and the differentiator's ``xi_1, xi_2`` on
+#: ``(x_L, y_L, theta_L)`` (section 3.1).  Not read from a model: building one
+#: allocates the disturbance table, itself proportional to the duration (a
+#: test holds this constant to the width of a real trace).
+STATES_PER_FOLLOWER = 9
 
 #: Bytes a trace stores per sample besides the state: time ``t`` (float64) and
 #: jump count ``j`` (int64), see :class:`hybrid.Trace`.
@@ -187,8 +194,7 @@ class RunEstimate:
         the state on the grid ``k t_s``; events add a few more). A float, so
         that absurd durations do not overflow.
     state_size : int
-        Components of the continuous state (``9 N_followers`` for the
-        formation model, read from the model).
+        Components of the continuous state, ``STATES_PER_FOLLOWER * N_followers``.
     n_followers : int
     trace_bytes : float
         ``samples * (16 + 8 state_size + 8 n_followers)`` [bytes].
@@ -221,7 +227,7 @@ def estimate_run(sc, semantics: str | None = None) -> RunEstimate:
     semantics = semantics or sc.semantics
     samples = math.floor(sc.duration / sc.params["t_s"]) + 1.0 if math.isfinite(sc.duration / sc.params["t_s"]) \
         else math.inf
-    state_size = int(FormationModel(sc.record()).initial_state().size)
+    state_size = STATES_PER_FOLLOWER * sc.n_followers
     n = sc.n_followers
     trace_bytes = samples * (_SAMPLE_OVERHEAD_BYTES + _STATE_BYTES * state_size + _MODE_BYTES * n)
     work = samples * n * (_CONTINUOUS_COST if semantics == "continuous" else 1)

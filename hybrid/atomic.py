@@ -180,6 +180,13 @@ def output_kind(path: str | os.PathLike) -> str | None:
     return kind if isinstance(kind, str) else None
 
 
+def _exists(path: Path) -> bool:
+    try:
+        return path.exists()
+    except OSError:  # ENAMETOOLONG and the like: treat as absent, reported by the caller
+        return False
+
+
 def _describe(path: Path) -> str:
     return f"--out {str(path)!r}"
 
@@ -216,18 +223,19 @@ def check_output_dir(path: str | os.PathLike, kind: str, force: bool = False) ->
     if not str(text).strip():
         raise OutputError("--out '': must name a folder (use '.' only through an explicit path)")
     dest = Path(os.path.abspath(text))
-    if dest.exists() and not dest.is_dir():
-        raise OutputError(f"{_describe(dest)} is a file, not a folder")
-    parent = dest.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise OutputError(f"{_describe(dest)} is under {str(parent)!r}, which is a file")
-    limit = _name_max(parent)
-    for part in dest.relative_to(parent).parts:
+    existing = dest  # the deepest path that exists: dest itself or one of its parents
+    while not _exists(existing):
+        existing = existing.parent
+    limit = _name_max(existing if existing.is_dir() else existing.parent)
+    for part in dest.relative_to(existing).parts:
         if len(os.fsencode(part)) > limit:
             raise OutputError(f"{_describe(dest)}: the name {part[:40]!r}... is {len(os.fsencode(part))} bytes, "
                               f"longer than the file system's limit of {limit}")
+    if existing == dest and not dest.is_dir():
+        raise OutputError(f"{_describe(dest)} is a file, not a folder")
+    if not existing.is_dir():
+        raise OutputError(f"{_describe(dest)} is under {str(existing)!r}, which is a file")
+    parent = existing if existing != dest else dest.parent
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputError(f"{_describe(dest)}: the folder {str(parent)!r} is not writable")
     if dest.is_dir() and any(dest.iterdir()):
