@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 from .avoidance import z2 as z2_output
 from .differentiator import leader_velocity_estimates
 from .geometry import DENSE_LIMIT, leader_relative, wrap
-from .model import LOCATIONS, FormationModel
+from .model import LOCATIONS, FormationModel, avoidance_geometry
 from .supervisor import build_system, initial_modes
 
 __all__ = ["simulate_scenario", "semantics_of", "signals", "summary", "min_pair_distances"]
@@ -137,12 +137,7 @@ def signals(trace, sc=None):
     X, Y, TH = xs[:, :n], xs[:, n:2 * n], xs[:, 2 * n:3 * n]
     z1, alpha = leader_relative(X, Y, L[:, :1], L[:, 1:2])
     v_hat, omega_hat = leader_velocity_estimates(xs[:, 6 * n:].reshape(-1, 3, n).transpose(1, 0, 2))
-    gamma = np.empty((len(t), n))
-    d_c = np.empty((len(t), n))
-    clear = np.empty((len(t), n))
-    for s in range(len(t)):
-        clear[s] = model.clearance(t[s], xs[s], trace.params)
-        gamma[s], d_c[s] = model._avoid(t[s], xs[s])
+    clear, gamma, d_c = _avoidance_signals(model, t, xs)
     gamma[~np.isfinite(d_c)] = np.nan
     dist = model.disturbance.at(t)
     modes = np.asarray(trace.modes)
@@ -156,6 +151,58 @@ def signals(trace, sc=None):
         "v_L": L[:, 3], "omega_L": L[:, 4], "d1": dist[:, 0], "d2": dist[:, 1],
         "mode": np.asarray(LOCATIONS)[modes],
     }
+
+
+#: Entries of the distance blocks computed at once by :func:`signals` (samples x
+#: followers x robots and obstacles): about 32 MB of float64 per block, so that
+#: memory stays bounded for long runs of large formations.
+_SIGNAL_BLOCK = 4_000_000
+
+
+def _positions(L, xs, n):
+    """Robot positions ``(S, N, 2)`` at every sample, leader in row 0 [m]."""
+    P = np.empty((len(xs), n + 1, 2))
+    P[:, 0, 0], P[:, 0, 1] = L[:, 0], L[:, 1]
+    P[:, 1:, 0], P[:, 1:, 1] = xs[:, :n], xs[:, n:2 * n]
+    return P
+
+
+def _avoidance_signals(model, t, xs):
+    """Clearance, ``gamma`` and ``d_c`` at every sample, vectorized over samples.
+
+    The samples of one run are handed to the model's neighbour queries as a
+    batch of instants (the leader's pose per sample, the obstacles shared):
+    the same operations, row for row, as the model performs at one sample,
+    so the values equal those the supervisor saw. The leader's position is
+    taken from ``LeaderPath.state``, as in the model, whose last bits differ
+    from the vectorized ``LeaderPath.states`` (a few microseconds a sample).
+
+    Parameters
+    ----------
+    model : FormationModel
+        Of one record.
+    t : ndarray, shape (S,)
+        Sample times [s].
+    xs : ndarray, shape (S, 9 n)
+
+    Returns
+    -------
+    clear, gamma, d_c : ndarray, shape (S, n)
+    """
+    n = model.n
+    S = len(xs)
+    P = _positions(np.array([model.leader.state(ti)[:2] for ti in t.tolist()]).reshape(S, 2), xs, n)
+    TH = xs[:, 2 * n:3 * n]
+    radius = np.broadcast_to(model.r_exit, (S, n))
+    clear, gamma, d_c = np.empty((S, n)), np.empty((S, n)), np.empty((S, n))
+    step = max(1, _SIGNAL_BLOCK // max(1, n * (n + 1 + len(model.obstacles))))
+    for a in range(0, S, step):
+        b = min(S, a + step)
+        sq = model.neighbours.sq_distances(P[a:b]) if model.neighbours.dense else None
+        clear[a:b] = model.neighbours.clearance(P[a:b], sq)
+        gamma[a:b], d_c[a:b] = avoidance_geometry(model.neighbours, P[a:b], TH[a:b], radius[a:b],
+                                                  model.meeting_band, clear[a:b], sq)
+    return clear, gamma, d_c
 
 
 def summary(trace, wall_time_s=None):
@@ -177,18 +224,15 @@ def summary(trace, wall_time_s=None):
         ``min_separation`` (closest approach of any two robots, leader
         included, m), ``min_obstacle_distance`` (m, ``None`` without
         obstacles), ``rhs_evaluations``, ``events``, ``sliding_intervals``,
-        ``wall_time_s``.
+        ``wall_time_s``, ``warnings`` (the scenario's warnings recorded in
+        the run record, a list of str).
     """
     rec = trace.params
     model = FormationModel(rec)
     t = np.asarray(trace.t, dtype=float)
     xs = np.asarray(trace.x, dtype=float)
     modes = np.asarray(trace.modes)
-    n = model.n
-    L = model.leader.states(t)
-    P = np.empty((len(t), n + 1, 2))
-    P[:, 0, 0], P[:, 0, 1] = L[:, 0], L[:, 1]
-    P[:, 1:, 0], P[:, 1:, 1] = xs[:, :n], xs[:, n:2 * n]
+    P = _positions(model.leader.states(t), xs, model.n)
     min_obs = None
     if len(model.obstacles):
         do = P[:, :, None, :] - model.obstacles[None, None, :, :]
@@ -217,4 +261,5 @@ def summary(trace, wall_time_s=None):
         "events": len(trace.events),
         "sliding_intervals": len(trace.sliding),
         "wall_time_s": float(trace.stats["wall_time_s"] if wall_time_s is None else wall_time_s),
+        "warnings": list(rec.get("warnings", [])),
     }
