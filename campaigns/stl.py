@@ -49,6 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from formation_model.scenario import ScenarioError
+
 __all__ = ["Requirement", "SpecError", "PER_FOLLOWER_SIGNALS", "signal_names", "compile_requirement",
            "trace_signals", "resample_uniform", "robustness_of_trace"]
 
@@ -66,8 +68,11 @@ _NS = 10 ** 9
 _GRID_SLACK = 1e-9
 
 
-class SpecError(ValueError):
+class SpecError(ScenarioError):
     """A formula that cannot be monitored: syntax, unknown signal or time bound.
+
+    A :class:`formation_model.ScenarioError` (field ``--spec``, the formula,
+    the rule), so that the command line reports it as bad input.
 
     Attributes
     ----------
@@ -80,7 +85,7 @@ class SpecError(ValueError):
 
     def __init__(self, formula, reason, signals):
         self.formula, self.reason, self.signals = formula, reason, tuple(signals)
-        super().__init__(f"--spec {formula!r}: {reason}; signals: {', '.join(self.signals)}")
+        super().__init__("--spec", formula, f"{reason}; signals: {', '.join(self.signals)}")
 
 
 def signal_names(n_followers):
