@@ -3,24 +3,26 @@
 Declare automata (`Location`, `Edge`, `Automaton`, `System`) with guards built
 from atomic predicates (`below`, `above`), and `simulate` them under
 `Continuous` (event-detecting ``solve_ivp`` with exact Filippov sliding) or
-`Sampled` (zero-order hold) semantics. The result is a `Trace`; its switching
+`Sampled` (zero-order hold) semantics; `simulate_batch` runs a batch of
+sampled-data runs in one vectorized pass. The result is a `Trace`; its switching
 is judged by `analyze_switching`, and `zeno_candidates` inspects the graph.
 
 This package knows nothing about robots.
 """
 
-from .automaton import Automaton, DeclarationError, Edge, Location, System
+from .automaton import Agent, Automaton, DeclarationError, Edge, Location, System
+from .batch import BatchParams, chunks
 from .guards import Atom, Guard, above, below
 from .semantics import Continuous, Sampled
-from .simulate import simulate
+from .simulate import simulate, simulate_batch
 from .trace import STATUSES, Event, SlidingInterval, Trace, TraceFormatError
 from .zeno import (AgentSwitching, SwitchingReport, analyze_switching, geometric_tail,
                    tail_estimate, zeno_candidates)
 
 __all__ = [
-    "Automaton", "Location", "Edge", "System", "DeclarationError",
+    "Automaton", "Location", "Edge", "System", "Agent", "DeclarationError",
     "Guard", "Atom", "below", "above",
-    "Continuous", "Sampled", "simulate",
+    "Continuous", "Sampled", "simulate", "simulate_batch", "BatchParams", "chunks",
     "Trace", "Event", "SlidingInterval", "TraceFormatError", "STATUSES",
     "analyze_switching", "zeno_candidates", "geometric_tail", "tail_estimate", "SwitchingReport", "AgentSwitching",
 ]

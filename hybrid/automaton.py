@@ -21,16 +21,27 @@ Rules of the extension contract (what the engine assumes of callbacks):
 5. Callbacks never modify ``x`` or ``p`` in place.
 """
 
+import numbers
+from dataclasses import dataclass
+
 import networkx as nx
 import numpy as np
 
 from .guards import Guard
 
-__all__ = ["Location", "Edge", "Automaton", "System", "DeclarationError"]
+__all__ = ["Location", "Edge", "Automaton", "System", "Agent", "DeclarationError"]
 
 
 class DeclarationError(ValueError):
     """An automaton or system declaration that cannot be simulated."""
+
+
+def _integer(value, what):
+    """``value`` as an int, refusing floats with a fraction, bools and text."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        if not (isinstance(value, numbers.Real) and float(value).is_integer()):
+            raise DeclarationError(f"{what}: {value!r} must be an integer")
+    return int(value)
 
 
 class Location:
@@ -100,7 +111,9 @@ class Edge:
         self.target = target
         self.guard = guard
         self.reset = reset
-        self.priority = int(priority)
+        self.priority = _integer(priority, f"Edge {source!r}->{target!r} priority")
+        if reset is not None and not callable(reset):
+            raise DeclarationError(f"Edge {source!r}->{target!r} reset: {reset!r} is not callable")
         self.name = name or f"{source}->{target}"
 
     def __repr__(self):
@@ -131,7 +144,7 @@ class Automaton:
         self.name = name
         self.locations = list(locations)
         self.edges = list(edges)
-        self.copies = int(copies)
+        self.copies = _integer(copies, f"Automaton {name!r} copies")
         if self.copies < 1:
             raise DeclarationError(f"Automaton {name!r} copies: {copies!r} must be >= 1")
         names = [loc.name for loc in self.locations]
@@ -180,6 +193,27 @@ class Automaton:
         return f"Automaton({self.name!r}, locations={self.location_names}, copies={self.copies})"
 
 
+@dataclass(frozen=True)
+class Agent:
+    """One agent of a `System`: copy ``copy`` of ``automaton``.
+
+    Attributes
+    ----------
+    label : str
+        ``automaton.name``, or ``name[k]`` for copy ``k`` of a family.
+    automaton : Automaton
+    copy : int
+        Index of the agent within its family (0 for a single automaton).
+    base : int
+        Index in the system of the family's first agent.
+    """
+
+    label: str
+    automaton: "Automaton"
+    copy: int
+    base: int
+
+
 def pick(value, k):
     """Entry ``k`` of a per-copy value as a float (a scalar is every copy's)."""
     if isinstance(value, np.ndarray):
@@ -203,9 +237,15 @@ class System:
     control, plant : callable, optional
         Vectorized split: ``control(t, x, p, modes, sigma) -> u`` and
         ``plant(t, x, p, modes, u) -> dx``.
+    batched : bool, optional
+        The callbacks (system flow or control/plant, atoms, surfaces,
+        resets) take a batch of runs at once: ``x`` of shape
+        ``(m, n_state)``, ``modes (m, n_agents)``, ``sigma (m, n_agents,
+        n_slots)`` and ``p`` a `BatchParams` (see `simulate_batch`). Sampled
+        semantics only; needs a system-level ``flow`` or ``control``+``plant``.
     """
 
-    def __init__(self, automata, flow=None, control=None, plant=None):
+    def __init__(self, automata, flow=None, control=None, plant=None, batched=False):
         if isinstance(automata, Automaton):
             automata = [automata]
         self.automata = list(automata)
@@ -215,18 +255,30 @@ class System:
             raise DeclarationError("System control/plant: give both or neither")
         if flow is not None and control is not None:
             raise DeclarationError("System: give either flow or control+plant, not both")
+        for a in self.automata:
+            if not isinstance(a, Automaton):
+                raise DeclarationError(f"System automata: {a!r} is not an Automaton")
+        for what, fn in (("flow", flow), ("control", control), ("plant", plant)):
+            if fn is not None and not callable(fn):
+                raise DeclarationError(f"System {what}: {fn!r} is not callable")
         self.flow, self.control, self.plant = flow, control, plant
-        self.agents = []          # (label, automaton, copy index)
+        self.batched = bool(batched)
+        self.agents = []
+        base = 0
         for a in self.automata:
             for k in range(a.copies):
-                self.agents.append((a.name if a.copies == 1 else f"{a.name}[{k}]", a, k))
+                self.agents.append(Agent(a.name if a.copies == 1 else f"{a.name}[{k}]", a, k, base))
+            base += a.copies
         self.n_agents = len(self.agents)
-        labels = [lab for lab, _, _ in self.agents]
+        labels = [ag.label for ag in self.agents]
         if len(set(labels)) != len(labels):
             raise DeclarationError(f"System: agent labels must be unique, got {labels}")
         self.n_slots = max(a.n_surfaces for a in self.automata)
         self._occupancy = (None, None)
         self.vectorized = flow is not None or control is not None
+        if self.batched and not self.vectorized:
+            raise DeclarationError("System batched=True: give a system-level flow or control+plant "
+                                   "(location flows are single-run callbacks)")
         if not self.vectorized:
             for a in self.automata:
                 if a.copies > 1:
@@ -242,7 +294,7 @@ class System:
     @property
     def labels(self):
         """Agent labels in order."""
-        return [lab for lab, _, _ in self.agents]
+        return [ag.label for ag in self.agents]
 
     def has_control(self):
         """True when the dynamics are split into a control law and a plant."""
@@ -254,15 +306,15 @@ class System:
 
     def location(self, agent, mode):
         """The `Location` object of ``agent`` in location index ``mode``."""
-        return self.agents[agent][1].locations[mode]
+        return self.agents[agent].automaton.locations[mode]
 
     def compute_control(self, t, x, p, modes, sigma):
         """Control values ``u`` (vectorized) or a list of per-agent ``u``."""
         if self.vectorized:
             return self.control(t, x, p, modes, sigma) if self.control else None
         us = []
-        for i, (_, a, _) in enumerate(self.agents):
-            loc = a.locations[modes[i]]
+        for i, ag in enumerate(self.agents):
+            loc = ag.automaton.locations[modes[i]]
             if loc.control is None:
                 us.append(None)
             elif loc.surfaces:
@@ -278,8 +330,8 @@ class System:
                 return np.asarray(self.plant(t, x, p, modes, u), dtype=float)
             return np.asarray(self.flow(t, x, p, modes, sigma), dtype=float)
         dx = np.zeros_like(x, dtype=float)
-        for i, (_, a, _) in enumerate(self.agents):
-            loc = a.locations[modes[i]]
+        for i, ag in enumerate(self.agents):
+            loc = ag.automaton.locations[modes[i]]
             if loc.control is not None:
                 dx = dx + np.asarray(loc.flow(t, x, p, u[i]), dtype=float)
             elif loc.surfaces:
@@ -337,9 +389,9 @@ class System:
 
     def surface_values(self, t, x, p, agent, mode):
         """Values of the surfaces of ``agent``'s location ``mode`` (array)."""
-        _, a, k = self.agents[agent]
-        loc = a.locations[mode]
-        return np.array([pick(s(t, x, p), k) for s in loc.surfaces], dtype=float)
+        ag = self.agents[agent]
+        loc = ag.automaton.locations[mode]
+        return np.array([pick(s(t, x, p), ag.copy) for s in loc.surfaces], dtype=float)
 
     def __repr__(self):
         return f"System({[a.name for a in self.automata]}, n_agents={self.n_agents})"

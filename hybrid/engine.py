@@ -1,7 +1,8 @@
 """Execution of a `System` under `Continuous` or `Sampled` semantics.
 
-The driver `simulate` (in ``simulate.py``) validates the input and calls
-`run`. Discrete semantics shared by both:
+The drivers `simulate` and `simulate_batch` (in ``simulate.py``) validate the
+input and call `run_continuous` or `run_sampled`. Discrete semantics shared by
+both:
 
 - **Urgent edges.** At an instant, agents are swept in index order; each
   agent fires its enabled edge of highest priority (ties: declaration
@@ -17,26 +18,68 @@ The driver `simulate` (in ``simulate.py``) validates the input and calls
   sign it takes just after the start, so a crossing inside ``(t0, t1]`` of
   the segment is needed to fire (the rule of Drake's simulator). An event
   function that stops the integration again without time passing (a
-  tangency) must next cross a band of ``event_tol``; 100 stops in a row
-  without progress end the run as ``'zeno'``.
+  tangency) must next cross a band of ``event_tol``; `MAX_STALLS` stops in a
+  row without progress end the run as ``'stalled'``, naming the events.
 - **Sliding** (``sliding='filippov'``). At a surface crossing both sides'
   ``ds/dt`` decide: crossing, or sliding with the equivalent ``sigma`` until
   it leaves ``[-1, 1]`` (itself an event); after such an exit the motion
   continues on the side it left on and does not re-enter sliding at the same
   instant. A surface function that jumps across zero is crossed.
+- **Work budget** (continuous). More than ``max_nfev_per_second`` right-hand
+  side evaluations per simulated second (after `NFEV_GRACE_S`) end the run
+  as ``'solver_failed'``: a solver that crawls (huge gains, stiffness) ends
+  instead of running for hours.
+- **Batches** (sampled). Runs of one declaration advance together, one
+  evaluation of each callback for all active runs at each sample (batched
+  systems) or one per run (single-run callbacks). A run that ends is
+  compacted out; the others go on. A single run is a batch of one.
 """
 
 import time as _time
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from .automaton import pick
+from .batch import BatchParams
 from .filippov import equivalent_sigma, side_rates
-from .trace import Event, SlidingInterval, Trace, jsonable
+from .jsonio import to_jsonable
+from .trace import Event, SlidingInterval, Trace
 from .zeno import tail_estimate
 
-__all__ = ["run"]
+__all__ = ["run_continuous", "run_sampled", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "SURFACE_JUMP",
+           "ZENO_DWELL_FRACTION", "SAMPLE_COUNT_RTOL", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S"]
+
+#: Relative step ``h = LOOKAHEAD * max(1, |t0|)`` of the first-order look-ahead
+#: ``g(t0 + h, x0 + h f0)`` that tells the side an event function takes just
+#: after a segment start: small against solver steps, large against the
+#: round-off of ``t0``.
+LOOKAHEAD = 1e-7
+#: An integration stop that advances time by at most ``STALL_RTOL * max(1, |t|)``
+#: made no progress: a few ulps of ``t``, the root finder returned the start.
+STALL_RTOL = 1e-14
+#: Stops in a row without time progress after which the run ends as
+#: ``'stalled'``; a tangency needs one or two, a stuck event function never ends.
+MAX_STALLS = 100
+#: A surface farther than ``SURFACE_JUMP * event_tol`` from zero at its own
+#: event jumped across zero (a discontinuous surface function) instead of
+#: crossing it: the root finder leaves a continuous crossing within ~event_tol.
+SURFACE_JUMP = 1e3
+#: Default ``zeno_dwell`` as a fraction of the time span: a geometric tail of
+#: intervals shorter than this is an accumulation, not fast switching.
+ZENO_DWELL_FRACTION = 1e-4
+#: Round-off allowance when counting samples: a span that is a whole number of
+#: ``ts`` up to round-off gets no extra, nearly empty sample.
+SAMPLE_COUNT_RTOL = 1e-9
+#: Simulated seconds of RHS evaluations allowed before the per-second budget
+#: applies, so that the start (events, sliding decisions) is never cut.
+NFEV_GRACE_S = 1.0
+#: ``progress='auto'`` shows a bar once a simulation has lasted this long, s.
+AUTO_PROGRESS_AFTER_S = 2.0
+#: Samples between two progress updates of a sampled run (an update costs a
+#: few microseconds; a sample of a small system costs about as much).
+PROGRESS_EVERY = 50
 
 
 class _NonFinite(Exception):
@@ -49,10 +92,80 @@ class _Stop(Exception):
         self.status, self.message = status, message
 
 
-class _Run:
-    """Mutable state of one simulation run."""
+@dataclass(frozen=True)
+class _Watched:
+    """One event function of a continuous-time segment.
 
-    def __init__(self, system, params, semantics, t_span, modes, progress):
+    Attributes
+    ----------
+    kind : {'atom', 'surface', 'exit'}
+        Guard atom crossing, discontinuity surface crossing, or the sliding
+        weight leaving ``[-1, 1]``.
+    agent : int
+    slot : int or None
+        Surface slot (surface and exit events).
+    atom_name : str or None
+        Text of the atom (atom events), used as the event's predicate.
+    stall_key : tuple or None
+        Identity of the function across segments, for the tangency rule.
+    """
+
+    kind: str
+    agent: int
+    slot: int | None = None
+    atom_name: str | None = None
+    stall_key: tuple | None = None
+
+
+class _Progress:
+    """A tqdm bar over a known amount of work, with simulated time shown to
+    four significant digits. ``mode`` True shows it at once, ``'auto'`` once
+    the work has lasted `AUTO_PROGRESS_AFTER_S`."""
+
+    def __init__(self, mode, total, unit, t0, t1):
+        self.mode, self.total, self.unit = mode, total, unit
+        self.t0, self.t1 = t0, t1
+        self.bar = None
+        self.done = 0
+        self.start = _time.perf_counter()
+        if mode is True:
+            self._open()
+
+    def _open(self):
+        from tqdm.auto import tqdm
+        self.bar = tqdm(total=self.total, unit=self.unit, desc="simulate", leave=False,
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}<{remaining}]")
+        self.bar.update(self.done)
+
+    def update(self, done, t, extra=""):
+        if not self.mode:
+            return
+        step, self.done = done - self.done, done
+        if self.bar is None:
+            if self.mode != "auto" or _time.perf_counter() - self.start < AUTO_PROGRESS_AFTER_S:
+                return
+            self._open()
+            step = 0
+        self.bar.set_postfix_str(f"t={t - self.t0:.4g}/{self.t1 - self.t0:.4g} s{extra}", refresh=False)
+        self.bar.update(step)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+# ============================================================================ one run
+
+
+class _Run:
+    """Mutable record of one run: modes, jump count, samples, events,
+    sliding intervals, counters and, once it ended, its status."""
+
+    #: Store the state just before a jump (continuous: the sample at the
+    #: event; sampled: that sample was stored as the regular sample).
+    pre_jump_sample = True
+
+    def __init__(self, system, params, semantics, t_span, modes):
         self.sys = system
         # A run-private copy: callbacks get a dict that nothing changes during
         # the run, so per-dict caches (the atoms' thresholds) stay valid, and a
@@ -68,18 +181,13 @@ class _Run:
         self.rec_t, self.rec_j, self.rec_x, self.rec_m = [], [], [], []
         self.events = []
         self.sliding = []
-        self.slide_start = {}                 # (agent, slot) -> start time
+        self.slide_start = {}                 # (agent, slot) -> (start time, surface name)
         self.sigma = np.zeros((system.n_agents, max(1, system.n_slots)))
         self.agent_times = [[] for _ in range(system.n_agents)]
         self.agent_edges = [[] for _ in range(system.n_agents)]
         self.zeno = None
-        self.bar = None
-        if progress:
-            from tqdm.auto import tqdm
-            self.bar = tqdm(total=self.t1 - self.t0, unit="s", desc="simulate", leave=False)
-            self._bar_t = self.t0
-
-    # -- bookkeeping ------------------------------------------------------------
+        self.status = None
+        self.message = None
 
     def record(self, t, x):
         if (self.rec_t and self.rec_t[-1] == t and self.rec_j[-1] == self.j
@@ -90,75 +198,43 @@ class _Run:
         self.rec_x.append(np.array(x, dtype=float))
         self.rec_m.append(self.modes.copy())
 
-    def tick(self, t):
-        if self.bar is not None:
-            self.bar.update(t - self._bar_t)
-            self._bar_t = t
-
-    def rhs_raw(self, t, x, modes, sigma):
-        self.nfev += 1
-        dx = self.sys.rhs(t, x, self.p, modes, sigma)
-        if dx.shape != x.shape:
-            raise ValueError(f"flow: returned shape {dx.shape}, the state has shape {x.shape}")
-        if not np.all(np.isfinite(dx)):
-            raise _NonFinite(f"non-finite derivative at t={t!r}")
-        return dx
-
     # -- discrete transitions ---------------------------------------------------
 
-    def _enabled(self, i, t, x, tol, cache):
-        _, a, k = self.sys.agents[i]
-        for e in a.outgoing[self.modes[i]]:
-            h = e.guard.holds(t, x, self.p, tol, cache)
-            if (np.ravel(h)[k] if np.ndim(h) else h):
-                return e
-        return None
-
-    def _candidates(self, t, x, tol, cache):
-        """Agents that may have an enabled edge, found with one vectorized
-        guard evaluation per (automaton, location, edge)."""
-        mask = np.zeros(self.sys.n_agents, dtype=bool)
-        for a, base, li, _, here in self.sys.occupancy(self.modes):
-            for e in a.outgoing[li]:
-                h = e.guard.holds(t, x, self.p, tol, cache)
-                mask[base:base + a.copies] |= here & h
-        return np.flatnonzero(mask).tolist()
-
-    def fire(self, t, x, tol, predicate):
+    def fire(self, t, x, tol, predicate, ev):
         """Apply urgent edges at instant ``t``; return the new state and the
-        agents whose mode changed."""
+        agents whose mode changed. ``ev`` evaluates guards and resets."""
         cap = self.sem.max_jumps_per_instant
         fired = []
         changed = set()
         label = predicate
-        cache = {}
-        candidates = self._candidates(t, x, tol, cache)
+        cache = ev.first_cache()
+        candidates = ev.candidates(self.modes, t, x, tol, cache)
         while candidates:
             any_fired = False
             for i in candidates:
-                e = self._enabled(i, t, x, tol, cache)
+                e = ev.enabled(i, self.modes[i], t, x, tol, cache)
                 if e is None:
                     continue
-                lab, a, k = self.sys.agents[i]
-                if not fired:
+                ag = self.sys.agents[i]
+                if not fired and self.pre_jump_sample:
                     self.record(t, x)
                 if e.reset is not None:
-                    xn = e.reset(t, x, self.p, k) if a.copies > 1 else e.reset(t, x, self.p)
-                    x = np.array(xn, dtype=float)
-                    if x.shape != self.rec_x[-1].shape:
-                        raise ValueError(f"reset of edge {e.name!r}: returned shape {x.shape}, "
-                                         f"the state has shape {self.rec_x[-1].shape}")
-                    if not np.all(np.isfinite(x)):
-                        raise _Stop("non_finite", f"reset of edge {e.name!r} of agent {lab!r} at "
+                    xn = np.array(ev.reset(e, ag, t, x), dtype=float)
+                    if xn.shape != x.shape:
+                        raise ValueError(f"reset of edge {e.name!r}: returned shape {xn.shape}, "
+                                         f"the state has shape {x.shape}")
+                    if not np.all(np.isfinite(xn)):
+                        raise _Stop("non_finite", f"reset of edge {e.name!r} of agent {ag.label!r} at "
                                     f"t={t!r} produced a non-finite state")
+                    x = xn
                     cache = {}
-                self.modes[i] = a.index(e.target)
+                self.modes[i] = ag.automaton.index(e.target)
                 self.j += 1
-                self.events.append(Event(float(t), self.j, lab, e.name, e.source, e.target, label))
+                self.events.append(Event(float(t), self.j, ag.label, e.name, e.source, e.target, label))
                 self.agent_times[i].append(float(t))
                 self.agent_edges[i].append(e.name)
                 self.record(t, x)
-                fired.append(f"{lab}:{e.name}")
+                fired.append(f"{ag.label}:{e.name}")
                 changed.add(i)
                 any_fired = True
                 label = "cascade"
@@ -172,22 +248,7 @@ class _Run:
             candidates = range(self.sys.n_agents)
         return x, changed
 
-    # -- result -------------------------------------------------------------------
-
-    def trace(self, status, message, wall):
-        if self.bar is not None:
-            self.bar.close()
-        t_last = self.rec_t[-1] if self.rec_t else self.t0
-        for key in sorted(self.slide_start):
-            self.close_slide(key, t_last)
-        sys = self.sys
-        names = [a.location_names for _, a, _ in sys.agents]
-        x = np.array(self.rec_x) if self.rec_x else np.zeros((0, 0))
-        return Trace(self.rec_t, self.rec_j, x, np.array(self.rec_m).reshape(-1, sys.n_agents),
-                     sys.labels, names, self.events, self.sliding,
-                     {"nfev": self.nfev, "nstep": self.nstep, "nevents": self.nevents,
-                      "njumps": self.j, "wall_time_s": wall},
-                     jsonable(self.p), self.sem.to_dict(), status, message, self.zeno)
+    # -- sliding intervals --------------------------------------------------------
 
     def open_slide(self, key, t):
         a, j = key
@@ -196,14 +257,14 @@ class _Run:
 
     def close_slide(self, key, t_end):
         start, name = self.slide_start.pop(key)
-        self.sliding.append(SlidingInterval(self.sys.agents[key[0]][0], name, start, float(t_end)))
+        self.sliding.append(SlidingInterval(self.sys.agents[key[0]].label, name, start, float(t_end)))
 
     # -- Zeno -------------------------------------------------------------------------
 
     def check_zeno(self, agents, t_end):
         """Stop when an agent's event times shrink geometrically below the dwell."""
         tail = self.sem.zeno_tail
-        dwell = self.sem.zeno_dwell or 1e-4 * (self.t1 - self.t0)
+        dwell = self.sem.zeno_dwell or ZENO_DWELL_FRACTION * (self.t1 - self.t0)
         for i in agents:
             if np.unique(self.agent_times[i]).size < tail + 2:
                 continue
@@ -212,35 +273,111 @@ class _Run:
                 continue
             t_z, r, last = fit
             edges = sorted(set(self.agent_edges[i][-tail:]))
-            lab = self.sys.agents[i][0]
+            lab = self.sys.agents[i].label
             self.zeno = {"agent": lab, "edges": edges, "accumulation_time": t_z, "ratio": r}
             raise _Stop("zeno", f"agent {lab!r}: event times accumulate (edges {', '.join(edges)}; "
                         f"last interval {last:.3g} s, ratio {r:.4g}); estimated accumulation "
                         f"time {t_z:.10g} s; stopped at t={t_end!r}")
+
+    # -- result -------------------------------------------------------------------
+
+    def end(self, status, message):
+        self.status, self.message = status, message
+
+    def trace(self, t, j, x, modes, wall):
+        """The run's `Trace` from its stored samples."""
+        t_last = t[-1] if len(t) else self.t0
+        for key in sorted(self.slide_start):
+            self.close_slide(key, t_last)
+        sys = self.sys
+        return Trace(t=t, j=j, x=x, modes=np.asarray(modes).reshape(-1, sys.n_agents),
+                     agents=sys.labels, location_names=[ag.automaton.location_names for ag in sys.agents],
+                     events=self.events, sliding=self.sliding,
+                     stats={"nfev": self.nfev, "nstep": self.nstep, "nevents": self.nevents,
+                            "njumps": self.j, "wall_time_s": wall},
+                     params=to_jsonable(self.p), semantics=self.sem.to_dict(), status=self.status,
+                     message=self.message, zeno_detected=self.zeno)
+
+    def own_trace(self, wall):
+        x = np.array(self.rec_x) if self.rec_x else np.zeros((0, 0))
+        return self.trace(self.rec_t, self.rec_j, x, np.array(self.rec_m), wall)
+
+
+class _DictEval:
+    """Guards and resets of a run whose callbacks take one state ``(n_state,)``
+    and the run's own parameter dict."""
+
+    def __init__(self, system, p):
+        self.sys, self.p = system, p
+
+    def first_cache(self):
+        return {}
+
+    def candidates(self, modes, t, x, tol, cache):
+        """Agents that may have an enabled edge, found with one vectorized
+        guard evaluation per (automaton, location, edge)."""
+        mask = np.zeros(self.sys.n_agents, dtype=bool)
+        for a, base, li, _, here in self.sys.occupancy(modes):
+            for e in a.outgoing[li]:
+                h = e.guard.holds(t, x, self.p, tol, cache)
+                mask[base:base + a.copies] |= here & h
+        return np.flatnonzero(mask).tolist()
+
+    def enabled(self, i, mode, t, x, tol, cache):
+        ag = self.sys.agents[i]
+        for e in ag.automaton.outgoing[mode]:
+            h = e.guard.holds(t, x, self.p, tol, cache)
+            if (np.ravel(h)[ag.copy] if np.ndim(h) else h):
+                return e
+        return None
+
+    def reset(self, e, ag, t, x):
+        return e.reset(t, x, self.p, ag.copy) if ag.automaton.copies > 1 else e.reset(t, x, self.p)
 
 
 # ============================================================================ continuous
 
 
 class _Continuous:
-    def __init__(self, run):
+    """Event-detecting integration of one run (``solve_ivp`` between events)."""
+
+    def __init__(self, run, progress):
         self.r = run
         self.sys = run.sys
         self.sem = run.sem
+        self.ev = _DictEval(run.sys, run.p)
         self.sliding = []                     # list of (agent, slot)
         self._exited = {}                     # (agent, slot) -> time of the last sliding exit
         self._stalled = set()                 # event keys that stopped again without progress
         self._memo = None
+        self.progress = _Progress(progress, run.t1 - run.t0, "s", run.t0, run.t1)
+        budget = self.sem.max_nfev_per_second
+        self._budget = None if budget is None else float(budget)
+
+    def rhs_raw(self, t, x, modes, sigma):
+        r = self.r
+        r.nfev += 1
+        if self._budget is not None and r.nfev > self._budget * (t - r.t0 + NFEV_GRACE_S):
+            raise _Stop("solver_failed",
+                        f"work budget exceeded: {r.nfev} right-hand-side evaluations by t={t!r} "
+                        f"(max_nfev_per_second={self._budget:g}); the solver crawls (stiff or "
+                        "exploding dynamics, or huge gains)")
+        dx = self.sys.rhs(t, x, r.p, modes, sigma)
+        if dx.shape != x.shape:
+            raise ValueError(f"flow: returned shape {dx.shape}, the state has shape {x.shape}")
+        if not np.all(np.isfinite(dx)):
+            raise _NonFinite(f"non-finite derivative at t={t!r}")
+        return dx
 
     # sigma for the RHS under the chosen sliding treatment
     def rhs(self, t, x):
         r = self.r
         if self.sem.sliding in ("none", "boundary_layer") and self.sys.n_slots:
             sigma = self._smooth_sigma(t, x)
-            return r.rhs_raw(t, x, r.modes, sigma)
+            return self.rhs_raw(t, x, r.modes, sigma)
         if self.sliding:
             return self._slide(t, x)[1]
-        return r.rhs_raw(t, x, r.modes, r.sigma)
+        return self.rhs_raw(t, x, r.modes, r.sigma)
 
     def _smooth_sigma(self, t, x):
         values, used = self.sys.surface_matrix(t, x, self.r.p, self.r.modes)
@@ -253,7 +390,7 @@ class _Continuous:
         if m is not None and m[0] == t and np.array_equal(m[1], x):
             return m[2], m[3]
         r = self.r
-        seq, f, _ = equivalent_sigma(self.sys, r.p, r.rhs_raw, t, x, r.modes, r.sigma, self.sliding)
+        seq, f, _ = equivalent_sigma(self.sys, r.p, self.rhs_raw, t, x, r.modes, r.sigma, self.sliding)
         self._memo = (t, x.copy(), seq, f)
         return seq, f
 
@@ -280,7 +417,7 @@ class _Continuous:
     def decide(self, t, x, i, jj):
         """At ``s = 0``: cross, or enter sliding when both sides point to the surface."""
         r = self.r
-        up, down = side_rates(self.sys, r.p, r.rhs_raw, t, x, r.modes, r.sigma, i, jj)
+        up, down = side_rates(self.sys, r.p, self.rhs_raw, t, x, r.modes, r.sigma, i, jj)
         if self._exited.get((i, jj)) == t:
             # the motion has just left the sliding region here (sigma_eq reached
             # +-1): the side it left on is tangent, so sliding does not resume
@@ -319,7 +456,7 @@ class _Continuous:
         cross that band to stop again; time then advances.
         """
         g0 = g(t0, x0)
-        h = 1e-7 * max(1.0, abs(t0))
+        h = LOOKAHEAD * max(1.0, abs(t0))
         ahead = g(t0 + h, x0 + h * f0)
         if abs(g0) > self.sem.event_tol and np.sign(g0) == np.sign(ahead):
             return g
@@ -333,100 +470,126 @@ class _Continuous:
         return wrapped
 
     def events(self, t0, x0):
+        """Event functions of the segment starting at ``(t0, x0)`` and their
+        `_Watched` records, in the same order."""
         r, sys = self.r, self.sys
         f0 = self.rhs(t0, x0)
-        fns, kinds = [], []
+        fns, watched = [], []
         memos = {}
-        for i, (_, a, k) in enumerate(sys.agents):
+        for i, ag in enumerate(sys.agents):
             seen = set()
-            for e in a.outgoing[r.modes[i]]:
+            for e in ag.automaton.outgoing[r.modes[i]]:
                 for atom in e.guard.atoms():
                     if id(atom) in seen:
                         continue
                     seen.add(id(atom))
-                    g = _member(atom.violation, r.p, k, memos, id(atom))
-                    fns.append(self._disarmed(g, t0, x0, f0, (i, id(atom))))
-                    kinds.append(("atom", i, str(atom), (i, id(atom))))
+                    key = (i, id(atom))
+                    g = _member(atom.violation, r.p, ag.copy, memos, id(atom))
+                    fns.append(self._disarmed(g, t0, x0, f0, key))
+                    watched.append(_Watched("atom", i, atom_name=str(atom), stall_key=key))
             if self.sem.sliding == "filippov":
-                loc = a.locations[r.modes[i]]
+                loc = ag.automaton.locations[r.modes[i]]
                 for jj, s in enumerate(loc.surfaces):
                     if (i, jj) in self.sliding:
                         continue
-                    g = _member(s, r.p, k, memos, id(s))
+                    g = _member(s, r.p, ag.copy, memos, id(s))
                     fns.append(self._disarmed(g, t0, x0, f0, (i, jj)))
-                    kinds.append(("surface", i, jj, (i, jj)))
+                    watched.append(_Watched("surface", i, slot=jj, stall_key=(i, jj)))
         for n, key in enumerate(self.sliding):
             def exit_fn(t, y, n=n):
                 return 1.0 - abs(self._slide(t, y)[0][n])
             fns.append(exit_fn)
-            kinds.append(("exit", key[0], key[1], None))
+            watched.append(_Watched("exit", key[0], slot=key[1]))
         for fn in fns:
             fn.terminal = True
             fn.direction = 0
-        return fns, kinds
+        return fns, watched
 
     # -- main loop ----------------------------------------------------------------------
 
     def run(self, x0, t_eval):
         r, sem = self.r, self.sem
         t, x = r.t0, np.array(x0, dtype=float)
-        x, changed = r.fire(t, x, sem.event_tol, "initial")
+        x, changed = r.fire(t, x, sem.event_tol, "initial", self.ev)
         self.init_surfaces(t, x, range(self.sys.n_agents))
         r.record(t, x)
         stalls = 0
-        while t < r.t1:
-            fns, kinds = self.events(t, x)
-            kw = dict(sem.solve_ivp_kwargs)
-            sol = solve_ivp(lambda tt, yy: self.rhs(tt, yy), (t, r.t1), x, method=sem.method,
-                            rtol=sem.rtol, atol=sem.atol, max_step=sem.max_step, events=fns or None,
-                            dense_output=t_eval is not None, **kw)
-            r.nstep += max(0, sol.t.size - 1)
-            if sol.status == -1:
-                raise _Stop("solver_failed", f"solve_ivp failed at t={sol.t[-1]!r}: {sol.message}")
-            self._store(sol, t, t_eval)
-            t_new, x_new = float(sol.t[-1]), sol.y[:, -1].copy()
-            r.tick(t_new)
-            if sol.status == 0:
-                return
-            r.nevents += 1
-            stalled = t_new - t <= 1e-14 * max(1.0, abs(t))
-            stalls = stalls + 1 if stalled else 0
-            fired = [n for n, te in enumerate(sol.t_events) if te.size]
-            if stalled:
-                self._stalled.update(kinds[n][3] for n in fired if kinds[n][3] is not None)
-            else:
-                self._stalled.clear()
-            if stalls > 100:
-                kinds_here = sorted({f"{self.sys.agents[kinds[n][1]][0]}:{kinds[n][0]}"
-                                     for n, te in enumerate(sol.t_events) if te.size})
-                raise _Stop("zeno", f"no time progress: 100 events in a row at t={t_new!r} "
-                            f"(last: {', '.join(kinds_here)})")
-            t, x = t_new, x_new
-            atoms = [kinds[n] for n in fired if kinds[n][0] == "atom"]
-            for n in fired:
-                kind, i, jj, _ = kinds[n]
-                if kind == "surface":
-                    v = self.sys.surface_values(t, x, r.p, i, r.modes[i])[jj]
-                    if abs(v) > self.sem.event_tol * 1e3:
-                        # the surface function jumped across zero: no sliding
-                        # decision, take the side it jumped to
-                        h = 1e-7 * max(1.0, abs(t))
-                        ahead = self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i,
-                                                        r.modes[i])[jj]
-                        r.sigma[i, jj] = 1.0 if ahead >= 0 else -1.0
-                    else:
-                        self.decide(t, x, i, jj)
-                elif kind == "exit":
-                    seq = self._slide(t, x)[0][self.sliding.index((i, jj))]
-                    self._leave((i, jj), t)
-                    r.sigma[i, jj] = float(np.sign(seq)) or 1.0
-                    self._exited[(i, jj)] = t
-            x_before = x
-            x, changed = r.fire(t, x, sem.event_tol, atoms[0][2] if atoms else "surface")
-            if changed:
-                reset = not np.array_equal(x_before, x)
-                self.init_surfaces(t, x, range(self.sys.n_agents) if reset else sorted(changed))
-                r.check_zeno(changed, t)
+        try:
+            while t < r.t1:
+                fns, watched = self.events(t, x)
+                sol = solve_ivp(lambda tt, yy: self.rhs(tt, yy), (t, r.t1), x, method=sem.method,
+                                rtol=sem.rtol, atol=sem.atol, max_step=sem.max_step, events=fns or None,
+                                dense_output=t_eval is not None, **dict(sem.solve_ivp_kwargs))
+                r.nstep += max(0, sol.t.size - 1)
+                if sol.status == -1:
+                    raise _Stop("solver_failed", f"solve_ivp failed at t={sol.t[-1]!r}: {sol.message}")
+                self._store(sol, t, t_eval)
+                t_new, x_new = float(sol.t[-1]), sol.y[:, -1].copy()
+                self.progress.update(t_new - r.t0, t_new, f", nfev={r.nfev}")
+                if sol.status == 0:
+                    return
+                r.nevents += 1
+                hit = [watched[n] for n, te in enumerate(sol.t_events) if te.size]
+                stalls = self._count_stall(stalls, t, t_new, hit)
+                t, x = t_new, x_new
+                self._on_events(t, x, hit)
+                x = self._fire_edges(t, x, hit)
+        finally:
+            self.progress.close()
+
+    def _count_stall(self, stalls, t, t_new, hit):
+        """Stops in a row without time progress; too many end the run."""
+        stalled = t_new - t <= STALL_RTOL * max(1.0, abs(t))
+        if not stalled:
+            self._stalled.clear()
+            return 0
+        self._stalled.update(w.stall_key for w in hit if w.stall_key is not None)
+        stalls += 1
+        if stalls > MAX_STALLS:
+            names = sorted({f"{self.sys.agents[w.agent].label}:{w.kind}"
+                            + (f" {w.atom_name}" if w.atom_name else "") for w in hit})
+            raise _Stop("stalled", f"no time progress: {MAX_STALLS} events in a row at t={t_new!r} "
+                        f"(last: {', '.join(names)})")
+        return stalls
+
+    def _on_events(self, t, x, hit):
+        """Surface crossings and sliding exits found at ``(t, x)``."""
+        for w in hit:
+            if w.kind == "surface":
+                self._on_surface(t, x, w.agent, w.slot)
+            elif w.kind == "exit":
+                self._on_exit(t, x, w.agent, w.slot)
+
+    def _on_surface(self, t, x, i, jj):
+        r = self.r
+        v = self.sys.surface_values(t, x, r.p, i, r.modes[i])[jj]
+        if abs(v) > self.sem.event_tol * SURFACE_JUMP:
+            # the surface function jumped across zero: no sliding decision,
+            # take the side it jumped to
+            h = LOOKAHEAD * max(1.0, abs(t))
+            ahead = self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i, r.modes[i])[jj]
+            r.sigma[i, jj] = 1.0 if ahead >= 0 else -1.0
+        else:
+            self.decide(t, x, i, jj)
+
+    def _on_exit(self, t, x, i, jj):
+        r = self.r
+        seq = self._slide(t, x)[0][self.sliding.index((i, jj))]
+        self._leave((i, jj), t)
+        r.sigma[i, jj] = float(np.sign(seq)) or 1.0
+        self._exited[(i, jj)] = t
+
+    def _fire_edges(self, t, x, hit):
+        """Guard atoms: urgent edges, then the surfaces of changed locations."""
+        r = self.r
+        atoms = [w for w in hit if w.kind == "atom"]
+        x_before = x
+        x, changed = r.fire(t, x, self.sem.event_tol, atoms[0].atom_name if atoms else "surface", self.ev)
+        if changed:
+            reset = not np.array_equal(x_before, x)
+            self.init_surfaces(t, x, range(self.sys.n_agents) if reset else sorted(changed))
+            r.check_zeno(changed, t)
+        return x
 
     def _store(self, sol, t_start, t_eval):
         r = self.r
@@ -457,88 +620,428 @@ def _member(fn, p, k, memos, key):
     return g
 
 
-# ============================================================================ sampled
-
-
-class _Sampled:
-    def __init__(self, run):
-        self.r = run
-        self.sys = run.sys
-        self.sem = run.sem
-
-    def sigma(self, t, x):
-        values, used = self.sys.surface_matrix(t, x, self.r.p, self.r.modes)
-        on = np.abs(values) <= self.sem.surface_tol
-        return np.where(used & ~on, np.sign(values), 0.0)
-
-    def run(self, x0, t_eval):
-        r, sem, sys = self.r, self.sem, self.sys
-        ts = sem.ts
-        n = int(np.ceil((r.t1 - r.t0) / ts - 1e-9))
-        x = np.array(x0, dtype=float)
-        t = r.t0
-        x, _ = r.fire(t, x, 0.0, "initial")
-        r.record(t, x)
-        has_control = sys.has_control()
-        for kstep in range(n):
-            t_next = min(r.t0 + (kstep + 1) * ts, r.t1)
-            sigma = self.sigma(t, x) if sys.n_slots else r.sigma
-            if has_control:
-                u = sys.compute_control(t, x, r.p, r.modes, sigma)
-                r.nfev += 1
-            else:
-                u = None
-            plant = self._plant(u, sigma)
-            x = self._step(plant, t, t_next, x)
-            r.nstep += 1
-            t = t_next
-            if not np.all(np.isfinite(x)):
-                raise _Stop("non_finite", f"the state became non-finite between t={t - ts!r} and t={t!r}")
-            r.record(t, x)
-            x, _ = r.fire(t, x, 0.0, "sample")
-            if kstep % 50 == 0:
-                r.tick(t)
-        r.tick(r.t1)
-
-    def _plant(self, u, sigma):
-        r, sys = self.r, self.sys
-        modes = r.modes.copy()
-
-        def f(t, x):
-            r.nfev += 1
-            dx = sys.compute_plant(t, x, r.p, modes, u, sigma)
-            return dx
-        return f
-
-    def _step(self, f, t, t_next, x):
-        sem = self.sem
-        if sem.plant_method == "rk4":
-            h = (t_next - t) / sem.substeps
-            for s in range(sem.substeps):
-                tt = t + s * h
-                k1 = f(tt, x)
-                k2 = f(tt + h / 2, x + h / 2 * k1)
-                k3 = f(tt + h / 2, x + h / 2 * k2)
-                k4 = f(tt + h, x + h * k3)
-                x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            return x
-        sol = solve_ivp(f, (t, t_next), x, method=sem.plant_method, rtol=sem.rtol, atol=sem.atol)
-        if sol.status == -1:
-            raise _Stop("solver_failed", f"plant integration failed on [{t!r}, {t_next!r}]: {sol.message}")
-        return sol.y[:, -1]
-
-
-def run(system, x0, modes0, t_span, params, semantics, t_eval, progress):
-    """Run one simulation and return its `Trace` (never raises on a failed run)."""
-    r = _Run(system, params, semantics, t_span, modes0, progress)
-    engine = _Continuous(r) if semantics.name == "continuous" else _Sampled(r)
+def run_continuous(system, x0, modes0, t_span, params, semantics, t_eval, progress):
+    """Run one continuous-time simulation and return its `Trace` (a failed
+    run returns its trace up to the failure; only bad declarations raise)."""
+    r = _Run(system, params, semantics, t_span, modes0)
+    engine = _Continuous(r, progress)
     start = _time.perf_counter()
-    status, message = "finished", f"reached t={r.t1!r}"
+    r.end("finished", f"reached t={r.t1!r}")
     try:
         engine.run(x0, t_eval)
     except _Stop as stop:
-        status, message = stop.status, stop.message
+        r.end(stop.status, stop.message)
     except _NonFinite as exc:
-        status, message = "non_finite", str(exc)
-    wall = _time.perf_counter() - start
-    return r.trace(status, message, wall)
+        r.end("non_finite", str(exc))
+    return r.own_trace(_time.perf_counter() - start)
+
+
+# ============================================================================ sampled
+
+
+class _SampledRun(_Run):
+    """A run of a sampled batch: regular samples live in the batch's buffers;
+    the run keeps the extra samples of its jumps, each after regular sample
+    ``after[n]``."""
+
+    pre_jump_sample = False
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.k = 0              # index of the current regular sample
+        self.after = []
+        self.n_regular = 0      # regular samples stored
+
+    def record(self, t, x):
+        self.rec_t.append(t)
+        self.rec_j.append(self.j)
+        self.rec_x.append(np.array(x, dtype=float))
+        self.rec_m.append(self.modes.copy())
+        self.after.append(self.k)
+
+
+class _RowEval:
+    """Guards and resets of run ``b`` of a batched system: callbacks get the
+    run's state as a batch of one ``(1, n_state)`` and its `BatchParams`.
+    The first sweep reuses the batch's function values at this sample."""
+
+    def __init__(self, system, P1, prefill):
+        self.sys, self.P1 = system, P1
+        self._prefill = prefill
+        self._x, self._x1 = None, None
+
+    def first_cache(self):
+        cache, self._prefill = self._prefill, {}
+        return cache
+
+    def _row(self, x):
+        if self._x is not x:
+            self._x, self._x1 = x, x[None, :]
+        return self._x1
+
+    def _truth(self, e, copies, t, x, tol, cache):
+        x1 = self._row(x)
+        return e.guard.truth(lambda atom: _batch_violation(atom, t, x1, self.P1, cache, copies), tol)[0]
+
+    def candidates(self, modes, t, x, tol, cache):
+        mask = np.zeros(self.sys.n_agents, dtype=bool)
+        for a, base, li, _, here in self.sys.occupancy(modes):
+            for e in a.outgoing[li]:
+                mask[base:base + a.copies] |= here & self._truth(e, a.copies, t, x, tol, cache)
+        return np.flatnonzero(mask).tolist()
+
+    def enabled(self, i, mode, t, x, tol, cache):
+        ag = self.sys.agents[i]
+        for e in ag.automaton.outgoing[mode]:
+            if self._truth(e, ag.automaton.copies, t, x, tol, cache)[ag.copy]:
+                return e
+        return None
+
+    def reset(self, e, ag, t, x):
+        x1 = self._row(x)
+        out = e.reset(t, x1, self.P1, ag.copy) if ag.automaton.copies > 1 else e.reset(t, x1, self.P1)
+        out = np.asarray(out, dtype=float)
+        if out.shape != x1.shape:
+            raise ValueError(f"reset of edge {e.name!r} (batched): returned shape {out.shape}, "
+                             f"the batch of states has shape {x1.shape}")
+        return out[0]
+
+
+def _batch_violation(atom, t, X, P, cache, copies):
+    """Violation ``g`` of an atom for a batch: shape ``(m, copies)``.
+
+    The function's value is cached by function (a hysteresis pair shares
+    it); a 1-D level is per copy for a family and per run otherwise.
+    """
+    key = id(atom.fn)
+    val = cache.get(key)
+    if val is None:
+        val = cache[key] = np.asarray(atom.fn(t, X, P), dtype=float)
+    m = X.shape[0]
+    val = val.reshape(m, copies)
+    lev = atom.level_value(P)
+    if np.ndim(lev) == 1 and copies == 1:
+        lev = np.reshape(lev, (m, 1))
+    return val - lev if atom.sense == "below" else lev - val
+
+
+class _BatchedCallbacks:
+    """Evaluation over the active runs of a ``System(batched=True)``."""
+
+    def __init__(self, system):
+        self.sys = system
+        self.P = None
+
+    def start(self, runs, index):
+        self.P = BatchParams([r.p for r in runs], index)
+        self._P1 = {}
+
+    def candidates(self, t, X, M, tol, cache):
+        """Boolean ``(m,)``: runs in which some agent may have an enabled edge."""
+        sys, P = self.sys, self.P
+        mask = np.zeros(X.shape[0], dtype=bool)
+        base = 0
+        for a in sys.automata:
+            Ma = M[:, base:base + a.copies]
+            for li in range(len(a.locations)):
+                if not a.outgoing[li]:
+                    continue
+                here = Ma == li
+                if not here.any():
+                    continue
+                for e in a.outgoing[li]:
+                    h = e.guard.truth(
+                        lambda atom: _batch_violation(atom, t, X, P, cache, a.copies), tol)
+                    mask |= (here & h).any(axis=1)
+            base += a.copies
+        return mask
+
+    def row_eval(self, row, cache):
+        P1 = self._P1.get(row)
+        if P1 is None:
+            P1 = self._P1[row] = self.P.take([row])
+        prefill = {key: val[row:row + 1] for key, val in cache.items()}
+        return _RowEval(self.sys, P1, prefill)
+
+    def sigma(self, t, X, M, surface_tol):
+        sys, P = self.sys, self.P
+        m = X.shape[0]
+        values = np.zeros((m, sys.n_agents, max(1, sys.n_slots)))
+        used = np.zeros_like(values, dtype=bool)
+        base = 0
+        for a in sys.automata:
+            c = a.copies
+            Ma = M[:, base:base + c]
+            for li, loc in enumerate(a.locations):
+                if not loc.surfaces:
+                    continue
+                here = Ma == li
+                if not here.any():
+                    continue
+                for j, s in enumerate(loc.surfaces):
+                    v = np.asarray(s(t, X, P), dtype=float).reshape(m, c)
+                    values[:, base:base + c, j] = np.where(here, v, values[:, base:base + c, j])
+                    used[:, base:base + c, j] |= here
+            base += c
+        on = np.abs(values) <= surface_tol
+        return np.where(used & ~on, np.sign(values), 0.0)
+
+    def control(self, t, X, M, S):
+        return self.sys.control(t, X, self.P, M, S) if self.sys.control is not None else None
+
+    def plant(self, t, X, M, U, S):
+        sys = self.sys
+        dx = sys.plant(t, X, self.P, M, U) if sys.control is not None else sys.flow(t, X, self.P, M, S)
+        return np.asarray(dx, dtype=float)
+
+
+class _PerRunCallbacks:
+    """Evaluation over the active runs of a system with single-run callbacks:
+    each callback once per run, on the run's row of the batch and its dict."""
+
+    def __init__(self, system):
+        self.sys = system
+
+    def start(self, runs, index):
+        self.runs = list(runs)
+        self.evals = [_DictEval(self.sys, r.p) for r in self.runs]
+        self._X, self._rows = None, None
+
+    def rows(self, X):
+        # the same row objects for every callback at one batch state, so that
+        # models recognising a point by its array's identity share their work
+        if self._X is not X:
+            self._X, self._rows = X, list(X)
+        return self._rows
+
+    def sigma(self, t, X, M, surface_tol):
+        sys = self.sys
+        out = np.zeros((X.shape[0], sys.n_agents, max(1, sys.n_slots)))
+        if not sys.n_slots:
+            return out
+        for b, (x, r) in enumerate(zip(self.rows(X), self.runs)):
+            values, used = sys.surface_matrix(t, x, r.p, M[b])
+            on = np.abs(values) <= surface_tol
+            out[b] = np.where(used & ~on, np.sign(values), 0.0)
+        return out
+
+    def control(self, t, X, M, S):
+        if not self.sys.has_control():
+            return None
+        return [self.sys.compute_control(t, x, r.p, M[b], S[b])
+                for b, (x, r) in enumerate(zip(self.rows(X), self.runs))]
+
+    def plant(self, t, X, M, U, S):
+        out = np.empty_like(X)
+        for b, (x, r) in enumerate(zip(self.rows(X), self.runs)):
+            out[b] = self.sys.compute_plant(t, x, r.p, M[b], None if U is None else U[b], S[b])
+        return out
+
+    def plant_row(self, row, t, x, M, U, S):
+        """``dx/dt`` of the run at ``row`` alone, at a state ``(n_state,)``."""
+        return self.sys.compute_plant(t, x, self.runs[row].p, M[row], None if U is None else U[row], S[row])
+
+
+class _SampledBatch:
+    """Zero-order-hold simulation of a batch of runs, one sample at a time.
+
+    Regular samples ``k = 0..n`` of every run are written into the buffers
+    ``(B, n + 1, ...)``; a run that ends is compacted out of the active rows.
+    """
+
+    def __init__(self, system, runs, semantics, progress):
+        self.sys, self.runs, self.sem = system, runs, semantics
+        self.cb = _BatchedCallbacks(system) if system.batched else _PerRunCallbacks(system)
+        r0 = runs[0]
+        self.n = int(np.ceil((r0.t1 - r0.t0) / semantics.ts - SAMPLE_COUNT_RTOL))
+        B = len(runs)
+        self.progress = _Progress(progress, self.n * B, "sample", r0.t0, r0.t1)
+        self.wall = np.zeros(B)
+        self.n_regular = np.full(B, self.n + 1)
+        self.start = _time.perf_counter()
+
+    def run(self, X0):
+        sys, sem, runs = self.sys, self.sem, self.runs
+        B, n = len(runs), self.n
+        self.xs = np.empty((B, n + 1, X0.shape[1]))
+        self.js = np.empty((B, n + 1), dtype=np.int64)
+        self.ms = np.empty((B, n + 1, sys.n_agents), dtype=np.int64)
+        self.active = np.arange(B)
+        X = np.array(X0, dtype=float)
+        M = np.array([r.modes for r in runs])
+        J = np.zeros(B, dtype=np.int64)
+        self.cb.start(runs, self.active)
+        t0, t1 = runs[0].t0, runs[0].t1
+        t = t0
+        X, M, J = self._sample(0, t, X, M, J, "initial")
+        has_control = sys.has_control()
+        try:
+            for kstep in range(n):
+                if not self.active.size:
+                    break
+                t_next = min(t0 + (kstep + 1) * sem.ts, t1)
+                S = self.cb.sigma(t, X, M, sem.surface_tol)
+                U = self.cb.control(t, X, M, S) if has_control else None
+                X, failed = self._step(t, t_next, X, M.copy(), U, S)
+                for b in self.active:
+                    runs[b].nfev += int(has_control)
+                    runs[b].nstep += 1
+                t = t_next
+                bad = ~np.all(np.isfinite(X), axis=1)
+                for row in np.flatnonzero(bad):
+                    if row not in failed:
+                        failed[row] = ("non_finite", "the state became non-finite between "
+                                       f"t={t - sem.ts!r} and t={t!r}")
+                if failed:
+                    X, M, J = self._drop(failed, kstep + 1, X, M, J)
+                    if not self.active.size:
+                        break
+                X, M, J = self._sample(kstep + 1, t, X, M, J, "sample")
+                if kstep % PROGRESS_EVERY == 0:
+                    self.progress.update((kstep + 1) * B, t)
+            for b in self.active:
+                runs[b].end("finished", f"reached t={runs[b].t1!r}")
+                self.wall[b] = _time.perf_counter() - self.start
+        finally:
+            self.progress.close()
+
+    def _drop(self, ended, n_regular, X, M, J):
+        """End the runs at rows ``ended`` ({row: (status, message)}) with
+        ``n_regular`` regular samples stored, and compact them out."""
+        keep = np.ones(self.active.size, dtype=bool)
+        for row, (status, message) in ended.items():
+            b = self.active[row]
+            self.runs[b].end(status, message)
+            self.wall[b] = _time.perf_counter() - self.start
+            self.n_regular[b] = n_regular
+            keep[row] = False
+        self.active, X, M, J = self.active[keep], X[keep], M[keep], J[keep]
+        if self.active.size:
+            self.cb.start([self.runs[b] for b in self.active], self.active)
+        return X, M, J
+
+    def _sample(self, k, t, X, M, J, predicate):
+        """Store regular sample ``k`` of the active runs, then take their
+        urgent edges; runs whose jumps end them are compacted out."""
+        active = self.active
+        self.xs[active, k] = X
+        self.js[active, k] = J
+        self.ms[active, k] = M
+        if self.sys.batched:
+            cache = {}
+            rows = np.flatnonzero(self.cb.candidates(t, X, M, 0.0, cache))
+            xrows = X
+        else:
+            cache, rows = None, range(active.size)
+            xrows = self.cb.rows(X)
+        ended, resets = {}, {}
+        for row in rows:
+            r = self.runs[active[row]]
+            r.k = k
+            ev = self.cb.row_eval(int(row), cache) if self.sys.batched else self.cb.evals[row]
+            x = xrows[row]
+            try:
+                xn, changed = r.fire(t, x, 0.0, predicate, ev)
+            except _Stop as stop:
+                ended[row] = (stop.status, stop.message)
+                continue
+            if changed:
+                if xn is not x:
+                    resets[row] = xn
+                M[row] = r.modes
+                J[row] = r.j
+        if resets:
+            # a new array: callbacks may have remembered the old one by identity
+            X = X.copy()
+            for row, xn in resets.items():
+                X[row] = xn
+        if ended:
+            X, M, J = self._drop(ended, k + 1, X, M, J)
+        return X, M, J
+
+    def _step(self, t, t_next, X, M, U, S):
+        """One sampling interval of the plant with the held control.
+
+        Returns the new states and ``{row: (status, message)}`` of runs whose
+        adaptive plant integration failed.
+        """
+        sem, cb = self.sem, self.cb
+        runs = [self.runs[b] for b in self.active]
+        if sem.plant_method != "rk4":
+            return self._step_adaptive(t, t_next, X, M, U, S, runs)
+
+        def f(tt, xx):
+            for r in runs:
+                r.nfev += 1
+            dx = cb.plant(tt, xx, M, U, S)
+            if dx.shape != xx.shape:
+                raise ValueError(f"plant/flow: returned shape {dx.shape}, the states have shape {xx.shape}")
+            return dx
+        h = (t_next - t) / sem.substeps
+        x = X
+        for s in range(sem.substeps):
+            tt = t + s * h
+            k1 = f(tt, x)
+            k2 = f(tt + h / 2, x + h / 2 * k1)
+            k3 = f(tt + h / 2, x + h / 2 * k2)
+            k4 = f(tt + h, x + h * k3)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return x, {}
+
+    def _step_adaptive(self, t, t_next, X, M, U, S, runs):
+        """Adaptive plant integration, run by run (each run its own steps,
+        as alone; single-run callbacks only)."""
+        out = np.array(X)
+        failed = {}
+        for row, r in enumerate(runs):
+            def f(tt, x, row=row, r=r):
+                r.nfev += 1
+                return self.cb.plant_row(row, tt, x, M, U, S)
+            sol = solve_ivp(f, (t, t_next), X[row], method=self.sem.plant_method,
+                            rtol=self.sem.rtol, atol=self.sem.atol)
+            if sol.status == -1:
+                failed[row] = ("solver_failed",
+                               f"plant integration failed on [{t!r}, {t_next!r}]: {sol.message}")
+            out[row] = sol.y[:, -1]
+        return out, failed
+
+    def traces(self, reduce=None):
+        """Per run, its `Trace` (or ``reduce(trace)``), in batch order."""
+        out = []
+        for b, r in enumerate(self.runs):
+            nk = int(self.n_regular[b])
+            x, j, m = self.xs[b, :nk], self.js[b, :nk], self.ms[b, :nk]
+            t = _sample_times(r.t0, r.t1, self.sem.ts, nk)
+            if r.rec_t:
+                pos = np.asarray(r.after) + 1
+                t = np.insert(t, pos, r.rec_t)
+                j = np.insert(j, pos, r.rec_j)
+                x = np.insert(x, pos, np.array(r.rec_x), axis=0)
+                m = np.insert(m, pos, np.array(r.rec_m), axis=0)
+            else:
+                x, j, m = x.copy(), j.copy(), m.copy()
+            tr = r.trace(t, j, x, m, float(self.wall[b]))
+            out.append(tr if reduce is None else reduce(tr))
+        return out
+
+
+def _sample_times(t0, t1, ts, count):
+    """The first ``count`` sample times ``min(t0 + k ts, t1)``, computed as
+    the loop computes them (bit for bit)."""
+    return np.array([t0] + [min(t0 + k * ts, t1) for k in range(1, count)], dtype=float)
+
+
+def run_sampled(system, X0, modes0, t_span, params, semantics, progress, reduce=None):
+    """Run a batch of sampled-data simulations; return one `Trace` per run
+    (or ``reduce(trace)``), in batch order.
+
+    Parameters
+    ----------
+    X0 : ndarray, shape (B, n_state)
+    modes0 : list of B lists of location indices
+    params : list of B dicts
+    """
+    runs = [_SampledRun(system, p, semantics, t_span, m) for p, m in zip(params, modes0)]
+    batch = _SampledBatch(system, runs, semantics, progress)
+    batch.run(X0)
+    return batch.traces(reduce)

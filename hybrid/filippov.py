@@ -27,8 +27,8 @@ def _entries(system, modes, keys):
     """(surface function, copy index) of each (agent, slot) key."""
     out = []
     for a, j in keys:
-        _, aut, k = system.agents[a]
-        out.append((aut.locations[modes[a]].surfaces[j], k))
+        ag = system.agents[a]
+        out.append((ag.automaton.locations[modes[a]].surfaces[j], ag.copy))
     return out
 
 

@@ -65,6 +65,25 @@ class Guard:
         cache = {} if cache is None else cache
         return self._holds(t, x, p, tol, cache)
 
+    def truth(self, violation, tol=0.0):
+        """Evaluate the formula from given atom violations.
+
+        Parameters
+        ----------
+        violation : callable
+            ``violation(atom) -> float or ndarray``, the atom's ``g`` at the
+            point of interest (the engines compute it once per atom, for a
+            batch of runs at once in sampled time).
+        tol : float, optional
+            As in `holds`.
+
+        Returns
+        -------
+        bool or ndarray of bool
+            Broadcast over the shapes of the violations.
+        """
+        return self._truth(violation, tol)
+
     def conjuncts(self):
         """Atoms of a pure conjunction, or None if the formula has ``|``/``~``."""
         return None
@@ -95,6 +114,8 @@ class Atom(Guard):
             raise TypeError(f"atom fn: expected a callable fn(t, x, p), got {fn!r}")
         if sense not in ("below", "above"):
             raise ValueError(f"atom sense: {sense!r} is not 'below' or 'above'")
+        if not callable(level):
+            _check_level(level, name or getattr(fn, "__name__", "g"))
         self.fn = fn
         self.level = level
         self.sense = sense
@@ -131,6 +152,9 @@ class Atom(Guard):
     def _holds(self, t, x, p, tol, cache):
         return self.violation(t, x, p, cache) <= tol
 
+    def _truth(self, violation, tol):
+        return violation(self) <= tol
+
     def conjuncts(self):
         return [self]
 
@@ -147,6 +171,21 @@ class Atom(Guard):
         return f"{self.name} {op} {lev}"
 
 
+def _check_level(level, atom):
+    """Refuse a threshold that is not a finite number or array of them: a
+    NaN level makes the comparison always false, so the guard never fires."""
+    rule = "must be a number, an array of numbers or a callable level(p)"
+    if isinstance(level, (str, bytes)):
+        raise ValueError(f"atom {atom!r} level: {level!r} {rule}")
+    try:
+        lev = np.asarray(level, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"atom {atom!r} level: {level!r} {rule}") from None
+    if not np.all(np.isfinite(lev)):
+        raise ValueError(f"atom {atom!r} level: {level!r} must be finite (a NaN or infinite "
+                         "threshold makes a guard that never or always holds)")
+
+
 class _Binary(Guard):
     op = None
     symbol = ""
@@ -160,6 +199,9 @@ class _Binary(Guard):
 
     def _holds(self, t, x, p, tol, cache):
         return self.op(self.a._holds(t, x, p, tol, cache), self.b._holds(t, x, p, tol, cache))
+
+    def _truth(self, violation, tol):
+        return self.op(self.a._truth(violation, tol), self.b._truth(violation, tol))
 
     def __str__(self):
         return f"({self.a}) {self.symbol} ({self.b})"
@@ -190,6 +232,9 @@ class _Not(Guard):
         # The tolerance widens the inner atoms; negating keeps the edge
         # conservative (an atom at zero is "held", so its negation is not).
         return np.logical_not(self.a._holds(t, x, p, tol, cache))
+
+    def _truth(self, violation, tol):
+        return np.logical_not(self.a._truth(violation, tol))
 
     def __str__(self):
         return f"~({self.a})"

@@ -15,9 +15,37 @@ SLIDING_TREATMENTS = ("filippov", "boundary_layer", "none")
 _IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
+#: Largest relative tolerance accepted: beyond it an error estimate is no
+#: longer small against the solution and the results mean nothing.
+MAX_RTOL = 0.1
+#: Smallest relative tolerance accepted: below a few ulps of double precision
+#: the step-size control cannot meet it (scipy warns and clamps at 100 eps).
+MIN_RTOL = 100 * np.finfo(float).eps
+
+
+def _number(name, value, owner):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{owner}.{name}: {value!r} must be a number")
+
+
 def _positive(name, value, owner):
+    _number(name, value, owner)
     if not np.isfinite(value) or value <= 0:
         raise ValueError(f"{owner}.{name}: {value!r} must be a finite number > 0")
+
+
+def _tolerances(rtol, atol, owner):
+    _positive("rtol", rtol, owner)
+    _positive("atol", atol, owner)
+    if not MIN_RTOL <= rtol <= MAX_RTOL:
+        raise ValueError(f"{owner}.rtol: {rtol!r} must lie in [{MIN_RTOL:.3g}, {MAX_RTOL:g}] "
+                         "(a relative tolerance is small against 1 and above round-off)")
+
+
+def _count(name, value, owner, low):
+    _number(name, value, owner)
+    if int(value) != value or value < low:
+        raise ValueError(f"{owner}.{name}: {value!r} must be an integer >= {low}")
 
 
 @dataclass(frozen=True)
@@ -54,6 +82,13 @@ class Continuous:
     zeno_dwell : float or None
         Interval length below which a geometric tail is taken as Zeno;
         default ``1e-4 * (t_end - t0)``.
+    max_nfev_per_second : float or None
+        Work budget: a run that needs more right-hand-side evaluations than
+        ``max_nfev_per_second * (t - t0 + 1 s)`` by simulated time ``t``
+        ends as ``'solver_failed'`` naming the cause (a solver crawling on
+        stiff or exploding dynamics ends instead of running for hours).
+        None disables the budget. The default is ~100 times what the
+        formation ``paper`` run needs (about 1000 per simulated second).
     solve_ivp_kwargs : dict
         Further options passed through to ``solve_ivp``.
     """
@@ -68,6 +103,7 @@ class Continuous:
     max_jumps_per_instant: int = 100
     zeno_tail: int = 10
     zeno_dwell: float | None = None
+    max_nfev_per_second: float | None = 1e5
     solve_ivp_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -75,16 +111,19 @@ class Continuous:
             raise ValueError(f"Continuous.sliding: {self.sliding!r} is not one of {SLIDING_TREATMENTS}")
         if self.method not in _IVP_METHODS:
             raise ValueError(f"Continuous.method: {self.method!r} is not one of {_IVP_METHODS}")
-        for name in ("rtol", "atol", "boundary_width", "max_step", "event_tol"):
+        _tolerances(self.rtol, self.atol, "Continuous")
+        for name in ("boundary_width", "max_step", "event_tol"):
             value = getattr(self, name)
             if not (value == np.inf and name == "max_step"):
                 _positive(name, value, "Continuous")
-        if self.max_jumps_per_instant < 1:
-            raise ValueError(f"Continuous.max_jumps_per_instant: {self.max_jumps_per_instant!r} must be >= 1")
-        if self.zeno_tail < 3:
-            raise ValueError(f"Continuous.zeno_tail: {self.zeno_tail!r} must be >= 3")
+        _count("max_jumps_per_instant", self.max_jumps_per_instant, "Continuous", 1)
+        _count("zeno_tail", self.zeno_tail, "Continuous", 3)
         if self.zeno_dwell is not None:
             _positive("zeno_dwell", self.zeno_dwell, "Continuous")
+        if self.max_nfev_per_second is not None:
+            _positive("max_nfev_per_second", self.max_nfev_per_second, "Continuous")
+        if not isinstance(self.solve_ivp_kwargs, dict):
+            raise ValueError(f"Continuous.solve_ivp_kwargs: {self.solve_ivp_kwargs!r} must be a dict")
 
     name = "continuous"
 
@@ -129,15 +168,15 @@ class Sampled:
 
     def __post_init__(self):
         _positive("ts", self.ts, "Sampled")
+        _number("surface_tol", self.surface_tol, "Sampled")
+        _tolerances(self.rtol, self.atol, "Sampled")
         if self.surface_tol < 0 or not np.isfinite(self.surface_tol):
             raise ValueError(f"Sampled.surface_tol: {self.surface_tol!r} must be a finite number >= 0")
         if self.plant_method != "rk4" and self.plant_method not in _IVP_METHODS:
             raise ValueError(
                 f"Sampled.plant_method: {self.plant_method!r} is not 'rk4' or one of {_IVP_METHODS}")
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise ValueError(f"Sampled.substeps: {self.substeps!r} must be an integer >= 1")
-        if self.max_jumps_per_instant < 1:
-            raise ValueError(f"Sampled.max_jumps_per_instant: {self.max_jumps_per_instant!r} must be >= 1")
+        _count("substeps", self.substeps, "Sampled", 1)
+        _count("max_jumps_per_instant", self.max_jumps_per_instant, "Sampled", 1)
 
     name = "sampled"
 

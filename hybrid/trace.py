@@ -10,19 +10,28 @@ with a clear `TraceFormatError` instead of being misread.
 import io
 import json
 import os
+import re
 import zipfile
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from functools import cached_property
 
 import numpy as np
 
 from .atomic import atomic_write_bytes
+from .jsonio import dumps, to_jsonable
 
 __all__ = ["Trace", "Event", "SlidingInterval", "TraceFormatError", "FORMAT_VERSION", "STATUSES",
-           "jsonable"]
+           "META_FIELDS"]
 
 FORMAT_VERSION = 1
-STATUSES = ("finished", "zeno", "instantaneous_loop", "solver_failed", "non_finite")
+#: How a run ends: reached the end of its time span; event times accumulate
+#: (Zeno); too many jumps at one instant; the solver failed or exceeded its
+#: work budget; the state became non-finite; integration stops repeat
+#: without time passing (``stalled``).
+STATUSES = ("finished", "zeno", "instantaneous_loop", "solver_failed", "non_finite", "stalled")
+#: Metadata fields every trace file holds.
+META_FIELDS = ("format", "format_version", "agents", "location_names", "events", "sliding", "stats",
+               "params", "semantics", "status", "message", "zeno_detected")
 
 
 class TraceFormatError(ValueError):
@@ -77,29 +86,9 @@ class SlidingInterval:
     end: float
 
 
-def jsonable(obj):
-    """Convert parameters to JSON types (numpy arrays to lists, scalars to float/int)."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj)
-    if obj is None or isinstance(obj, str):
-        return obj
-    # Callables and other objects cannot be stored losslessly; keep their
-    # text so that the trace still names every parameter that made it.
-    return {"__repr__": repr(obj)}
-
-
+@dataclass(kw_only=True, eq=False)
 class Trace:
-    """Hybrid-time trace of a simulation.
+    """Hybrid-time trace of a simulation (built by keyword).
 
     Attributes
     ----------
@@ -129,24 +118,33 @@ class Trace:
         ``edges``, ``accumulation_time``.
     """
 
-    def __init__(self, t, j, x, modes, agents, location_names, events, sliding, stats,
-                 params, semantics, status, message, zeno_detected=None):
-        self.t = np.asarray(t, dtype=float)
-        self.j = np.asarray(j, dtype=np.int64)
-        self.x = np.asarray(x, dtype=float)
-        self.modes = np.asarray(modes, dtype=np.int64)
-        self.agents = list(agents)
-        self.location_names = [list(n) for n in location_names]
-        self.events = list(events)
-        self.sliding = list(sliding)
-        self.stats = dict(stats)
-        self.params = params
-        self.semantics = semantics
-        if status not in STATUSES:
-            raise ValueError(f"Trace status: {status!r} is not one of {STATUSES}")
-        self.status = status
-        self.message = message
-        self.zeno_detected = zeno_detected
+    t: np.ndarray
+    j: np.ndarray
+    x: np.ndarray
+    modes: np.ndarray
+    agents: list
+    location_names: list
+    events: list
+    sliding: list
+    stats: dict
+    params: dict
+    semantics: dict
+    status: str
+    message: str
+    zeno_detected: dict | None = None
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=float)
+        self.j = np.asarray(self.j, dtype=np.int64)
+        self.x = np.asarray(self.x, dtype=float)
+        self.modes = np.asarray(self.modes, dtype=np.int64)
+        self.agents = list(self.agents)
+        self.location_names = [list(n) for n in self.location_names]
+        self.events = list(self.events)
+        self.sliding = list(self.sliding)
+        self.stats = dict(self.stats)
+        if self.status not in STATUSES:
+            raise ValueError(f"Trace status: {self.status!r} is not one of {STATUSES}")
 
     @property
     def success(self):
@@ -173,12 +171,12 @@ class Trace:
             "location_names": self.location_names,
             "events": [asdict(e) for e in self.events],
             "sliding": [asdict(s) for s in self.sliding],
-            "stats": jsonable(self.stats),
-            "params": jsonable(self.params),
-            "semantics": jsonable(self.semantics),
+            "stats": to_jsonable(self.stats),
+            "params": to_jsonable(self.params),
+            "semantics": to_jsonable(self.semantics),
             "status": self.status,
             "message": self.message,
-            "zeno_detected": jsonable(self.zeno_detected),
+            "zeno_detected": to_jsonable(self.zeno_detected),
         }
 
     def save(self, path):
@@ -189,44 +187,135 @@ class Trace:
         """
         buf = io.BytesIO()
         np.savez(buf, t=self.t, j=self.j, x=self.x, modes=self.modes,
-                 meta=np.array(json.dumps(self._meta())))
+                 meta=np.array(dumps(self._meta(), indent=None)))
         atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
     def load(cls, path):
-        """Read a trace written by `save`.
+        """Read a trace written by `save`, checking everything it reads.
 
         Raises
         ------
+        FileNotFoundError
+            If ``path`` does not exist.
         TraceFormatError
-            If the file is not a trace, is corrupt, or has another format version.
+            If the file is not a trace, is corrupt, has another format
+            version, or its contents are inconsistent (missing metadata
+            fields, unknown status, arrays of the wrong shape or length, mode
+            indices out of range, non-finite states, events naming unknown
+            agents, a ``finished`` run that does not reach its end time).
         """
         path = os.fspath(path)
         try:
             with np.load(path, allow_pickle=False) as data:
+                missing = [k for k in ("t", "j", "x", "modes", "meta") if k not in data.files]
+                if missing:
+                    raise TraceFormatError(f"{path}: not a hybrid trace: arrays {missing} are missing")
                 arrays = {k: data[k] for k in ("t", "j", "x", "modes", "meta")}
-        except FileNotFoundError:
+        except (FileNotFoundError, IsADirectoryError, TraceFormatError):
             raise
-        except (KeyError, ValueError, OSError, zipfile.BadZipFile, EOFError) as exc:
-            raise TraceFormatError(f"{path}: not a readable hybrid trace ({exc})") from exc
+        except (KeyError, ValueError, OSError, zipfile.BadZipFile, EOFError):
+            # numpy's own message suggests allow_pickle=True, which would run
+            # code from an untrusted file: never hint at it
+            raise TraceFormatError(f"{path}: not a readable hybrid trace (expected an .npz archive written by "
+                                   "Trace.save)") from None
         try:
             meta = json.loads(str(arrays["meta"]))
         except json.JSONDecodeError as exc:
             raise TraceFormatError(f"{path}: trace metadata is not valid JSON ({exc})") from exc
+        if not isinstance(meta, dict):
+            raise TraceFormatError(f"{path}: trace metadata is not a JSON object")
         if meta.get("format") != "hybrid.Trace":
             raise TraceFormatError(f"{path}: metadata format {meta.get('format')!r} is not 'hybrid.Trace'")
         if meta.get("format_version") != FORMAT_VERSION:
             raise TraceFormatError(
                 f"{path}: trace format version {meta.get('format_version')!r}; this version of "
                 f"hybrid reads version {FORMAT_VERSION} only")
-        n = arrays["t"].shape[0]
-        if arrays["x"].shape[0] != n or arrays["modes"].shape[0] != n or arrays["j"].shape[0] != n:
-            raise TraceFormatError(f"{path}: arrays t, j, x, modes have different lengths")
-        return cls(arrays["t"], arrays["j"], arrays["x"], arrays["modes"], meta["agents"],
-                   meta["location_names"], [Event(**e) for e in meta["events"]],
-                   [SlidingInterval(**s) for s in meta["sliding"]], meta["stats"], meta["params"],
-                   meta["semantics"], meta["status"], meta["message"], meta["zeno_detected"])
+        missing = [k for k in META_FIELDS if k not in meta]
+        if missing:
+            raise TraceFormatError(f"{path}: trace metadata lacks the fields {missing}")
+        _check_contents(path, arrays, meta)
+        return cls(t=arrays["t"], j=arrays["j"], x=arrays["x"], modes=arrays["modes"],
+                   agents=meta["agents"], location_names=meta["location_names"],
+                   events=[Event(**e) for e in meta["events"]],
+                   sliding=[SlidingInterval(**s) for s in meta["sliding"]], stats=meta["stats"],
+                   params=meta["params"], semantics=meta["semantics"], status=meta["status"],
+                   message=meta["message"], zeno_detected=meta["zeno_detected"])
 
     def __repr__(self):
         return (f"Trace(status={self.status!r}, samples={self.t.size}, events={len(self.events)}, "
                 f"t=[{self.t[0]:g}, {self.t[-1]:g}])")
+
+
+#: The message of a finished run names the end time it reached.
+_REACHED = re.compile(r"^reached t=(\S+)$")
+
+
+def _check_contents(path, arrays, meta):
+    """Raise `TraceFormatError` naming the first inconsistency of a trace file."""
+    def bad(what):
+        raise TraceFormatError(f"{path}: {what}")
+
+    t, j, x, modes = arrays["t"], arrays["j"], arrays["x"], arrays["modes"]
+    if meta["status"] not in STATUSES:
+        bad(f"status {meta['status']!r} is not one of {STATUSES}")
+    if not isinstance(meta["message"], str):
+        bad(f"message {meta['message']!r} is not text")
+    for name, arr, ndim, kinds in (("t", t, 1, "fi"), ("j", j, 1, "iu"), ("x", x, 2, "fi"),
+                                   ("modes", modes, 2, "iu")):
+        if arr.ndim != ndim:
+            bad(f"array {name} has shape {arr.shape}; it must be {ndim}-D")
+        if arr.dtype.kind not in kinds:
+            bad(f"array {name} has dtype {arr.dtype}; expected {'integers' if 'u' in kinds else 'numbers'}")
+    n = t.shape[0]
+    if n == 0:
+        bad("the trace has no samples")
+    if x.shape[0] != n or modes.shape[0] != n or j.shape[0] != n:
+        bad(f"arrays t, j, x, modes have different lengths ({n}, {j.shape[0]}, {x.shape[0]}, "
+            f"{modes.shape[0]})")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        bad("t must be finite and non-decreasing")
+    if np.any(np.diff(j) < 0):
+        bad("the jump counts j must be non-decreasing")
+    finite = np.isfinite(x)
+    if not finite.all():
+        k = int(np.flatnonzero(~finite.all(axis=1))[0])
+        bad(f"x holds {int((~finite).sum())} non-finite values (first at sample {k}, t={t[k]!r}); "
+            "the engine never stores a non-finite state")
+    agents, names = meta["agents"], meta["location_names"]
+    if not isinstance(agents, list) or not all(isinstance(a, str) for a in agents):
+        bad("agents must be a list of labels")
+    if not isinstance(names, list) or len(names) != len(agents):
+        bad(f"location_names must give one list per agent ({len(agents)} agents)")
+    if modes.shape[1] != len(agents):
+        bad(f"modes has {modes.shape[1]} columns for {len(agents)} agents")
+    for i, (label, locs) in enumerate(zip(agents, names)):
+        col = modes[:, i]
+        if col.min() < 0 or col.max() >= len(locs):
+            bad(f"mode indices of agent {label!r} range over [{col.min()}, {col.max()}]; "
+                f"it has {len(locs)} locations {locs}")
+    for kind, record, items in (("event", Event, meta["events"]), ("sliding interval", SlidingInterval,
+                                                                    meta["sliding"])):
+        want = {f.name for f in fields(record)}
+        if not isinstance(items, list):
+            bad(f"{kind}s must be a list")
+        for n_item, item in enumerate(items):
+            if not isinstance(item, dict) or set(item) != want:
+                bad(f"{kind} {n_item} {item!r} must have exactly the fields {sorted(want)}")
+            if item["agent"] not in agents:
+                bad(f"{kind} {n_item} names agent {item['agent']!r}, not one of {agents}")
+    for n_item, e in enumerate(meta["events"]):
+        if not (t[0] <= e["t"] <= t[-1]):
+            bad(f"event {n_item} at t={e['t']!r} lies outside the samples [{t[0]!r}, {t[-1]!r}]")
+    if meta["status"] == "finished":
+        match = _REACHED.match(meta["message"])
+        try:
+            end = float(match.group(1)) if match else None
+        except ValueError:
+            end = None
+        if end is None:
+            bad(f"status 'finished' with message {meta['message']!r}; a finished run says "
+                "'reached t=<end>'")
+        if t[-1] != end:
+            bad(f"status 'finished' claims to have reached t={end!r} but the samples end at "
+                f"t={t[-1]!r}: the trace is cut short")
