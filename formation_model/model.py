@@ -68,7 +68,7 @@ from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
 
-__all__ = ["FormationModel", "avoidance_geometry", "FOLLOWING", "RENDEZVOUS", "AVOIDANCE", "LOCATIONS"]
+__all__ = ["FormationModel", "avoidance_geometry", "check_batch_variants", "FOLLOWING", "RENDEZVOUS", "AVOIDANCE", "LOCATIONS"]
 
 #: Location names in automaton order; index ``p_i - 1`` of eq. 7.
 LOCATIONS = ("following", "rendezvous", "avoidance")
@@ -148,6 +148,33 @@ def _disturbance_of(record):
     n = len(record["robots"])
     return Disturbance(n, record["chi"], record["rand_amp"], record["rand_hold"], record["duration"],
                        record["seed"])
+
+
+def check_batch_variants(variants):
+    """Check that runs with these variants can share a batch.
+
+    Parameters
+    ----------
+    variants : sequence of dict
+        The ``variants`` of each run.
+
+    Returns
+    -------
+    bool
+        Whether the rendezvous location has the ``sign(eps_rdv)`` surface
+        (eq. 14 and its correction; eq. 16 has none).
+
+    Raises
+    ------
+    ValueError
+        ``rendezvous_omega = eq16`` mixed with ``eq14`` or ``corrected``: the
+        locations of the batch would need different surfaces.
+    """
+    signs = {v["rendezvous_omega"] in ("eq14", "corrected") for v in variants}
+    if len(signs) > 1:
+        raise ValueError("variants.rendezvous_omega: 'eq16' mixed with 'eq14'/'corrected'; they cannot "
+                         "share a batch (eq. 16 has no sign(eps_rdv) discontinuity surface)")
+    return signs.pop()
 
 
 class _Leaders:
@@ -346,11 +373,7 @@ class FormationModel:
                         d_max=scalar("d_max"), omega_max=scalar("omega_max"), variant=variant("denominator"))
         self.alpha_gain, self.beta_gain = scalar("alpha"), scalar("beta")
         # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
-        signs = {r["variants"]["rendezvous_omega"] in ("eq14", "corrected") for r in records}
-        if len(signs) > 1:
-            raise ValueError("records: variants.rendezvous_omega mixes 'eq16' with 'eq14'/'corrected'; "
-                             "they cannot share a batch (eq. 16 has no sign(eps_rdv) surface)")
-        self.rdv_sign = signs.pop()
+        self.rdv_sign = check_batch_variants([r["variants"] for r in records])
         # Public per-run views: shape (n,) for a single record.
         view = (lambda a: a) if self.batched else (lambda a: a[0])
         self.delta, self.Delta, self.delta_tilde = view(self._delta), view(self._Delta), view(self._delta_tilde)

@@ -19,10 +19,17 @@ from scipy.spatial import cKDTree
 from .avoidance import z2 as z2_output
 from .differentiator import leader_velocity_estimates
 from .geometry import DENSE_LIMIT, leader_relative, wrap
-from .model import LOCATIONS, FormationModel, avoidance_geometry
+from .model import LOCATIONS, FormationModel, avoidance_geometry, check_batch_variants
 from .supervisor import build_system, initial_modes
 
-__all__ = ["simulate_scenario", "semantics_of", "signals", "summary", "min_pair_distances"]
+__all__ = ["simulate_scenario", "simulate_batch", "semantics_of", "signals", "summary", "min_pair_distances",
+           "CHUNK_SIZE"]
+
+#: Runs simulated together by :func:`simulate_batch` unless told otherwise: a
+#: 60 s ``paper`` trace is about 1.3 MB, so a chunk holds ~130 MB of traces,
+#: and 100 runs already amortise the per-sample cost of the engine (see
+#: benchmarks/bench_batch.py).
+CHUNK_SIZE = 100
 
 
 def semantics_of(sc, semantics=None):
@@ -78,6 +85,74 @@ def simulate_scenario(sc, semantics=None, progress=False):
         t_eval = np.unique(np.append(t_eval, sc.duration))
     return hybrid.simulate(build_system(model), x0, initial_modes(model, x0), (0.0, sc.duration),
                            params=record, semantics=sem, t_eval=t_eval, progress=progress)
+
+
+def simulate_batch(scenarios, reduce=None, chunk_size=CHUNK_SIZE, progress=False):
+    """Simulate many scenarios of one shape as one vectorized sampled-data system.
+
+    The runs (same number of followers and of obstacles, same duration,
+    ``t_s`` and ``surface_tol``; seeds, initial poses, parameter values,
+    leader paths, obstacle positions and variants free, except that
+    ``rendezvous_omega = eq16`` cannot share a batch with the other two) are
+    simulated ``chunk_size`` at a time with ``hybrid.simulate_batch``; each
+    run's trace equals bit for bit the trace of :func:`simulate_scenario`
+    in sampled semantics. With ``reduce`` each trace is reduced to a row
+    as soon as it is built, so memory holds at most one chunk of runs.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+    reduce : callable, optional
+        ``reduce(trace, scenario) -> row``; default: keep the traces (then
+        memory grows with the number of runs).
+    chunk_size : int
+        Runs per vectorized batch.
+    progress : bool
+        Progress bar of each chunk.
+
+    Returns
+    -------
+    list
+        One row (or trace) per scenario, in order.
+
+    Raises
+    ------
+    ValueError
+        Before any simulation, naming the scenario and the field, when the
+        scenarios cannot share a batch.
+    """
+    scenarios = list(scenarios)
+    if not scenarios:
+        raise ValueError("simulate_batch scenarios: an empty list; give at least one scenario")
+    if int(chunk_size) != chunk_size or chunk_size < 1:
+        raise ValueError(f"simulate_batch chunk_size: {chunk_size!r} must be an integer >= 1")
+    if reduce is not None and not callable(reduce):
+        raise TypeError(f"simulate_batch reduce: {reduce!r} is not callable")
+    first = scenarios[0]
+    for k, sc in enumerate(scenarios):
+        for name, got, want in (("n_followers", sc.n_followers, first.n_followers),
+                                ("obstacles", len(sc.obstacles), len(first.obstacles)),
+                                ("duration", sc.duration, first.duration),
+                                ("t_s", sc.params["t_s"], first.params["t_s"]),
+                                ("solver.surface_tol", sc.solver["surface_tol"], first.solver["surface_tol"])):
+            if got != want:
+                raise ValueError(f"simulate_batch scenarios[{k}].{name}: {got!r} where scenarios[0] has "
+                                 f"{want!r}; the runs of a batch must have one shape and one time grid")
+    check_batch_variants([sc.variants for sc in scenarios])
+    sem = semantics_of(first, "sampled")
+    rows = []
+    for chunk in hybrid.chunks(len(scenarios), int(chunk_size)):
+        members = [scenarios[i] for i in chunk]
+        records = [sc.record() for sc in members]
+        model = FormationModel(records)
+        x0 = model.initial_state()
+        pending = iter(members)
+        # hybrid.simulate_batch reduces the traces in batch order
+        run_reduce = None if reduce is None else (lambda tr: reduce(tr, next(pending)))
+        rows.extend(hybrid.simulate_batch(build_system(model), x0, initial_modes(model, x0),
+                                          (0.0, first.duration), params=records, semantics=sem,
+                                          progress=progress, reduce=run_reduce))
+    return rows
 
 
 def min_pair_distances(P):

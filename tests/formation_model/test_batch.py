@@ -5,7 +5,8 @@ import types
 import numpy as np
 import pytest
 
-from formation_model import scenario
+from formation_model import scenario, simulate_batch, simulate_scenario
+from formation_model.leader import LeaderPath
 from formation_model.model import AVOIDANCE, FOLLOWING, RENDEZVOUS, FormationModel
 
 SURFACES = ("z1", "clearance", "s_eps_f", "s_C_alpha", "s_eps_rdv", "s_gate_rdv", "s_gamma", "s_gate_ca")
@@ -105,3 +106,44 @@ def test_runs_of_different_shapes_or_laws_cannot_share_a_batch():
         FormationModel([rec, eq16])
     with pytest.raises(ValueError, match="empty batch"):
         FormationModel([])
+
+
+def paper_scenarios(duration=15.0):
+    """The runs of :func:`paper_records` as scenarios (15 s: the first avoidance starts at 10.6 s)."""
+    out = []
+    for ov, rec in zip(OVERRIDES, paper_records()):
+        sc = scenario.load("paper", overrides=dict(ov, duration=duration))
+        sc.robots = np.asarray(rec["robots"])
+        sc.leader = LeaderPath.from_dict(rec["leader"])
+        sc.obstacles = np.asarray(rec["obstacles"])
+        out.append(sc)
+    return out
+
+
+def test_each_trace_of_a_batch_equals_the_run_alone():
+    scs = paper_scenarios()
+    # chunks of 3: the batch is simulated as 3 + 3 + 2 runs
+    traces = simulate_batch(scs, reduce=lambda tr, sc: (tr, sc), chunk_size=3)
+    switches = 0
+    for (tr, sc_seen), sc in zip(traces, scs):
+        assert sc_seen is sc
+        alone = simulate_scenario(sc, semantics="sampled")
+        for key in ("t", "j", "x", "modes"):
+            assert np.asarray(getattr(tr, key)).tobytes() == np.asarray(getattr(alone, key)).tobytes(), key
+        assert tr.events == alone.events and tr.sliding == alone.sliding
+        assert (tr.status, tr.message) == (alone.status, alone.message)
+        assert tr.params == alone.params
+        switches += len(tr.events)
+    # the runs differ from each other, and they switch (avoidance included)
+    assert len({np.asarray(tr.x).tobytes() for tr, _ in traces}) == len(scs)
+    assert switches > 8 and any(e.target == "avoidance" for tr, _ in traces for e in tr.events)
+
+
+def test_simulate_batch_refuses_mixed_shapes_before_work():
+    a = scenario.load("paper", overrides={"duration": 1.0})
+    b = scenario.load("paper", overrides={"duration": 2.0})
+    with pytest.raises(ValueError, match=r"scenarios\[1\]\.duration"):
+        simulate_batch([a, b])
+    c = scenario.load("paper", overrides={"duration": 1.0, "rendezvous_omega": "eq16"})
+    with pytest.raises(ValueError, match="rendezvous_omega"):
+        simulate_batch([a, c])
