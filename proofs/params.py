@@ -35,7 +35,8 @@ REQUIRED_FOLLOWER = ("delta", "lambda", "Lambda", "delta_tilde")
 #: ``Delta`` defaults to ``delta + v_L_max*T_f_bar`` (after eq. 12)
 OPTIONAL_FOLLOWER = ("Delta",)
 
-#: variant key -> allowed values (docs/interfaces.md).  ``rendezvous_omega``
+#: variant key -> allowed values (docs/interfaces.md; the twin of
+#: ``formation_model.variants.VARIANTS``).  ``rendezvous_omega``
 #: also accepts ``'corrected'``, the law under which Lemma 2's orientation
 #: inequality can be proven (see :mod:`proofs.lemmas`).
 VARIANTS = {
@@ -44,10 +45,14 @@ VARIANTS = {
     "eta_v": ("zero", "bound"),
     "avoidance_exit": ("literal", "corrected"),
 }
-#: the readings as printed; used for keys missing from a variants dict and
-#: recorded in every result, so the choice is never silent.
+#: the readings of the built-in ``paper`` scenario (formation_model/paper.py),
+#: so that ``check(params)`` without variants checks what the simulator runs;
+#: used for keys missing from a variants dict and recorded in every result,
+#: so the choice is never silent.  ``proofs`` may not import
+#: ``formation_model`` (DESIGN section 1): tests/proofs/test_twins.py holds
+#: this table and :data:`VARIANTS` equal to the simulator's.
 DEFAULT_VARIANTS = {"denominator": "literal", "rendezvous_omega": "eq14",
-                    "eta_v": "zero", "avoidance_exit": "literal"}
+                    "eta_v": "bound", "avoidance_exit": "corrected"}
 
 
 def _number(field, value):
@@ -128,7 +133,7 @@ def validate(params):
 
 
 def validate_variants(variants):
-    """Check a variants dict and complete it with :data:`DEFAULT_VARIANTS`.
+    """Check a variants dict and complete it with :data:`DEFAULT_VARIANTS` (the paper scenario's).
 
     Parameters
     ----------

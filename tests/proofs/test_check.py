@@ -59,10 +59,12 @@ def test_table_lists_every_condition(paper_result):
     assert row.split()[-1] == "NO" and "-3.1" in row
 
 
-def test_variants_recorded_and_defaults_are_the_printed_readings():
+def test_variants_recorded_and_defaults_are_the_paper_scenarios():
+    # issue 8: check(params) without variants checks the reading the simulator runs
+    # (formation_model/paper.py: literal, eq14, eta_v = bound, avoidance_exit = corrected)
     res = proofs.check(admissible(), None, lemmas=False, feasibility=False)
     assert res.variants == {"denominator": "literal", "rendezvous_omega": "eq14",
-                            "eta_v": "zero", "avoidance_exit": "literal"}
+                            "eta_v": "bound", "avoidance_exit": "corrected"}
 
 
 @pytest.mark.parametrize("change, field", [

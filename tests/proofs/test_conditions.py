@@ -61,7 +61,8 @@ BREAKS = [
     ("k_lt_1", {"k": 1.1}, {"k": 1.0}, True),
     ("rho_rdv_eq13", {"rho_rdv": 1.0}, {"rho_rdv": 1.7}, True),
     ("rho_1_le_speed_gap", {"rho_1": 2.6}, {"rho_1": 2.5}, False),
-    ("v_rdv_le_v_max", {"rho_rdv": 2.6}, {"rho_rdv": 2.45}, False),
+    # eta_v = bound (the default): (v_L_max + 2 eta_bar + rho_rdv)/(1 + d_min) <= v_max = 3
+    ("v_rdv_le_v_max", {"rho_rdv": 2.45}, {"rho_rdv": 2.4}, False),
     ("v_f_le_v_max", {"v_max": 0.6}, None, False),
     ("omega_f_le_omega_max", {"omega_max": 3.0}, None, False),
     ("bracket_neg[M=2]", {"k": 0.6}, {"k": 0.5}, True),
@@ -96,12 +97,15 @@ def test_every_condition_id_is_covered_by_a_break():
 
 
 def test_literal_denominator_changes_the_speed_conditions():
-    # v_rdv peak (v_L_max + eta_bar + rho_rdv)/D with D = 1 -/+ d_min
+    # v_rdv peak (v_L_max + eta_bar + eta_term + rho_rdv)/D with D = 1 -/+ d_min;
+    # eta_term = eta_bar for eta_v = bound (the default), 0 for eta_v = zero
     p = {**admissible(), "d_min": -0.2}
     lit = evaluate(p, {"denominator": "literal"})["v_rdv_le_v_max"]
     cor = evaluate(p, {"denominator": "corrected"})["v_rdv_le_v_max"]
-    assert lit.value == pytest.approx(2.55 / 1.2)
-    assert cor.value == pytest.approx(2.55 / 0.8)
+    zero = evaluate(p, {"denominator": "corrected", "eta_v": "zero"})["v_rdv_le_v_max"]
+    assert lit.value == pytest.approx(2.6 / 1.2)
+    assert cor.value == pytest.approx(2.6 / 0.8)
+    assert zero.value == pytest.approx(2.55 / 0.8)
 
 
 def test_bracket_conditions_follow_the_number_of_participants():
