@@ -24,14 +24,15 @@ import numpy as np
 import hybrid
 import proofs
 from hybrid.jsonio import to_jsonable
+from hybrid.provenance import provenance
 
-from . import registry
+from . import matrix, registry
 from .checks import summary_numbers, tolerances_for
 from .html import write_html
 from .markdown import write_markdown
 from .verdicts import SCHEMA_VERSION, write_verdicts
 
-__all__ = ["build_report", "supervisor_automaton", "switching_document"]
+__all__ = ["build_report", "validate_ensemble", "supervisor_automaton", "switching_document"]
 
 
 def supervisor_automaton(params: dict):
@@ -94,8 +95,52 @@ def _scenario_name(scenario, name: str | None) -> str:
     return str(getattr(scenario, "name", None) or getattr(scenario, "source", None) or "scenario")
 
 
+def validate_ensemble(ensemble) -> dict | None:
+    """Check the ``ensemble`` argument of :func:`build_report` before any work.
+
+    Parameters
+    ----------
+    ensemble : dict or None
+        ``{"runs": int >= 1, "confidence": float in (0, 1), "verdicts": list,
+        "stopping": object}``; ``verdicts`` follows the campaign
+        ``summary.json`` contract (:mod:`reports.matrix`), each with
+        ``runs`` at most the ensemble's.
+
+    Returns
+    -------
+    dict or None
+        The ensemble in JSON types.
+
+    Raises
+    ------
+    ValueError
+        Naming the field, its value and the rule.
+    """
+    if ensemble is None:
+        return None
+    if not isinstance(ensemble, dict):
+        raise ValueError(f"ensemble: {type(ensemble).__name__} is not a dict with runs, confidence, verdicts, "
+                         "stopping")
+    missing = [k for k in ("runs", "confidence", "verdicts", "stopping") if k not in ensemble]
+    if missing:
+        raise ValueError(f"ensemble: missing key(s) {', '.join(missing)}")
+    runs, conf = ensemble["runs"], ensemble["confidence"]
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
+        raise ValueError(f"ensemble.runs: {runs!r} is not an integer >= 1")
+    if isinstance(conf, bool) or not isinstance(conf, (int, float)) or not 0 < conf < 1:
+        raise ValueError(f"ensemble.confidence: {conf!r} is not a number in (0, 1)")
+    if not isinstance(ensemble["verdicts"], list):
+        raise ValueError(f"ensemble.verdicts: {type(ensemble['verdicts']).__name__} is not a list")
+    matrix.verdict_matrix_data(ensemble["verdicts"])  # the contract's keys and 0 <= holds <= runs
+    for k, v in enumerate(ensemble["verdicts"]):
+        if int(v["runs"]) > runs:
+            raise ValueError(f"ensemble.verdicts[{k}].runs: {v['runs']} exceeds ensemble.runs = {runs}")
+    return to_jsonable(ensemble)
+
+
 def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics: str | None = None,
-                 error: str | None = None, feasibility: bool = True, progress: bool = False) -> dict:
+                 error: str | None = None, feasibility: bool = True, progress: bool = False,
+                 ensemble: dict | None = None) -> dict:
     """Check a trace against the paper's bounds and write the report folder.
 
     Parameters
@@ -120,6 +165,14 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
         free parameters; takes seconds).
     progress : bool, optional
         Show a progress bar over the steps (on stderr).
+    ensemble : dict, optional
+        Evidence from a campaign over perturbed runs of the scenario:
+        ``runs``, ``confidence``, ``verdicts`` (the campaign ``summary.json``
+        contract: ``{"id", "robot", "holds", "runs", "fraction", "ci"}``),
+        ``stopping``.  The report then opens with an evidence section (the
+        verdict matrix over the runs, each verdict's fraction and interval,
+        this trace's value as one sample); stored as ``ensemble`` in
+        ``verdicts.json`` (``null`` without).
 
     Returns
     -------
@@ -133,6 +186,7 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
     """
     from tqdm import tqdm
 
+    ensemble = validate_ensemble(ensemble)
     out_dir = Path(out_dir)
     steps = tqdm(total=5, desc="report", unit="step", disable=not progress, leave=False)
     params, variants = scenario.params, scenario.variants
@@ -156,6 +210,8 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
         "derived": derived,
         "bounds": [],
         "zeno": {"accumulation_time": None, "agents": {}, "candidates": []},
+        "ensemble": ensemble,
+        "provenance": to_jsonable(provenance()),
     }
     doc["admissible"] = all(c["holds"] for c in doc["admissibility"]) if doc["admissibility"] else None
     if feasibility and getattr(res, "feasibility", None) is not None:
@@ -187,6 +243,10 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
         if automaton is not None:  # a trace without samples: the static analysis still applies
             doc["zeno"]["candidates"] = to_jsonable(hybrid.zeno_candidates(automaton))
         steps.update(2)
+    from .figures import verdict_matrix_figure
+
+    lead = verdict_matrix_figure(doc)
+    figures = ([lead] if lead is not None else []) + figures
     steps.update()
     write_markdown(out_dir, doc, figures)
     write_html(out_dir / "report.html", doc, figures)

@@ -9,7 +9,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["ReportFigure", "Table", "fmt", "verdict_lines", "tables"]
+from . import registry
+
+__all__ = ["ReportFigure", "Table", "fmt", "verdict_lines", "tables", "evidence_table", "evidence_headlines",
+           "trace_verdict", "LEAD_FIGURE"]
+
+#: How many failing items a verdict line names before "and N more": the
+#: summary must stay a few lines; the tables below list every item.
+_LIST_AT_MOST = 3
+
+#: Name of the figure that opens the report (the verdict matrix).
+LEAD_FIGURE = "fig0_verdict_matrix"
 
 
 @dataclass(frozen=True)
@@ -26,12 +36,16 @@ class ReportFigure:
         What the figure shows and how to read it.
     png : bytes
         The rendered image.
+    lead : bool
+        Shown at the top of the report (the verdict matrix) instead of
+        with the paper's figures.
     """
 
     name: str
     title: str
     caption: str
     png: bytes
+    lead: bool = False
 
 
 @dataclass(frozen=True)
@@ -69,6 +83,12 @@ def _holds_word(h) -> str:
     return {True: "holds", False: "VIOLATED", None: "not applicable"}[h]
 
 
+def _some(items: list[str]) -> str:
+    shown = "; ".join(items[:_LIST_AT_MOST])
+    more = len(items) - _LIST_AT_MOST
+    return shown + (f"; and {more} more (see the tables)" if more > 0 else "")
+
+
 def verdict_lines(doc: dict) -> list[tuple[str, str, bool | None]]:
     """The verdict section on top of the report.
 
@@ -100,7 +120,7 @@ def verdict_lines(doc: dict) -> list[tuple[str, str, bool | None]]:
         lines.append(("Admissibility", "not evaluated", None))
     elif bad:
         lines.append(("Admissibility", f"NOT admissible: {len(bad)} of {len(conds)} conditions fail: "
-                      + "; ".join(f"{c['id']} ({c['equation']}, margin {fmt(c['margin'])})" for c in bad), False))
+                      + _some([f"{c['id']} ({c['equation']}, margin {fmt(c['margin'])})" for c in bad]), False))
     else:
         lines.append(("Admissibility", f"admissible: all {len(conds)} conditions hold", True))
     feas = doc.get("feasibility")
@@ -112,13 +132,13 @@ def verdict_lines(doc: dict) -> list[tuple[str, str, bool | None]]:
             groups = ["{" + ", ".join(c.get("conditions", [])) + "}" + f" ({c.get('kind', '')})"
                       for c in feas.get("contradictions", [])]
             lines.append(("Joint feasibility", "no parameter set satisfying all conditions was found"
-                          + (": conflicting groups " + "; ".join(groups) if groups else "")
+                          + (": conflicting groups " + _some(groups) if groups else "")
                           + (f" [{feas['method']}]" if feas.get("method") else ""), False))
     lem = doc["lemmas"]
     badl = [x for x in lem if not x["holds"]]
     if lem:
         lines.append(("Lemmas", f"{len(lem) - len(badl)} of {len(lem)} hold"
-                      + (": fails " + "; ".join(f"{x['id']} ({x['equation']})" for x in badl) if badl else ""),
+                      + (": fails " + _some([f"{x['id']} ({x['equation']})" for x in badl]) if badl else ""),
                       not badl))
     if no_trace:
         lines.append(("Bounds", "not checked: no trace", None))
@@ -161,9 +181,13 @@ def tables(doc: dict) -> list[Table]:
     Returns
     -------
     list of Table
-        Bounds, derived quantities, admissibility, lemmas, switching.
+        Evidence over the ensemble (when there is one), bounds, the bound
+        registry, derived quantities, admissibility, lemmas, switching.
     """
     out = []
+    ev = evidence_table(doc)
+    if ev is not None:
+        out.append(ev)
     b_rows = [[b["id"], b["equation"], b["robot"] or "all", _holds_word(b["holds"]), fmt(b["margin"]),
                fmt(b["first_violation_t"]), fmt(b["applies_from"]), fmt(b["applies_to"]), b.get("detail", "")]
               for b in doc["bounds"]]
@@ -177,6 +201,13 @@ def tables(doc: dict) -> list[Table]:
                      "eps_f = 0 tolerance in sampled time) still holds. Each bound is checked only where it "
                      "applies, jump instants included.",
                      [b["holds"] for b in doc["bounds"]]))
+    out.append(Table("The bounds checked (reports.registry)",
+                     ["id", "equation", "applies", "signal", "bound", "units", "meaning"],
+                     [[b.id, b.equation, b.applies, b.signal, b.bound, b.units, b.meaning]
+                      for b in registry.BOUNDS],
+                     "applies: each visit to that supervisor mode from its activation, the whole run, or the "
+                     "parameters. The robustness of a bound is its margin (negative = violated; +inf where it "
+                     "never applies)."))
     derived = doc.get("derived", {})
     if derived:
         out.append(Table("Derived quantities", ["quantity", "value"],
@@ -207,3 +238,99 @@ def tables(doc: dict) -> list[Table]:
                       "accumulation time [s]", "per edge"], z_rows, note,
                      [v.get("verdict") not in ("zeno", "chattering") for v in z.get("agents", {}).values()]))
     return out
+
+
+def trace_verdict(doc: dict, verdict_id: str, robot: str | None) -> bool | None | str:
+    """The single trace's value of a campaign verdict, if the report knows it.
+
+    Parameters
+    ----------
+    doc : dict
+        The ``verdicts.json`` document.
+    verdict_id, robot : str, str or None
+        As in the campaign contract (``robot`` None for run-wide verdicts).
+
+    Returns
+    -------
+    bool, None or str
+        ``holds`` of the bound for a registered bound id (``None``: not
+        applicable), ``status == "finished"`` for ``finished``; the string
+        ``"unknown"`` for any other verdict.
+    """
+    if verdict_id == "finished" and robot is None:
+        return doc["status"] == "finished"
+    for b in doc.get("bounds", []):
+        if b["id"] == verdict_id and b["robot"] == robot:
+            return b["holds"]
+    return "unknown"
+
+
+def evidence_table(doc: dict) -> Table | None:
+    """Each campaign verdict over the ensemble's runs, with this trace as one sample.
+
+    Parameters
+    ----------
+    doc : dict
+        The ``verdicts.json`` document; its ``ensemble`` (``runs``,
+        ``confidence``, ``verdicts``, ``stopping``) or ``None``.
+
+    Returns
+    -------
+    Table or None
+        ``None`` without an ensemble.  One row per verdict: holds/runs,
+        fraction, the interval at the ensemble's confidence, and the value on
+        the trace of this report.
+    """
+    ens = doc.get("ensemble")
+    if not ens:
+        return None
+    return _evidence(doc, ens["verdicts"], f"Evidence over {ens['runs']} runs, every verdict",
+                     f"Fraction of the ensemble's runs in which each verdict holds, with its interval at "
+                     f"confidence {fmt(ens['confidence'])}; the last column is the trace of this report, one "
+                     f"sample of that distribution.")
+
+
+def evidence_headlines(doc: dict) -> Table | None:
+    """The headline verdicts over the ensemble: per verdict id its worst robot.
+
+    Parameters
+    ----------
+    doc : dict
+        The ``verdicts.json`` document with its ``ensemble`` (or ``None``).
+
+    Returns
+    -------
+    Table or None
+        ``None`` without an ensemble.  One row per verdict id (order of
+        appearance): the robot with the smallest fraction of holding runs
+        (never-applied verdicts last), its holds/runs, fraction, interval,
+        and this trace's value for that robot.
+    """
+    ens = doc.get("ensemble")
+    if not ens:
+        return None
+    worst: dict[str, dict] = {}
+    for v in ens["verdicts"]:
+        key = (v["fraction"] is None, v["fraction"] if v["fraction"] is not None else 0.0)
+        if v["id"] not in worst or key < worst[v["id"]][0]:
+            worst[v["id"]] = (key, v)
+    stop = ens.get("stopping")
+    return _evidence(doc, [w[1] for w in worst.values()], f"Evidence over {ens['runs']} runs",
+                     f"Each verdict for its worst follower: the fraction of the {ens['runs']} runs in which it "
+                     f"holds and its interval at confidence {fmt(ens['confidence'])}. 'this trace' is the run "
+                     f"of this report, one sample of that distribution; the table 'every verdict' below has "
+                     f"all followers." + (f" Stopping rule: {fmt(stop)}." if stop else ""))
+
+
+def _evidence(doc: dict, verdicts, title: str, note: str) -> Table:
+    word = {True: "holds", False: "VIOLATED", None: "not applicable", "unknown": "-"}
+    rows, ok = [], []
+    for v in verdicts:
+        ci = v.get("ci")
+        rows.append([v["id"], v["robot"] or "run", f"{v['holds']}/{v['runs']}", fmt(v.get("fraction")),
+                     "-" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]",
+                     word[trace_verdict(doc, v["id"], v["robot"])]])
+        f = v.get("fraction")
+        ok.append(None if f is None else (True if f == 1 else (False if f == 0 else None)))
+    return Table(title, ["verdict", "robot", "holds/runs", "fraction",
+                         f"{fmt(doc['ensemble']['confidence'])} interval", "this trace"], rows, note, ok)

@@ -13,12 +13,12 @@ from typing import Sequence
 
 import numpy as np
 
-from . import figdata, plots, registry
+from . import figdata, matrix, plots, registry
 from .checks import Check
-from .content import ReportFigure
+from .content import LEAD_FIGURE, ReportFigure
 from .intervals import mode_intervals
 
-__all__ = ["snapshot_instants", "make_figures"]
+__all__ = ["snapshot_instants", "make_figures", "verdict_matrix_figure"]
 
 #: The orientation envelopes of fig. 4, one column each.
 _ORIENTATION = (registry.EQ11, registry.EQ15, registry.EQ20)
@@ -173,3 +173,38 @@ def make_figures(
             "distinct thresholds on opposite edges.",
             plots.figure_png(plots.automaton_plot(d7))))
     return figs
+
+
+def verdict_matrix_figure(doc: dict) -> ReportFigure | None:
+    """The figure that opens the report: the verdict matrix.
+
+    Parameters
+    ----------
+    doc : dict
+        The ``verdicts.json`` document.  With an ``ensemble``, its verdicts
+        (fraction of runs, interval in the cell); without, the bounds of the
+        single trace (one run: holds or violated).
+
+    Returns
+    -------
+    ReportFigure or None
+        ``None`` when there is nothing to show (no trace and no ensemble).
+    """
+    ens = doc.get("ensemble")
+    if ens:
+        verdicts = ens["verdicts"]
+        title = f"Verdict matrix over {ens['runs']} runs (cell: runs where it holds / runs, interval)"
+        caption = (f"Rows: verdicts (the bounds of reports.registry first); columns: followers, and 'run' for "
+                   f"run-wide verdicts. Colour: fraction of the {ens['runs']} runs in which the verdict holds "
+                   f"(red 0, green 1, grey: never applied); each cell gives holds/runs and the interval at "
+                   f"confidence {ens['confidence']}.")
+    else:
+        verdicts = matrix.single_run_verdicts(doc["bounds"], doc["status"] if doc["bounds"] else None)
+        title = "Verdicts of this trace (one run)"
+        caption = ("Rows: the bounds of reports.registry and whether the run finished; columns: followers. "
+                   "Green: holds, red: violated, grey: never applied on this trace. One trace is one sample; "
+                   "run an ensemble for how often each verdict holds.")
+    if not verdicts:
+        return None
+    fig = matrix.verdict_matrix_plot(matrix.verdict_matrix_data(verdicts), title=title)
+    return ReportFigure(LEAD_FIGURE, "Verdict matrix", caption, plots.figure_png(fig), lead=True)

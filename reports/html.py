@@ -3,6 +3,11 @@
 The page carries its own stylesheet and embeds every figure as a base64
 ``data:image/png`` URI, so it opens in any browser without network access
 and can be mailed or archived as a single file.
+
+Layout: the evidence over an ensemble (verdict matrix and headline
+verdicts) when there is one, the short verdict summary of this trace (with
+its verdict matrix when there is no ensemble), the paper's figures, then
+the long tables.
 """
 
 from __future__ import annotations
@@ -13,7 +18,7 @@ from pathlib import Path
 from typing import Sequence
 
 from hybrid.atomic import atomic_write_text
-from .content import ReportFigure, fmt, tables, verdict_lines
+from .content import ReportFigure, Table, evidence_headlines, fmt, tables, verdict_lines
 
 __all__ = ["render_html", "write_html"]
 
@@ -24,7 +29,7 @@ h1{font-size:1.5em}h2{font-size:1.2em;border-bottom:1px solid #ccc;padding-botto
 table{border-collapse:collapse;font-size:.85em;margin:.5em 0}
 td,th{border:1px solid #ccc;padding:.25em .5em;vertical-align:top;text-align:left}
 th{background:#f2f2f2}tr.bad td{background:#fde8e8}tr.good td{background:#f1faf1}
-.verdict{border:2px solid #999;padding:.6em 1em;border-radius:6px}
+.verdict{border:1px solid #bbb;padding:.6em 1em;border-radius:6px}
 .verdict p{margin:.3em 0}.ok{color:#1a7f1a}.ko{color:#b00000;font-weight:600}.na{color:#666}
 .banner{background:#b00000;color:white;padding:.6em 1em;border-radius:6px;font-weight:600}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{font-size:.9em;color:#444}
@@ -36,6 +41,27 @@ def _cls(ok) -> str:
     return {True: "good", False: "bad", None: ""}[ok]
 
 
+def _figure(f: ReportFigure) -> str:
+    e = html.escape
+    b64 = base64.b64encode(f.png).decode("ascii")
+    return (f"<figure id='{e(f.name)}'><h3>{e(f.title)}</h3>"
+            f"<img alt='{e(f.title)}' src='data:image/png;base64,{b64}'>"
+            f"<figcaption>{e(f.caption)}</figcaption></figure>")
+
+
+def _table(tab: Table) -> list[str]:
+    e = html.escape
+    parts = [f"<h2>{e(tab.title)}</h2>"]
+    if tab.note:
+        parts.append(f"<p class='note'>{e(tab.note)}</p>")
+    parts.append("<table><thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in tab.header) + "</tr></thead><tbody>")
+    for k, row in enumerate(tab.rows):
+        ok = tab.ok[k] if k < len(tab.ok) else None
+        parts.append(f"<tr class='{_cls(ok)}'>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
+    parts.append("</tbody></table>")
+    return parts
+
+
 def render_html(doc: dict, figures: Sequence[ReportFigure]) -> str:
     """Render the report page.
 
@@ -44,7 +70,7 @@ def render_html(doc: dict, figures: Sequence[ReportFigure]) -> str:
     doc : dict
         The ``verdicts.json`` document (see :mod:`reports.verdicts`).
     figures : sequence of ReportFigure
-        Figures in display order.
+        Figures in display order; those with ``lead`` set open the report.
 
     Returns
     -------
@@ -52,6 +78,8 @@ def render_html(doc: dict, figures: Sequence[ReportFigure]) -> str:
         A complete HTML5 document.
     """
     e = html.escape
+    lead = [f for f in figures if f.lead]
+    rest = [f for f in figures if not f.lead]
     parts = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
              f"<title>Report: {e(doc['scenario'])} ({e(doc['semantics'])})</title>",
              f"<style>{_CSS}</style></head><body>",
@@ -60,30 +88,28 @@ def render_html(doc: dict, figures: Sequence[ReportFigure]) -> str:
     if doc["status"] != "finished":
         parts.append(f"<p class='banner'>The run ended early: status {e(doc['status'])}. "
                      f"{e(doc.get('message', ''))}</p>")
-    parts.append("<h2>Verdict</h2><div class='verdict'>")
+    head = evidence_headlines(doc)
+    if head is not None:
+        parts += [_figure(f) for f in lead]
+        parts += _table(head)
+        lead = []
+    parts.append("<h2>Verdict of this trace</h2><div class='verdict'>")
     for topic, text, ok in verdict_lines(doc):
         cls = {True: "ok", False: "ko", None: "na"}[ok]
         parts.append(f"<p><b>{e(topic)}:</b> <span class='{cls}'>{e(text)}</span></p>")
     parts.append("</div>")
+    parts += [_figure(f) for f in lead]
+    if rest:
+        parts.append("<h2>Figures</h2>")
+        parts += [_figure(f) for f in rest]
     for tab in tables(doc):
-        parts.append(f"<h2>{e(tab.title)}</h2>")
-        if tab.note:
-            parts.append(f"<p class='note'>{e(tab.note)}</p>")
-        parts.append("<table><thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in tab.header) + "</tr></thead><tbody>")
-        for k, row in enumerate(tab.rows):
-            ok = tab.ok[k] if k < len(tab.ok) else None
-            parts.append(f"<tr class='{_cls(ok)}'>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>")
-        parts.append("</tbody></table>")
+        parts += _table(tab)
     if doc.get("summary"):
         parts.append("<h2>Run summary</h2><table><tbody>")
         parts += [f"<tr><th>{e(k)}</th><td>{e(fmt(v))}</td></tr>" for k, v in doc["summary"].items()]
         parts.append("</tbody></table>")
-    parts.append("<h2>Figures</h2>")
-    for f in figures:
-        b64 = base64.b64encode(f.png).decode("ascii")
-        parts.append(f"<figure id='{e(f.name)}'><h3>{e(f.title)}</h3>"
-                     f"<img alt='{e(f.title)}' src='data:image/png;base64,{b64}'>"
-                     f"<figcaption>{e(f.caption)}</figcaption></figure>")
+    if doc.get("provenance"):
+        parts.append(f"<p class='note'>Provenance: {e(fmt(doc['provenance']))}</p>")
     parts.append("</body></html>")
     return "\n".join(parts) + "\n"
 

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Sequence
 
 from hybrid.atomic import atomic_write_bytes, atomic_write_text
-from .content import ReportFigure, fmt, tables, verdict_lines
+from .content import ReportFigure, Table, evidence_headlines, fmt, tables, verdict_lines
 
 __all__ = ["render_markdown", "write_markdown"]
 
@@ -21,15 +21,34 @@ def _cell(s: str) -> str:
     return str(s).replace("|", "\\|").replace("\n", " ")
 
 
+def _figure(f: ReportFigure, figure_dir: str) -> list[str]:
+    return [f"### {f.title}", "", f"![{f.title}]({figure_dir}/{f.name}.png)", "", f.caption, ""]
+
+
+def _table(tab: Table) -> list[str]:
+    out = [f"## {tab.title}", ""]
+    if tab.note:
+        out += [tab.note, ""]
+    out.append("| " + " | ".join(_cell(h) for h in tab.header) + " |")
+    out.append("|" + "---|" * len(tab.header))
+    out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in tab.rows]
+    out.append("")
+    return out
+
+
 def render_markdown(doc: dict, figures: Sequence[ReportFigure], figure_dir: str = "figures") -> str:
     """Render the report as GitHub-flavoured Markdown.
+
+    Same layout as the HTML report (:mod:`reports.html`): evidence, verdict
+    summary, figures, then the tables.
 
     Parameters
     ----------
     doc : dict
         The ``verdicts.json`` document.
     figures : sequence of ReportFigure
-        Figures in display order; referenced as ``figure_dir/<name>.png``.
+        Figures in display order; referenced as ``figure_dir/<name>.png``;
+        those with ``lead`` set open the report.
     figure_dir : str, optional
         Folder of the PNG files, relative to the Markdown file.
 
@@ -37,30 +56,37 @@ def render_markdown(doc: dict, figures: Sequence[ReportFigure], figure_dir: str 
     -------
     str
     """
+    lead = [f for f in figures if f.lead]
+    rest = [f for f in figures if not f.lead]
     out = [f"# Supervisory leader-follower controller: report for `{doc['scenario']}`", "",
            f"Semantics **{doc['semantics']}**; variants: {fmt(doc['variants']) or 'defaults'}.", ""]
     if doc["status"] != "finished":
         out += [f"> **The run ended early: status {doc['status']}.** {doc.get('message', '')}", ""]
-    out += ["## Verdict", ""]
+    head = evidence_headlines(doc)
+    if head is not None:
+        for f in lead:
+            out += _figure(f, figure_dir)
+        out += _table(head)
+        lead = []
+    out += ["## Verdict of this trace", ""]
     for topic, text, ok in verdict_lines(doc):
         mark = {True: "OK", False: "FAIL", None: "-"}[ok]
         out.append(f"- **{topic}** [{mark}]: {text}")
     out.append("")
+    for f in lead:
+        out += _figure(f, figure_dir)
+    if rest:
+        out += ["## Figures", ""]
+        for f in rest:
+            out += _figure(f, figure_dir)
     for tab in tables(doc):
-        out += [f"## {tab.title}", ""]
-        if tab.note:
-            out += [tab.note, ""]
-        out.append("| " + " | ".join(_cell(h) for h in tab.header) + " |")
-        out.append("|" + "---|" * len(tab.header))
-        out += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in tab.rows]
-        out.append("")
+        out += _table(tab)
     if doc.get("summary"):
         out += ["## Run summary", "", "| quantity | value |", "|---|---|"]
         out += [f"| {_cell(k)} | {_cell(fmt(v))} |" for k, v in doc["summary"].items()]
         out.append("")
-    out += ["## Figures", ""]
-    for f in figures:
-        out += [f"### {f.title}", "", f"![{f.title}]({figure_dir}/{f.name}.png)", "", f.caption, ""]
+    if doc.get("provenance"):
+        out += [f"Provenance: {fmt(doc['provenance'])}", ""]
     return "\n".join(out)
 
 

@@ -26,6 +26,10 @@ __all__ = ["RUN_COLUMN", "verdict_matrix_data", "verdict_matrix_plot", "single_r
 #: Column label of the run-wide verdicts (``robot`` null).
 RUN_COLUMN = "run"
 
+#: Fractions outside [0.15, 0.85] fall on the dark ends of the RdYlGn colour
+#: map, where black text is hard to read: their cells get white text.
+_LIGHT_TEXT_BELOW, _LIGHT_TEXT_ABOVE = 0.15, 0.85
+
 _REQUIRED = ("id", "robot", "holds", "runs", "fraction", "ci")
 
 
@@ -150,6 +154,7 @@ def verdict_matrix_plot(data: dict, title: str = "Verdict matrix"):
     """
     from matplotlib import colormaps
     from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
 
     nr, nc = len(data["rows"]), len(data["columns"])
     fig = Figure(figsize=(2.0 + 1.5 * max(nc, 1), 0.9 + 0.42 * max(nr, 1)))
@@ -159,7 +164,14 @@ def verdict_matrix_plot(data: dict, title: str = "Verdict matrix"):
     im = ax.imshow(frac, cmap=cmap, vmin=0.0, vmax=1.0, aspect="auto")
     for r in range(nr):
         for c in range(nc):
-            ax.text(c, r, _cell_text(data, r, c), ha="center", va="center", fontsize=7)
+            if not data["present"][r, c]:
+                # No such verdict (a run-wide column for a per-follower bound): blank, not "n/a".
+                ax.add_patch(Rectangle((c - 0.5, r - 0.5), 1, 1, color="white", zorder=1))
+                continue
+            f = data["fraction"][r, c]
+            dark = np.isfinite(f) and not _LIGHT_TEXT_BELOW <= f <= _LIGHT_TEXT_ABOVE
+            ax.text(c, r, _cell_text(data, r, c), ha="center", va="center", fontsize=7, zorder=2,
+                    color="white" if dark else "black")
     ax.set_xticks(range(nc))
     ax.set_xticklabels(data["columns"], fontsize=8)
     ax.xaxis.tick_top()

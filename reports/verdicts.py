@@ -39,6 +39,12 @@ key                    type and meaning
 ``zeno`` *             object, ``{"accumulation_time"*: number|null,
                        "agents"*: object, "candidates": array, ...}``
 ``summary``            object, run summary (duration, minimum separation...)
+``provenance``         object, ``hybrid.provenance.provenance()``: package,
+                       version, commit, Python, platform, libraries
+``ensemble``           object or null, the campaign evidence the report
+                       was given: ``{"runs"*: int, "confidence"*: number,
+                       "verdicts"*: array of ``{"id", "robot", "holds",
+                       "runs", "fraction", "ci"}``, "stopping"}``
 =====================  ===============================================
 
 A bound's ``holds`` is ``null`` exactly when it never applied; then its
@@ -71,7 +77,8 @@ _TOP = {
     "bounds": (list,),
     "zeno": (dict,),
 }
-_OPTIONAL_TOP = {"message": (str,), "derived": (dict,), "summary": (dict,), "feasibility": (dict,)}
+_OPTIONAL_TOP = {"message": (str,), "derived": (dict,), "summary": (dict,), "feasibility": (dict,),
+                 "provenance": (dict,), "ensemble": (dict, type(None))}
 _NUM = (Real, type(None))
 _ITEMS = {
     "admissibility": {"id": (str,), "equation": (str,), "holds": (bool,), "margin": _NUM},
@@ -87,6 +94,8 @@ _ITEMS = {
         "applies_to": _NUM,
     },
 }
+_ENSEMBLE_VERDICT = {"id": (str,), "robot": (str, type(None)), "holds": (int,), "runs": (int,),
+                     "fraction": _NUM, "ci": (list, type(None))}
 _SEMANTICS = {"continuous", "sampled"}
 
 
@@ -148,6 +157,19 @@ def validate_verdicts(doc: Any) -> None:
             raise VerdictsSchemaError(f"{p}: margin must be null when holds is null")
         if b["holds"] is not False and b["first_violation_t"] is not None:
             raise VerdictsSchemaError(f"{p}: first_violation_t must be null unless holds is false")
+    ens = doc.get("ensemble")
+    if ens is not None:
+        for key, types in {"runs": (int,), "confidence": (Real,), "verdicts": (list,)}.items():
+            if key not in ens:
+                raise VerdictsSchemaError(f"$.ensemble.{key}: missing")
+            _check_type(f"$.ensemble.{key}", ens[key], types)
+        for i, v in enumerate(ens["verdicts"]):
+            p = f"$.ensemble.verdicts[{i}]"
+            _check_type(p, v, (dict,))
+            for key, types in _ENSEMBLE_VERDICT.items():
+                if key not in v:
+                    raise VerdictsSchemaError(f"{p}.{key}: missing")
+                _check_type(f"{p}.{key}", v[key], types)
     z = doc["zeno"]
     for key, types in {"accumulation_time": _NUM, "agents": (dict,)}.items():
         if key not in z:

@@ -19,7 +19,7 @@ import hybrid
 from reports.build import build_report
 from reports.verdicts import validate_verdicts
 
-FIGURES = {"fig1_paths", "fig2_distances", "fig3_modes", "fig4_orientation", "fig5_z2", "fig6_switching",
+FIGURES = {"fig0_verdict_matrix", "fig1_paths", "fig2_distances", "fig3_modes", "fig4_orientation", "fig5_z2", "fig6_switching",
            "fig7_automaton"}
 
 # One follower starts inside the following zone (z1 = 0.6 m < delta = 0.8 m,
