@@ -1,7 +1,8 @@
 """Campaign reports: figures, a self-contained ``report.html`` and ``report.md``.
 
-The report opens with the verdict matrix (bounds x followers, colour = the
-fraction of runs where the bound holds, its interval in the cell), then the
+The report opens with the verdict matrix of :mod:`reports.matrix` (bounds x
+followers, colour = the fraction of runs where the bound holds, its interval
+in the cell), then the
 figures (fractions with interval whiskers, margin histograms against the
 bound, switch counts, runs per second; sweep heatmaps), then the tables.
 Figures are PNG files in ``figures/``; the HTML inlines them (base64) so the
@@ -19,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.atomic import atomic_write_text
+from reports.matrix import verdict_matrix_data, verdict_matrix_plot
 
-__all__ = ["write_ensemble_report", "write_sweep_report", "verdict_matrix"]
+__all__ = ["write_ensemble_report", "write_sweep_report"]
 
 #: Figure resolution [dots per inch]: legible, and a report stays well under 1 MB.
 DPI = 90
@@ -42,41 +44,12 @@ def _save(fig, folder, name):
     return path
 
 
-def verdict_matrix(verdicts):
-    """Bounds x followers matrix of fractions and intervals.
-
-    Returns
-    -------
-    (list of str, list of str, ndarray, ndarray)
-        Row ids, follower labels, fractions ``(rows, followers)`` and
-        intervals ``(rows, followers, 2)`` (``nan`` where absent).
-    """
-    per = [v for v in verdicts if v["robot"] is not None]
-    ids = list(dict.fromkeys(v["id"] for v in per))
-    robots = list(dict.fromkeys(v["robot"] for v in per))
-    frac = np.full((len(ids), len(robots)), np.nan)
-    ci = np.full((len(ids), len(robots), 2), np.nan)
-    for v in per:
-        i, j = ids.index(v["id"]), robots.index(v["robot"])
-        frac[i, j] = v["fraction"]
-        ci[i, j] = v["ci"]
-    return ids, robots, frac, ci
-
-
 def _matrix_figure(verdicts, folder):
-    plt = _plt()
-    ids, robots, frac, ci = verdict_matrix(verdicts)
-    fig, ax = plt.subplots(figsize=(1.9 * len(robots) + 3, 0.42 * len(ids) + 1.2))
-    im = ax.imshow(frac, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
-    for i in range(len(ids)):
-        for j in range(len(robots)):
-            ax.text(j, i, f"{frac[i, j]:.2f} [{ci[i, j, 0]:.2f}, {ci[i, j, 1]:.2f}]", ha="center",
-                    va="center", fontsize=8)
-    ax.set_xticks(range(len(robots)), robots)
-    ax.set_yticks(range(len(ids)), ids, fontsize=8)
-    ax.set_title("fraction of runs where the verdict holds [interval]")
-    fig.colorbar(im, ax=ax, fraction=0.03)
-    return _save(fig, folder, "verdict_matrix")
+    """The verdict matrix of :mod:`reports.matrix` (the report opens with it)."""
+    fig = verdict_matrix_plot(verdict_matrix_data(verdicts), title="fraction of runs where the verdict holds")
+    path = Path(folder) / "verdict_matrix.png"
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    return path
 
 
 def _fractions_figure(verdicts, folder):
@@ -179,6 +152,11 @@ def _write(out_dir, title, intro, figures, tables):
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
              f"<style>{_STYLE}</style></head><body><h1>{html.escape(title)}</h1>"]
     md = [f"# {title}", ""]
+    # The first figure (the verdict matrix, or the admissible region) opens the page.
+    if figures:
+        parts.append(_html_img(figures[0]))
+        md += [f"![{figures[0].stem}](figures/{figures[0].name})", ""]
+        figures = figures[1:]
     for text in intro:
         parts.append(f"<p>{html.escape(text)}</p>")
         md += [text, ""]

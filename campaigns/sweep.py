@@ -118,7 +118,8 @@ def admissibility_grid(base, grid):
     for cid, m in margins.items():
         m = np.asarray(m, float)
         with np.errstate(invalid="ignore"):
-            ok = m > 0 if strict[cid.split("[")[0]] else m >= 0
+            # Per-follower margins are named "ID[i]"; the bracket specs carry "[M=m]" in their own id.
+            ok = m > 0 if strict[cid if cid in strict else cid.rsplit("[", 1)[0]] else m >= 0
         fails.append(~ok)
     fails = np.array(fails).reshape(len(margins), *shape)
     ids = np.array(list(margins), dtype=object)

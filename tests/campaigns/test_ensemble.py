@@ -1,0 +1,205 @@
+"""Ensembles: the output contract, determinism across executors, resume, export, refusals.
+
+Short sampled runs (2 s of the paper scenario) keep this fast; the numbers
+compared are the campaign's own rows recomputed another way (another
+executor, an interrupted and resumed process, a replay of the exported
+scenario), and fractions recounted from runs.csv.
+"""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from campaigns.ensemble import csv_value, run_ensemble
+from campaigns.execute import SchedulerError
+from campaigns.export import export_run
+from campaigns.jobs import reduce_trace
+from campaigns.space import SpaceError
+from campaigns.store import StoreError
+from formation_model import scenario, simulate_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+DURATION = 2.0
+PERTURB = ["seed", "poses=0.1", "headings=0.1"]
+#: Runs of the reference ensemble: two chunks (a chunk of 2 s runs holds 10).
+RUNS = 12
+#: Bound on waiting for subprocesses (a loaded 2-core machine).
+WAIT_S = 120
+
+
+def _env():
+    return {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+
+
+def _base():
+    return scenario.load("paper", overrides={"duration": DURATION, "semantics": "sampled"})
+
+
+def _rows(out):
+    with open(Path(out) / "runs.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        r.pop("wall_time_s")  # the one column that is not reproducible
+    return rows
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "ens"
+    summary = run_ensemble(_base(), runs=RUNS, out=out, perturb=PERTURB, seed=7, workers=1, progress=False)
+    return out, summary
+
+
+def test_contract_and_fractions_recounted_from_runs_csv(reference):
+    out, summary = reference
+    for key in ("runs", "confidence", "verdicts", "stopping", "hoeffding_runs", "wall_time_s", "runs_per_s",
+                "provenance"):
+        assert key in summary
+    assert summary["runs"] == RUNS and summary["hoeffding_runs"] == 738
+    assert summary["chunk_size"] < RUNS  # more than one job
+    assert json.loads((out / "summary.json").read_text())["runs"] == RUNS
+    assert {p.name for p in out.iterdir()} >= {"campaign.json", "runs.csv", "summary.json", "report.html",
+                                                "report.md", "figures", "store"}
+    rows = _rows(out)
+    assert [int(r["run"]) for r in rows] == list(range(RUNS))
+    header = list(rows[0])
+    assert header[:2] == ["run", "seed"] and "dx_0" in header and "dtheta_2" in header
+    assert header.index("status") > header.index("dtheta_2")
+    assert header[-1] == "min_separation"
+    for v in summary["verdicts"]:
+        assert set(v) >= {"id", "robot", "holds", "runs", "fraction", "ci"}
+        if v["robot"] is None:
+            continue
+        i = int(v["robot"].split("[")[1].rstrip("]"))
+        if v["id"] == "zeno_none":
+            k = sum(r[f"zeno_{i}"] == "none" for r in rows)
+        elif v["id"] == "final_following":
+            k = sum(r[f"final_mode_{i}"] == "following" for r in rows)
+        else:
+            k = sum(r[f"{v['id']}_{i}_holds"] != "false" for r in rows)
+        assert v["holds"] == k and v["fraction"] == k / RUNS
+        assert v["ci"][0] <= v["fraction"] <= v["ci"][1]
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == len(list((out / "figures").glob("*.png")))
+    assert html.index("verdict_matrix") < html.index("<table")
+
+
+def test_a_row_depends_only_on_its_index_and_the_spec(reference, tmp_path):
+    out, _ = reference
+    # 5 runs: one chunk [0, 5) instead of [0, 10): same rows for the same indices.
+    short = tmp_path / "short"
+    run_ensemble(_base(), runs=5, out=short, perturb=PERTURB, seed=7, workers=1, progress=False)
+    assert _rows(short) == _rows(out)[:5]
+    other = tmp_path / "other_seed"
+    run_ensemble(_base(), runs=2, out=other, perturb=PERTURB, seed=8, workers=1, progress=False)
+    assert _rows(other) != _rows(out)[:2]
+
+
+def test_same_rows_with_two_local_workers(reference, tmp_path):
+    out, _ = reference
+    two = tmp_path / "two"
+    run_ensemble(_base(), runs=RUNS, out=two, perturb=PERTURB, seed=7, workers=2, progress=False)
+    assert _rows(two) == _rows(out)
+
+
+def test_same_rows_on_a_real_scheduler(reference, tmp_path):
+    out, _ = reference
+    sched_file = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                               "--port", "0", "--no-dashboard", "--scheduler-file", str(sched_file)],
+                              cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.time() + WAIT_S
+        while not sched_file.exists() and time.time() < deadline:
+            time.sleep(0.2)
+        assert sched_file.exists(), "dask scheduler did not start"
+        time.sleep(0.5)  # the file is written before it is complete on a loaded machine
+        address = json.loads(sched_file.read_text())["address"]
+        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                                       "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                                      cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        cluster = tmp_path / "cluster"
+        run_ensemble(_base(), runs=RUNS, out=cluster, perturb=PERTURB, seed=7, scheduler=address, progress=False)
+        assert _rows(cluster) == _rows(out)
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_export_replays_a_run_bit_for_bit(reference, tmp_path):
+    out, _ = reference
+    k = 4
+    path = export_run(out, k, tmp_path / "run4.toml")
+    sc = scenario.load(path)
+    row = reduce_trace(simulate_scenario(sc))
+    stored = _rows(out)[k]
+    for key, value in row.items():
+        assert csv_value(value) == stored[key], key
+    with pytest.raises(StoreError):
+        export_run(out, 99, tmp_path / "x.toml")
+
+
+def _cli(out, runs=30):
+    return [sys.executable, "-m", "formation", "ensemble", "paper", "--duration", str(DURATION), "--semantics",
+            "sampled", "--runs", str(runs), "--seed", "3", "--workers", "1", "--no-progress", "--out", str(out)]
+
+
+def _wait_chunks(store, n, proc):
+    deadline = time.time() + WAIT_S
+    while len(list(store.glob("chunk-*.json"))) < n and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+
+
+def test_interrupt_then_kill_then_resume_equals_uninterrupted(tmp_path):
+    out = tmp_path / "resumed"
+    store = out / "store"
+    # Ctrl-C after the first chunk: one line, exit 130, the store kept.
+    proc = subprocess.Popen(_cli(out), cwd=ROOT, env=_env(), stderr=subprocess.PIPE, text=True)
+    _wait_chunks(store, 1, proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=WAIT_S)
+    assert proc.returncode == 130
+    assert "interrupted" in err and len(err.strip().splitlines()) == 1
+    kept = len(list(store.glob("chunk-*.json")))
+    assert kept >= 1
+    # kill -9 after one more chunk: no cleanup at all.
+    proc = subprocess.Popen(_cli(out), cwd=ROOT, env=_env(), stderr=subprocess.DEVNULL)
+    _wait_chunks(store, kept + 1, proc)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=WAIT_S)
+    assert not list(store.glob("*.tmp*"))
+    done = subprocess.run(_cli(out), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=WAIT_S)
+    assert done.returncode == 0, done.stderr
+    fresh = tmp_path / "fresh"
+    run_ensemble(_base(), runs=30, out=fresh, perturb=[], seed=3, workers=1, progress=False)
+    assert _rows(out) == _rows(fresh)
+    # Another spec into the same folder: refused (exit 2) unless --force.
+    other = _cli(out)
+    other[other.index("--seed") + 1] = "4"
+    refused = subprocess.run(other, cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=WAIT_S)
+    assert refused.returncode == 2 and "another campaign spec" in refused.stderr
+
+
+def test_bad_input_refused_before_work(tmp_path):
+    base = _base()
+    with pytest.raises(SpaceError, match="--runs"):
+        run_ensemble(base, runs=0, out=tmp_path / "a", workers=1, progress=False)
+    with pytest.raises(SpaceError, match="unknown perturbation"):
+        run_ensemble(base, runs=2, out=tmp_path / "b", perturb=["speed=1:2"], workers=1, progress=False)
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    t0 = time.time()
+    with pytest.raises(SchedulerError, match="no Dask scheduler"):
+        run_ensemble(base, runs=2, out=tmp_path / "c", scheduler="tcp://127.0.0.1:9", progress=False)
+    assert time.time() - t0 < 30  # a connect timeout, not a hang
