@@ -18,6 +18,7 @@ output location, with one line ``formation CMD: error: MESSAGE`` on stderr;
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 import hybrid
@@ -61,11 +62,20 @@ def _message(exc: BaseException) -> str:
     return str(exc)
 
 
-def _interrupted(args: argparse.Namespace) -> str:
+def _interrupted(args: argparse.Namespace, out_existed: bool) -> str:
     out = getattr(args, "out", None)
-    if out is not None:
-        return f"interrupted; nothing was written to {out!r} (an earlier output there is unchanged)"
-    return "interrupted; nothing was written"
+    if out is None:
+        return "interrupted; nothing was written"
+    if out_existed:
+        return f"interrupted; the earlier contents of {out!r} are unchanged"
+    return f"interrupted; nothing was written to {out!r}"
+
+
+def _exists(path) -> bool:
+    try:
+        return path is not None and os.path.exists(path)
+    except (OSError, ValueError):
+        return False
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,13 +93,15 @@ def main(argv: list[str] | None = None) -> int:
         output location, 130 interrupted.
     """
     args = None
+    out_existed = False
     try:
         args = build_parser().parse_args(argv)
+        out_existed = _exists(getattr(args, "out", None))
         return args.run(args)
     except INPUT_ERRORS as exc:
         error(getattr(args, "command", None), _message(exc))
         return EXIT_USAGE
     except KeyboardInterrupt:
         what = f"formation {args.command}" if args is not None else "formation"
-        print(f"{what}: {_interrupted(args) if args is not None else 'interrupted'}", file=sys.stderr)
+        print(f"{what}: {_interrupted(args, out_existed) if args is not None else 'interrupted'}", file=sys.stderr)
         return EXIT_INTERRUPTED

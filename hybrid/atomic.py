@@ -90,9 +90,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
             os.fsync(fh.fileno())
         # mkstemp creates the file with mode 0600; give the result the
         # permissions an ordinary open() would have (0666 minus umask).
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         # Covers KeyboardInterrupt too: the half-written temporary file must

@@ -164,6 +164,11 @@ def test_keyboard_interrupt_in_process(monkeypatch, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "interrupted" in err[0] and "nothing was written" in err[0]
     assert os.listdir(tmp_path) == []
+    with atomic_output_dir(tmp_path / "o", "simulate") as older:
+        (older / "trace.npz").write_text("earlier run")
+    assert main(["simulate", "paper", "--out", str(tmp_path / "o")]) == 130
+    assert "earlier contents" in capsys.readouterr().err
+    assert (tmp_path / "o" / "trace.npz").read_text() == "earlier run"
 
 
 def test_ctrl_c_during_a_continuous_run_leaves_nothing(tmp_path):
