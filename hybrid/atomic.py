@@ -333,7 +333,11 @@ def atomic_output_dir(path: str | os.PathLike, kind: str, force: bool = False) -
             if dest.exists():
                 old = Path(tempfile.mkdtemp(prefix=f"{_tmp_stem(dest)}{os.getpid()}-old-", dir=dest.parent))
                 os.replace(dest, old)
-                os.replace(tmp, dest)
+                try:
+                    os.replace(tmp, dest)
+                except BaseException:
+                    os.replace(old, dest)  # Ctrl-C or a failure between the renames: the old output back
+                    raise
                 shutil.rmtree(old, ignore_errors=True)
             else:
                 os.replace(tmp, dest)
