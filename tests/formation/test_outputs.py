@@ -134,3 +134,26 @@ def test_marker_is_json_naming_the_kind(tmp_path):
     with atomic_output_dir(tmp_path / "r", "report"):
         pass
     assert json.loads((tmp_path / "r" / MARKER).read_text()) == {"kind": "report"}
+
+
+def test_interruption_between_the_renames_restores_the_old_output(tmp_path, monkeypatch):
+    import hybrid.atomic as atomic
+
+    dest = tmp_path / "rep"
+    with atomic_output_dir(dest, "report") as tmp:
+        (tmp / "report.md").write_text("old")
+    real = os.replace
+    calls = []
+
+    def flaky(src, dst):
+        calls.append((src, dst))
+        if len(calls) == 2:  # 1: old output aside, 2: new folder into place
+            raise KeyboardInterrupt
+        return real(src, dst)
+
+    monkeypatch.setattr(atomic.os, "replace", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_output_dir(dest, "report") as tmp:
+            (tmp / "report.md").write_text("new")
+    assert (dest / "report.md").read_text() == "old"
+    assert _siblings(tmp_path) == ["rep"]
