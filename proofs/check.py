@@ -5,10 +5,10 @@ condition, the lemma inequalities and the joint feasibility;
 :func:`margins_grid` evaluates the condition margins over a parameter grid
 in one vectorized pass.
 """
-import json
 from dataclasses import dataclass, field
 
 import numpy as np
+from hybrid.jsonio import dumps, to_jsonable
 
 from . import bounds, conditions
 from . import lemmas as _lemmas
@@ -29,7 +29,7 @@ class CheckResult:
         Validated parameters (lists for per-follower values).
     variants : dict
         The complete variants dict used (missing keys filled with the
-        readings as printed, see :data:`proofs.params.DEFAULT_VARIANTS`).
+        ``paper`` scenario's readings, :data:`proofs.params.DEFAULT_VARIANTS`).
     derived : dict
         Derived quantities (:func:`derived`).
     conditions : list of Condition
@@ -62,15 +62,27 @@ class CheckResult:
         return [c.id for c in self.conditions if not c.holds]
 
     def to_dict(self):
-        return {"variants": self.variants, "derived": self.derived,
-                "conditions": [c.to_dict() for c in self.conditions],
-                "lemmas": [x.to_dict() for x in self.lemmas],
-                "feasibility": None if self.feasibility is None else self.feasibility.to_dict(),
-                "holds": self.holds, "lemmas_hold": self.lemmas_hold}
+        """The document of ``formation check --json``, already JSON types.
+
+        Non-finite numbers (``nan``, ``inf``: an overflowing bound, an
+        undefined control law) become ``null`` under the project's one policy
+        (:mod:`hybrid.jsonio`), and ``nonfinite`` lists their JSON paths
+        (``"conditions/3/margin"``), so a ``null`` that stands for a
+        non-finite number is told apart from one that means "undefined"
+        (``derived``'s ``None`` entries).
+        """
+        nonfinite = []
+        doc = to_jsonable({"variants": self.variants, "derived": self.derived,
+                           "conditions": [c.to_dict() for c in self.conditions],
+                           "lemmas": [x.to_dict() for x in self.lemmas],
+                           "feasibility": None if self.feasibility is None else self.feasibility.to_dict(),
+                           "holds": self.holds, "lemmas_hold": self.lemmas_hold}, nonfinite)
+        doc["nonfinite"] = nonfinite
+        return doc
 
     def to_json(self, indent=2):
-        """The JSON document of ``formation check --json`` (``nan`` -> ``null``)."""
-        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+        """The JSON document of ``formation check --json`` (:meth:`to_dict`), valid for every input."""
+        return dumps(self.to_dict(), indent=indent)
 
     def table(self):
         """Plain-text table: id, equation, value, bound, margin, holds."""
@@ -118,6 +130,12 @@ def derived(vp, variants, ns=None):
     After eq. 11, 12, 15, 20; eq. 10; Conjecture 5; section 3.4.
     """
     ns = conditions.namespace(vp) if ns is None else ns
+    # huge finite inputs (v_max = 1e308) overflow to inf: reported as such, not warned
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _derived(vp, variants, ns)
+
+
+def _derived(vp, variants, ns):
     M_values = list(conditions.participants(vp["n_followers"], vp["n_obstacles"]))
     w_max = vp["omega_L_max"] + vp["eta_bar"]
     t_ca = bounds.t_ca(vp["k"], vp["rho_2"])
@@ -157,7 +175,8 @@ def check(params, variants=None, *, lemmas=True, feasibility=True):
         Scenario parameters (docs/interfaces.md).
     variants : dict, optional
         Variant readings (docs/interfaces.md); missing keys take the
-        readings as printed and are recorded in the result.
+        ``paper`` scenario's readings (what the simulator runs) and are
+        recorded in the result.
     lemmas : bool
         Run the lemma checks (:mod:`proofs.lemmas`, tenths of a second).
     feasibility : bool

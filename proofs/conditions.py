@@ -123,14 +123,10 @@ class Condition:
     follower: int = None
 
     def to_dict(self):
+        """Plain fields; numbers may be non-finite (serialize with :mod:`hybrid.jsonio`)."""
         return {"id": self.id, "equation": self.equation, "meaning": self.meaning,
-                "value": _json_float(self.value), "bound": _json_float(self.bound),
-                "margin": _json_float(self.margin), "holds": self.holds,
+                "value": self.value, "bound": self.bound, "margin": self.margin, "holds": self.holds,
                 "detail": self.detail, "source": self.source, "follower": self.follower}
-
-
-def _json_float(x):
-    return float(x) if np.isfinite(x) else None
 
 
 def participants(n_followers, n_obstacles):

@@ -9,7 +9,12 @@ the parameter symbols.  :func:`decide` proceeds in three steps:
    derivative identically zero, checked symbolically) is restricted to the
    two ends of its interval.  A function affine in each such variable
    separately attains its minimum over the box at a vertex, so this step
-   loses nothing.
+   loses nothing.  When the problem declares a reachability constraint
+   ``lo <= r <= hi`` with ``r`` linear in some affine variables and the
+   margin *jointly* affine in them (:attr:`Problem.polytope`), the domain of
+   those variables is the polytope box-and-slab, and the margin is decided
+   over the vertices of that polytope instead: the reachable set itself, not
+   box vertices filtered by reachability (issue 11).
 2. *Exact interval minimum.*  When a single variable is left and the margin
    is a polynomial of degree <= 2 in it, its minimum over the interval is at
    an end or at the stationary point, computed in closed form.  Steps 1-2
@@ -56,8 +61,10 @@ class Problem:
         distance); the reported violation is divided by it.
     reach : tuple
         ``(expr, lo, hi)``: a quantity that must lie in ``[lo, hi]`` for a
-        point to be reachable (the box is a superset of the reachable
-        points); counterexamples are taken reachable when one is found.
+        point to be reachable.  When :attr:`polytope` applies, only reachable
+        points are considered; otherwise the box is a superset of the
+        reachable points and counterexamples are taken reachable when one is
+        found.
     """
 
     margin: sp.Expr
@@ -95,6 +102,43 @@ class Problem:
         if poly.degree() > 2:
             return None
         return tuple(poly.coeff_monomial(x ** p) for p in (2, 1, 0))
+
+    @cached_property
+    def polytope(self):
+        """Affine variables the reachability constraint is linear in, when the
+        margin is jointly affine in them (all mixed second derivatives zero)
+        and the constraint's bounds are parameter expressions; else ``()``.
+
+        Over the set ``{box} and {lo <= r <= hi}`` of those variables (a
+        polytope), a jointly affine margin attains its minimum at a vertex.
+        """
+        if not self.reach:
+            return ()
+        expr, lo, hi = (sp.sympify(x) for x in self.reach)
+        box_vars = {s for s, _, _ in self.box}
+        used = tuple(s for s, _, _ in self.box if s in expr.free_symbols)
+        if not used or any(s not in self.affine for s in used):
+            return ()
+        if (lo.free_symbols | hi.free_symbols) & (box_vars | set(self.variables)):
+            return ()
+        if not expr.is_polynomial(*used) or sp.Poly(expr, *used).total_degree() > 1:
+            return ()
+        if any(sp.diff(expr, x).free_symbols & box_vars for x in used):
+            return ()
+        if any(sp.expand(sp.diff(self.margin, a, b)) != 0 for a, b in itertools.combinations(used, 2)):
+            return ()
+        return used
+
+    @cached_property
+    def polytope_twin(self):
+        """``(coefficients of r in the polytope variables, r at 0, lo, hi)`` as a
+        function of the discrete variables and the parameters."""
+        expr, lo, hi = (sp.sympify(x) for x in self.reach)
+        used = self.polytope
+        coeffs = [sp.diff(expr, x) for x in used]
+        const = expr.subs({x: 0 for x in used})
+        disc = tuple(s for s, _ in self.discrete)
+        return sp.lambdify(disc + self.params, (coeffs, const, lo, hi), "numpy")
 
     @cached_property
     def twin(self):
@@ -194,9 +238,18 @@ def decide(problem, values, tol=1e-9, refine=5):
     bounds = {s: (float(flat[2 * j]), float(flat[2 * j + 1]))
               for j, (s, _, _) in enumerate(problem.box)}
     axes = {s: np.asarray(vals, float) for s, vals in problem.discrete}
+    joint = problem.polytope
     for s in problem.affine:
-        axes[s] = np.unique(np.array(bounds[s]))
-    combos = np.array(list(itertools.product(*axes.values())), float).reshape(-1, len(axes))
+        if s not in joint:
+            axes[s] = np.unique(np.array(bounds[s]))
+    points = list(itertools.product(*axes.values()))
+    combos = np.array(points, float).reshape(len(points), len(axes))
+    if joint:
+        combos = _polytope_combos(problem, combos, list(axes), bounds, pvals)
+        axes.update({s: None for s in joint})       # columns of the joint vertices
+        if combos.shape[0] == 0:
+            return Decision(True, float("inf"), {}, 0.0, True, True,
+                            "the reachable set is empty (no point satisfies the reachability constraint)")
     searched = problem.searched
     n_comb = combos.shape[0]
     if not searched or problem.quadratic is not None:
@@ -204,7 +257,7 @@ def decide(problem, values, tol=1e-9, refine=5):
         args = {s: combos[:, i] for i, s in enumerate(axes)}
         if not searched:
             m = _evaluate(problem.twin, args, problem.variables, pvals, n_comb)
-            method = f"vertex enumeration ({n_comb} vertices)"
+            method = f"vertex enumeration ({n_comb} vertices{_joint_text(joint)})"
         else:
             x = searched[0]
             lo, hi = bounds[x]
@@ -218,7 +271,7 @@ def decide(problem, values, tol=1e-9, refine=5):
             args = {s: np.tile(a, 3) for s, a in args.items()}
             args[x] = xs.ravel()
             m = ms.ravel()
-            method = (f"vertex enumeration ({n_comb} vertices) and the exact minimum of a "
+            method = (f"vertex enumeration ({n_comb} vertices{_joint_text(joint)}) and the exact minimum of a "
                       f"polynomial of degree <= 2 in {x} on [{lo:.6g}, {hi:.6g}]")
     else:
         proven = False
@@ -229,7 +282,8 @@ def decide(problem, values, tol=1e-9, refine=5):
         args = {s: np.repeat(combos[:, i], n_grid) for i, s in enumerate(axes)}
         args.update({s: np.tile(grids[i], n_comb) for i, s in enumerate(searched)})
         m = _evaluate(problem.twin, args, problem.variables, pvals, n_grid * n_comb)
-        method = (f"vertex enumeration in {', '.join(map(str, problem.affine)) or 'no variable'} "
+        method = (f"vertex enumeration in {', '.join(map(str, problem.affine)) or 'no variable'}"
+                  f"{_joint_text(joint)} "
                   f"x a grid of about {per_dim}^{len(searched)} points in "
                   f"({', '.join(map(str, searched))}) clustered at the interval ends, best "
                   f"{refine} refined with L-BFGS-B")
@@ -255,13 +309,65 @@ def decide(problem, values, tol=1e-9, refine=5):
     return Decision(holds, minimum, point, violation, bool(ok[j]), proven, method)
 
 
+def _joint_text(joint):
+    if not joint:
+        return ""
+    return (f"; ({', '.join(map(str, joint))}) over the vertices of the reachable polytope, "
+            "not the box")
+
+
+#: Absolute slack of the reachability test [units of the constrained
+#: quantity]: vertices computed on the slab's faces meet it up to rounding.
+REACH_SLACK = 1e-12
+
+
+def _polytope_combos(problem, combos, cols, bounds, pvals):
+    """Rows of ``combos`` (one per value of the other axes) times the vertices
+    of the reachable polytope of :attr:`Problem.polytope` for that row.
+
+    The polytope is the box of the joint variables cut by the slab
+    ``lo <= a.x + b <= hi``: its vertices are the box vertices inside the slab
+    and the points where a box edge crosses ``a.x + b = lo`` or ``= hi``.
+    """
+    joint = problem.polytope
+    disc = [s for s, _ in problem.discrete]
+    k = len(joint)
+    box_lo = np.array([bounds[s][0] for s in joint])
+    box_hi = np.array([bounds[s][1] for s in joint])
+    corners = np.array(list(itertools.product(*zip(box_lo, box_hi))), float).reshape(-1, k)
+    rows = []
+    for row in combos:
+        dvals = [row[cols.index(s)] for s in disc]
+        coeffs, const, lo, hi = problem.polytope_twin(*dvals, *pvals)
+        a = np.array([float(c) for c in coeffs])
+        const, lo, hi = float(const), float(lo), float(hi)
+        verts = [x for x in corners if lo - REACH_SLACK <= a @ x + const <= hi + REACH_SLACK]
+        for j in range(k):
+            if a[j] == 0:
+                continue
+            others = [i for i in range(k) if i != j]
+            for fixed in itertools.product(*((box_lo[i], box_hi[i]) for i in others)):
+                for level in (lo, hi):
+                    if not np.isfinite(level):
+                        continue
+                    x = np.empty(k)
+                    x[others] = fixed
+                    x[j] = (level - const - sum(a[i] * x[i] for i in others)) / a[j]
+                    if box_lo[j] <= x[j] <= box_hi[j]:
+                        verts.append(x)
+        if verts:
+            verts = np.unique(np.array(verts), axis=0)
+            rows.append(np.hstack([np.repeat(row[None, :], len(verts), axis=0), verts]))
+    return np.vstack(rows) if rows else np.empty((0, combos.shape[1] + k))
+
+
 def _reachable(problem, args, pvals, n):
     if not problem.reach:
         return np.ones(n, bool)
     with np.errstate(all="ignore"):
         extra = problem.extra_twin(*(args[v] for v in problem.variables), *pvals)
     r, lo, hi = (np.broadcast_to(np.asarray(a, float), (n,)) for a in extra[1:])
-    return (r >= lo - 1e-12) & (r <= hi + 1e-12)
+    return (r >= lo - REACH_SLACK) & (r <= hi + REACH_SLACK)
 
 
 def _refine(problem, args, m, ok, searched, bounds, pvals, refine):

@@ -11,9 +11,14 @@ domain with :func:`proofs.decide.decide`:
 * signs of the error angles are discrete variables (``eps = s*e``,
   ``e = |eps| > 0``), so ``sign`` and ``|.|`` become polynomial;
 * estimates ``v_L_hat in [0, v_L_max + eta_bar]``,
-  ``|omega_L_hat| <= omega_L_max + eta_bar`` are taken independently of
-  ``eta`` (a superset of the pairs that can occur); every counterexample
-  says whether its leader velocity ``estimate + eta`` is reachable.
+  ``|omega_L_hat| <= omega_L_max + eta_bar`` and the errors ``eta`` are
+  tied by reachability: the true leader velocity ``estimate + eta`` lies
+  within its bounds. Where that constraint is linear and the margin jointly
+  affine in the variables it ties, the check is decided over the reachable
+  set itself (the vertices of a polytope, :attr:`proofs.decide.Problem.polytope`);
+  elsewhere (``V_rdv``, ``V_f`` with the literal power ``rho_0``) the box is
+  a superset of the reachable points and every counterexample says whether
+  its leader velocity is reachable.
 
 The argument text of each result states which part is proven (vertices and
 closed-form interval minima) and which part is searched (grid + L-BFGS-B).
@@ -94,7 +99,7 @@ class LemmaResult:
         return {"id": self.id, "lemma": self.lemma, "equation": self.equation,
                 "claim": self.claim, "holds": self.holds, "proven": self.proven,
                 "argument": self.argument, "counterexample": self.counterexample,
-                "violation": self.violation if np.isfinite(self.violation) else None}
+                "violation": self.violation}
 
 
 @dataclass(frozen=True)
@@ -334,8 +339,10 @@ def _run(spec, values):
     else:
         kind = ("searched (evidence, not a proof): " if dec.holds else "searched: ") + dec.method
     scaled = "" if prob.scale == 1 else f" (margin scaled by {prob.scale}; violation reported unscaled)"
+    joint = (f", those tied by reachability ({', '.join(map(str, prob.polytope))}) the vertices "
+             "of the reachable polytope" if prob.polytope else "")
     argument = (f"{spec.note}. Affine in {', '.join(map(str, prob.affine)) or 'none'}: the "
-                f"ends of their intervals decide (vertices). {kind}. Minimum margin "
+                f"ends of their intervals decide (vertices){joint}. {kind}. Minimum margin "
                 f"{dec.minimum:.6g}{scaled}.")
     if dec.holds:
         return LemmaResult(spec.id, spec.lemma, spec.equation, spec.claim, True, dec.proven,
@@ -344,7 +351,7 @@ def _run(spec, values):
     cx = {name: float(sp.N(expr.subs(num))) for name, expr in spec.report}
     if prob.reach:
         cx["reachable"] = dec.reachable
-        if not dec.reachable:
+        if not dec.reachable and not prob.polytope:
             argument += (" No violating point with a reachable leader velocity was found; the "
                          "reported one lies in the superset box only.")
     if not np.isfinite(dec.violation):
