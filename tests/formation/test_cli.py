@@ -171,23 +171,37 @@ def test_keyboard_interrupt_in_process(monkeypatch, tmp_path, capsys):
     assert (tmp_path / "o" / "trace.npz").read_text() == "earlier run"
 
 
-def test_ctrl_c_during_a_continuous_run_leaves_nothing(tmp_path):
-    out = tmp_path / "run"
+def _start_and_wait_for_the_simulation(out):
     proc = subprocess.Popen([sys.executable, "-m", "formation", "simulate", "paper", "--semantics", "continuous",
                              "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
     # The temporary sibling appears once the output is checked, just before the simulation starts.
     deadline = time.monotonic() + 60
-    while not any(p.name.startswith(".partial-") for p in tmp_path.iterdir()):
+    while not any(p.name.startswith(".partial-") for p in out.parent.iterdir()):
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         time.sleep(0.05)
     time.sleep(0.3)
+    return proc
+
+
+def test_ctrl_c_during_a_continuous_run_leaves_nothing(tmp_path):
+    proc = _start_and_wait_for_the_simulation(tmp_path / "run")
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and "interrupted" in lines[0] and "Traceback" not in stderr
     assert os.listdir(tmp_path) == []
+
+
+def test_kill_9_leaves_no_folder_under_the_name_and_the_next_run_cleans_up(tmp_path):
+    out = tmp_path / "run"
+    proc = _start_and_wait_for_the_simulation(out)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert not out.exists() and len(os.listdir(tmp_path)) == 1  # only the killed run's temporary sibling
+    assert main(["simulate", "paper", *SHORT, "--out", str(out)]) == 0
+    assert os.listdir(tmp_path) == ["run"]
 
 
 def test_estimate_matches_a_real_trace(run_dir):
