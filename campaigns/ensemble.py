@@ -59,7 +59,8 @@ def ensemble_spec(base, *, semantics=None, perturb=(), seed=0):
     if sem not in ("sampled", "continuous"):
         raise SpaceError("--semantics", sem, "must be 'sampled' or 'continuous'")
     space = parse_space(perturb, base)
-    return CampaignSpec("ensemble", scenario_mod.to_raw(base), sem, space.specs, int(seed), chunk_size_for(base))
+    return CampaignSpec("ensemble", scenario_mod.to_raw(base), sem, space.specs, int(seed),
+                        chunk_size_for(base, sem))
 
 
 def csv_value(v):

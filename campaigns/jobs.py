@@ -32,13 +32,13 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 import hybrid
-from formation_model import LOCATIONS, scenario as scenario_mod, signals, simulate_scenario
+from formation_model import LOCATIONS, scenario as scenario_mod, signals, simulate_batch, simulate_scenario
 from reports import registry
 
 from .space import parse_space
 
 __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns",
-           "chunk_size_for", "SPEC_VERSION", "SEED_LIMIT"]
+           "chunk_size_for", "SPEC_VERSION", "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
 
 #: Version of the spec and row layout; part of the store key, so a store
 #: written by an older layout is never mixed with new rows.
@@ -46,11 +46,16 @@ SPEC_VERSION = 1
 #: Disturbance seeds are drawn in ``[0, SEED_LIMIT)``: the scenario schema
 #: wants a non-negative integer, and 2**31 keeps it a TOML/JSON-safe int.
 SEED_LIMIT = 2 ** 31
-#: Samples of simulated work per chunk. A sampled ``paper`` run advances
-#: about 5 000 samples per second on this machine (reduction included), so
-#: 2 000 samples are ~0.4 s: far above Dask's ~1 ms per task (DESIGN.md
-#: section 9 asks for >= 100 ms per job).
+#: Samples of simulated work per chunk (continuous runs, and the floor for
+#: sampled ones). A sampled ``paper`` run advances about 5 000 samples per
+#: second on this machine (reduction included), so 2 000 samples are ~0.4 s:
+#: far above Dask's ~1 ms per task (DESIGN.md section 9 asks for >= 100 ms
+#: per job).
 CHUNK_SAMPLES = 2000
+#: Runs per chunk in sampled semantics at least: they share one vectorized
+#: batch (formation_model.simulate_batch), measured ~7x cheaper per run than
+#: alone for 16 paper runs, under load.
+BATCH_RUNS = 16
 #: Most runs per chunk: bounds the work lost when a chunk is interrupted.
 MAX_CHUNK_RUNS = 64
 
@@ -142,10 +147,14 @@ class RunRecord:
     scenario: object
 
 
-def chunk_size_for(sc):
-    """Runs per job so that one job is worth about :data:`CHUNK_SAMPLES` samples."""
+def chunk_size_for(sc, semantics=None):
+    """Runs per job: about :data:`CHUNK_SAMPLES` samples, and at least
+    :data:`BATCH_RUNS` runs for sampled semantics (one vectorized batch)."""
     samples = sc.duration / sc.params["t_s"] * max(1, sc.n_followers) / 3
-    return int(min(MAX_CHUNK_RUNS, max(1, math.ceil(CHUNK_SAMPLES / samples))))
+    runs = math.ceil(CHUNK_SAMPLES / samples)
+    if (semantics or sc.semantics) == "sampled":
+        runs = max(runs, BATCH_RUNS)
+    return int(min(MAX_CHUNK_RUNS, max(1, runs)))
 
 
 @functools.lru_cache(maxsize=64)
@@ -240,7 +249,10 @@ def run_chunk(spec_dict, start, stop):
     """Simulate runs ``start .. stop-1`` of a campaign and reduce each to a row.
 
     The one function through which campaigns simulate (a Dask task, or a
-    call in-process with ``--workers 1``).
+    call in-process with ``--workers 1``). Sampled runs go through
+    :func:`formation_model.simulate_batch` (one vectorized pass for the
+    chunk, each trace bit-identical to the run alone, reduced as soon as it
+    is built); continuous runs one after the other.
 
     Parameters
     ----------
@@ -252,20 +264,30 @@ def run_chunk(spec_dict, start, stop):
     Returns
     -------
     list of dict
-        One row per run (:func:`row_columns`); ``wall_time_s`` is the time
-        of the run's simulation and reduction [s], the only entry that is
-        not reproducible.
+        One row per run (:func:`row_columns`). ``wall_time_s`` is the run's
+        share of the chunk's simulation and reduction time [s] (the chunk's
+        time divided by its runs for a batch), the only entry that is not
+        reproducible.
     """
     spec = CampaignSpec.from_dict(copy.deepcopy(spec_dict))
+    _, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
+    records = [scenario_of_run(spec, k) for k in range(start, stop)]
+    t0 = time.perf_counter()
+    if spec.semantics == "sampled":
+        verdicts = simulate_batch([r.scenario for r in records], reduce=lambda trace, sc: reduce_trace(trace),
+                                  chunk_size=len(records))
+        times = [(time.perf_counter() - t0) / len(records)] * len(records)
+    else:
+        verdicts, times = [], []
+        for r in records:
+            t1 = time.perf_counter()
+            verdicts.append(reduce_trace(simulate_scenario(r.scenario, semantics="continuous")))
+            times.append(time.perf_counter() - t1)
     rows = []
-    for k in range(start, stop):
-        t0 = time.perf_counter()
-        rec = scenario_of_run(spec, k)
-        trace = simulate_scenario(rec.scenario, semantics=spec.semantics)
-        row = {"run": k, "seed": rec.seed, **rec.grid}
-        _, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
+    for rec, verdict, wall in zip(records, verdicts, times):
+        row = {"run": rec.run, "seed": rec.seed, **rec.grid}
         row.update({name: float(v) for name, v in zip(space.names, rec.point)})
-        row.update(reduce_trace(trace))
-        row["wall_time_s"] = time.perf_counter() - t0
+        row.update(verdict)
+        row["wall_time_s"] = wall
         rows.append(row)
     return rows

@@ -173,16 +173,16 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
              "min_margin": float(min_margin.flat[p])} for p in range(points)]
     columns = names + ["admissible", "n_failed", "first_failed", "min_margin"]
     fractions = None
-    spec = CampaignSpec("sweep", scenario_mod.to_raw(base), semantics or base.semantics, ("seed",), int(seed),
-                        chunk_size_for(base), tuple((n, tuple(float(x) for x in v)) for n, v in grid),
-                        max(runs, 1))
+    sem = semantics or base.semantics
+    spec = CampaignSpec("sweep", scenario_mod.to_raw(base), sem, ("seed",), int(seed), chunk_size_for(base, sem),
+                        tuple((n, tuple(float(x) for x in v)) for n, v in grid), max(runs, 1))
     store = Store(out, spec, force=force)
     if runs:
         # Every grid point's scenario must be valid before any run starts.
         for p in range(points):
             scenario_mod.with_overrides(base, spec.grid_values(p))
-        chunks = [c for p in range(points) for c in
-                  [(p * runs + a, p * runs + b) for a, b in chunks_of(runs, spec.chunk_size)]]
+        # Run k is replicate k % runs of grid point k // runs; a chunk may span points (one batch).
+        chunks = chunks_of(points * runs, spec.chunk_size)
         execute(spec, chunks, store, workers=workers, scheduler=scheduler, progress=progress)
         run_rows = store.read(chunks)
         write_runs_csv(out / "runs.csv", row_columns(spec), run_rows)

@@ -12,6 +12,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -28,8 +29,8 @@ from formation_model import scenario, simulate_scenario
 ROOT = Path(__file__).resolve().parents[2]
 DURATION = 2.0
 PERTURB = ["seed", "poses=0.1", "headings=0.1"]
-#: Runs of the reference ensemble: two chunks (a chunk of 2 s runs holds 10).
-RUNS = 12
+#: Runs of the reference ensemble: two chunks (a sampled chunk holds 16 runs).
+RUNS = 20
 #: Bound on waiting for subprocesses (a loaded 2-core machine).
 WAIT_S = 120
 
@@ -93,7 +94,7 @@ def test_contract_and_fractions_recounted_from_runs_csv(reference):
 
 def test_a_row_depends_only_on_its_index_and_the_spec(reference, tmp_path):
     out, _ = reference
-    # 5 runs: one chunk [0, 5) instead of [0, 10): same rows for the same indices.
+    # 5 runs: one chunk [0, 5) instead of [0, 16): same rows for the same indices.
     short = tmp_path / "short"
     run_ensemble(_base(), runs=5, out=short, perturb=PERTURB, seed=7, workers=1, progress=False)
     assert _rows(short) == _rows(out)[:5]
@@ -109,7 +110,7 @@ def test_same_rows_with_two_local_workers(reference, tmp_path):
     assert _rows(two) == _rows(out)
 
 
-def test_same_rows_on_a_real_scheduler(reference, tmp_path):
+def test_same_rows_on_a_real_scheduler_with_a_worker_killed(reference, tmp_path):
     out, _ = reference
     sched_file = tmp_path / "scheduler.json"
     procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
@@ -122,12 +123,27 @@ def test_same_rows_on_a_real_scheduler(reference, tmp_path):
         assert sched_file.exists(), "dask scheduler did not start"
         time.sleep(0.5)  # the file is written before it is complete on a loaded machine
         address = json.loads(sched_file.read_text())["address"]
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
-                                       "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
-                                      cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        # Two workers without nannies: killing one kills its process for good.
+        workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--no-nanny",
+                                     "--nthreads", "1", "--no-dashboard"],
+                                    cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                   for _ in range(2)]
+        procs += workers
         cluster = tmp_path / "cluster"
-        run_ensemble(_base(), runs=RUNS, out=cluster, perturb=PERTURB, seed=7, scheduler=address, progress=False)
-        assert _rows(cluster) == _rows(out)
+        result = {}
+        campaign = threading.Thread(target=lambda: result.setdefault("summary", run_ensemble(
+            _base(), runs=RUNS, out=cluster, perturb=PERTURB, seed=7, scheduler=address, progress=False)))
+        campaign.start()
+        # As soon as the first chunk is stored, kill a worker: the other chunk is in flight
+        # on one of them; whatever it held is rerun by the scheduler on the survivor.
+        while not list((cluster / "store").glob("chunk-*.json")) and campaign.is_alive():
+            time.sleep(0.02)
+        workers[0].kill()
+        campaign.join(WAIT_S)
+        assert not campaign.is_alive() and "summary" in result
+        rows = _rows(cluster)
+        assert [int(r["run"]) for r in rows] == list(range(RUNS))  # nothing lost, nothing twice
+        assert rows == _rows(out)
     finally:
         for p in reversed(procs):
             p.terminate()
@@ -151,7 +167,7 @@ def test_export_replays_a_run_bit_for_bit(reference, tmp_path):
         export_run(out, 99, tmp_path / "x.toml")
 
 
-def _cli(out, runs=30):
+def _cli(out, runs=48):
     return [sys.executable, "-m", "formation", "ensemble", "paper", "--duration", str(DURATION), "--semantics",
             "sampled", "--runs", str(runs), "--seed", "3", "--workers", "1", "--no-progress", "--out", str(out)]
 
@@ -183,7 +199,7 @@ def test_interrupt_then_kill_then_resume_equals_uninterrupted(tmp_path):
     done = subprocess.run(_cli(out), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=WAIT_S)
     assert done.returncode == 0, done.stderr
     fresh = tmp_path / "fresh"
-    run_ensemble(_base(), runs=30, out=fresh, perturb=[], seed=3, workers=1, progress=False)
+    run_ensemble(_base(), runs=48, out=fresh, perturb=[], seed=3, workers=1, progress=False)
     assert _rows(out) == _rows(fresh)
     # Another spec into the same folder: refused (exit 2) unless --force.
     other = _cli(out)
