@@ -146,11 +146,14 @@ class _Progress:
                 return
             self._open()
             step = 0
-        self.bar.set_postfix_str(f"t={t - self.t0:.4g}/{self.t1 - self.t0:.4g} s{extra}", refresh=False)
+        self._postfix = f"t={t - self.t0:.4g}/{self.t1 - self.t0:.4g} s{extra}"
+        self.bar.set_postfix_str(self._postfix, refresh=False)
         self.bar.update(step)
 
     def close(self):
         if self.bar is not None:
+            # the last state once, whatever tqdm's refresh interval skipped
+            self.bar.refresh()
             self.bar.close()
 
 
@@ -359,7 +362,7 @@ class _Continuous:
         r.nfev += 1
         if self._budget is not None and r.nfev > self._budget * (t - r.t0 + NFEV_GRACE_S):
             raise _Stop("solver_failed",
-                        f"work budget exceeded: {r.nfev} right-hand-side evaluations by t={t!r} "
+                        f"work budget exceeded: {r.nfev} right-hand-side evaluations by t={float(t)!r} "
                         f"(max_nfev_per_second={self._budget:g}); the solver crawls (stiff or "
                         "exploding dynamics, or huge gains)")
         dx = self.sys.rhs(t, x, r.p, modes, sigma)

@@ -20,7 +20,15 @@ import numpy as np
 
 from .automaton import pick
 
-__all__ = ["surface_rates", "side_rates", "equivalent_sigma"]
+__all__ = ["surface_rates", "side_rates", "equivalent_sigma", "PROBE_STEP", "SINGULAR_RTOL"]
+
+#: Relative step of the central differences of ``s`` (scaled by the state and
+#: the direction): about the cube root of double precision, where truncation
+#: and round-off errors of a central difference balance.
+PROBE_STEP = 1e-6
+#: ``ds_S/dt`` independent of ``sigma_S`` when ``B`` is this close to
+#: singular (relative): no equivalent control, hence no sliding.
+SINGULAR_RTOL = 1e-12
 
 
 def _entries(system, modes, keys):
@@ -48,7 +56,7 @@ def surface_rates(system, p, t, x, modes, keys, v, with_time=True):
     -------
     ndarray, shape (len(keys),)
     """
-    h = 1e-6 * max(1.0, float(np.max(np.abs(x)))) / max(1.0, float(np.max(np.abs(v))))
+    h = PROBE_STEP * max(1.0, float(np.max(np.abs(x)))) / max(1.0, float(np.max(np.abs(v))))
     dt = h if with_time else 0.0
     # one pair of probe points for all surfaces, so that a model caching on
     # the state shares its work between them
@@ -113,14 +121,14 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding):
                             for c in cols])
     scale = max(1.0, float(np.max(np.abs(avec))))
     if m == 1:
-        if abs(bmat[0, 0]) <= 1e-12 * scale:
+        if abs(bmat[0, 0]) <= SINGULAR_RTOL * scale:
             return np.zeros(1), f0, False
         seq = -avec / bmat[0, 0]
     else:
         # Hadamard ratio |det B| / prod(row norms) measures how far B is from
         # singular at the cost of one LU factorisation (no SVD)
         norms = np.prod(np.linalg.norm(bmat, axis=1))
-        if norms == 0.0 or abs(np.linalg.det(bmat)) <= 1e-12 * norms:
+        if norms == 0.0 or abs(np.linalg.det(bmat)) <= SINGULAR_RTOL * norms:
             return np.zeros(m), f0, False
         seq = np.linalg.solve(bmat, -avec)
     f = f0 + sum(seq[k] * cols[k] for k in range(m))
