@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -13,8 +14,8 @@ from reports.html import render_html
 from reports.markdown import render_markdown
 from reports.verdicts import VerdictsSchemaError, validate_verdicts
 
-# 7 of 20 runs: Clopper-Pearson 95 % two-sided interval by hand from the beta
-# quantiles, B(0.025; 7, 14) and B(0.975; 8, 13) (scipy.stats.beta.ppf).
+# 7 of 20 runs: the Clopper-Pearson 95 % two-sided interval, whose ends are the
+# beta quantiles B^-1(0.025; 7, 14) and B^-1(0.975; 8, 13) (tabulated values).
 CI_7_20 = [0.15391, 0.59219]
 
 
@@ -81,7 +82,7 @@ def test_single_run_verdicts(doc):
 def test_ensemble_argument_is_validated(mutate, message):
     e = _ensemble()
     mutate(e)
-    with pytest.raises(ValueError, match=__import__("re").escape(message)):
+    with pytest.raises(ValueError, match=re.escape(message)):
         validate_ensemble(e)
 
 
@@ -129,3 +130,12 @@ def test_layout_evidence_then_verdict_then_figures_then_tables(doc, png):
                                         "Bounds against the trace")]
         assert order == sorted(order), render.__name__
         doc["ensemble"] = None
+
+
+def test_report_lists_every_registered_bound(doc, png):
+    from reports import registry
+
+    md = render_markdown(doc, [])
+    section = md[md.index("## The bounds checked"):]
+    for b in registry.BOUNDS:
+        assert f"| {b.id} | {b.equation} | {b.applies} | {b.signal} |" in section

@@ -205,3 +205,21 @@ def test_simulation_error_still_writes_a_report(tmp_path):
     assert doc["status"] == "simulation_error" and doc["bounds"] == []
     validate_verdicts(json.loads((tmp_path / "err" / "verdicts.json").read_text()))
     assert "RuntimeError: boom" in (tmp_path / "err" / "report.html").read_text()
+
+
+def test_evaluate_trace_gives_the_report_verdicts(tmp_path):
+    # The campaigns' per-run call (derived from the run record) and the
+    # report (derived from the scenario) must agree bound for bound.
+    from formation_model import scenario, signals, simulate_scenario
+    from reports import registry
+
+    sc = scenario.load("paper", overrides={"duration": 8.0, "semantics": "sampled"})
+    trace = simulate_scenario(sc)
+    doc = build_report(sc, trace, tmp_path / "r", name="paper", feasibility=False)
+    checks = registry.evaluate_trace(trace)
+    assert [c.result.to_dict() for c in checks] == doc["bounds"]
+    assert [c.result.to_dict() for c in registry.evaluate_trace(trace, signals(trace))] == doc["bounds"]
+    for c, b in zip(checks, doc["bounds"]):
+        assert (c.id, c.robot, c.holds) == (b["id"], b["robot"], b["holds"])
+        assert c.robustness == (math.inf if b["margin"] is None else b["margin"])
+    assert doc["ensemble"] is None and doc["provenance"]["package"] == "formation-hybrid"
