@@ -28,19 +28,17 @@ __all__ = ["write_ensemble_report", "write_sweep_report"]
 DPI = 90
 
 
-def _plt():
-    import matplotlib
+def _figure(nrows=1, ncols=1, figsize=(6, 4), squeeze=True):
+    """A ``matplotlib.figure.Figure`` and its axes (no pyplot, no backend selected)."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, squeeze=squeeze)
 
 
 def _save(fig, folder, name):
     path = Path(folder) / f"{name}.png"
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
-    _plt().close(fig)
     return path
 
 
@@ -53,12 +51,11 @@ def _matrix_figure(verdicts, folder):
 
 
 def _fractions_figure(verdicts, folder):
-    plt = _plt()
     labels = [f"{v['id']} {v['robot'] or ''}" for v in verdicts]
     f = np.array([v["fraction"] for v in verdicts])
     lo = np.array([v["ci"][0] for v in verdicts])
     hi = np.array([v["ci"][1] for v in verdicts])
-    fig, ax = plt.subplots(figsize=(7, 0.22 * len(verdicts) + 1))
+    fig, ax = _figure(figsize=(7, 0.22 * len(verdicts) + 1))
     y = np.arange(len(verdicts))
     ax.errorbar(f, y, xerr=[f - lo, hi - f], fmt="o", ms=3, capsize=2)
     ax.set_yticks(y, labels, fontsize=6)
@@ -69,14 +66,13 @@ def _fractions_figure(verdicts, folder):
 
 
 def _margin_figure(rows, n_followers, bound_ids, folder):
-    plt = _plt()
     shown = [b for b in bound_ids if any(r.get(f"{b}_{i}_margin") is not None for r in rows
                                          for i in range(n_followers))]
     if not shown:
         return None
     cols = 3
     nrows = -(-len(shown) // cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(11, 2.6 * nrows), squeeze=False)
+    fig, axes = _figure(nrows, cols, figsize=(11, 2.6 * nrows), squeeze=False)
     for ax, b in zip(axes.flat, shown):
         for i in range(n_followers):
             m = [r[f"{b}_{i}_margin"] for r in rows if r.get(f"{b}_{i}_margin") is not None]
@@ -93,8 +89,7 @@ def _margin_figure(rows, n_followers, bound_ids, folder):
 
 
 def _switches_figure(rows, n_followers, folder):
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 3))
+    fig, ax = _figure(figsize=(6, 3))
     for i in range(n_followers):
         s = [r[f"switches_{i}"] for r in rows]
         ax.hist(s, bins=np.arange(min(s), max(s) + 2) - 0.5, alpha=0.5, label=f"follower[{i}]")
@@ -105,8 +100,7 @@ def _switches_figure(rows, n_followers, folder):
 
 
 def _speed_figure(rows, summary, folder):
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6, 3))
+    fig, ax = _figure(figsize=(6, 3))
     ax.hist([r["wall_time_s"] for r in rows], bins=20)
     rate = summary.get("runs_per_s")
     ax.set_title(f"runs per second (this invocation): {rate:.3g}" if rate else "all runs resumed from the store")
@@ -212,13 +206,12 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
     fractions : dict of str to ndarray or None
         Verdict column -> fraction over the grid (with ``--runs``).
     """
-    plt = _plt()
     folder = _fresh_figures(out_dir)
     figs = []
     admissible = np.all([m >= 0 for m in margins.values()], axis=0) if margins else None
     if len(grid_names) == 2:
         x, y = axes[1], axes[0]
-        fig, ax = plt.subplots(figsize=(7, 5))
+        fig, ax = _figure(figsize=(7, 5))
         ax.pcolormesh(x, y, admissible.astype(float), cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
         for cid, m in margins.items():
             if np.nanmin(m) < 0 < np.nanmax(m):
@@ -229,7 +222,7 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
         ax.set_title("admissible (green) with the boundary (margin 0) of each failing condition")
         figs.append(_save(fig, folder, "admissible"))
         for col, f in (fractions or {}).items():
-            fig, ax = plt.subplots(figsize=(6, 4.5))
+            fig, ax = _figure(figsize=(6, 4.5))
             im = ax.pcolormesh(x, y, f, cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
             fig.colorbar(im, ax=ax)
             ax.set_xlabel(grid_names[1])
@@ -238,7 +231,7 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
             figs.append(_save(fig, folder, f"fraction_{col}"))
     elif len(grid_names) == 1:
         x = axes[0]
-        fig, ax = plt.subplots(figsize=(7, 4))
+        fig, ax = _figure(figsize=(7, 4))
         for cid, m in margins.items():
             if np.any(m < 0):
                 ax.plot(x, m, label=cid)
@@ -250,7 +243,7 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
         ax.legend(fontsize=6)
         figs.append(_save(fig, folder, "admissible"))
         if fractions:
-            fig, ax = plt.subplots(figsize=(7, 4))
+            fig, ax = _figure(figsize=(7, 4))
             for col, f in fractions.items():
                 ax.plot(x, f, marker="o", ms=3, label=col)
             ax.set_ylim(-0.02, 1.02)

@@ -219,3 +219,25 @@ def test_bad_input_refused_before_work(tmp_path):
     with pytest.raises(SchedulerError, match="no Dask scheduler"):
         run_ensemble(base, runs=2, out=tmp_path / "c", scheduler="tcp://127.0.0.1:9", progress=False)
     assert time.time() - t0 < 30  # a connect timeout, not a hang
+
+
+def test_sequential_stop_at_the_first_look_with_bonferroni_confidence(tmp_path):
+    from scipy.stats import binom
+
+    # Looks at 32 and 64 runs (campaigns.stats.look_schedule): each at 1 - 0.05/2.
+    # At 32 runs every exact interval at 97.5 % is narrower than 2H = 0.8
+    # (the widest, k = 16, is about 0.4), so the campaign stops there.
+    s = run_ensemble(_base(), runs=64, out=tmp_path / "seq", half_width=0.4, workers=1, progress=False)
+    assert s["runs"] == 32 and s["stopping"]["stopped_early"] is True
+    assert s["stopping"]["looks"] == [32, 64]
+    assert s["interval_confidence"] == pytest.approx(1 - 0.05 / 2)
+    for v in s["verdicts"]:
+        lo, hi = v["ci"]
+        k = v["holds"]
+        # Exact tails at alpha/2 = 0.0125 each (hi = 1 when k = n, lo = 0 when k = 0).
+        if k < 32:
+            assert binom.cdf(k, 32, hi) == pytest.approx(0.0125, rel=1e-5)
+        if k > 0:
+            assert binom.sf(k - 1, 32, lo) == pytest.approx(0.0125, rel=1e-5)
+        assert hi - lo <= 0.8
+    assert len(_rows(tmp_path / "seq")) == 32
