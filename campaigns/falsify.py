@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from formation_model import scenario as scenario_mod
-from formation_model import simulate_scenario
+from formation_model import simulate_batch, simulate_scenario
 from formation_model.scenario import ScenarioError
 from hybrid import jsonio
 
@@ -146,21 +146,34 @@ def parse_objective(base, bound=None, spec=None):
 # -- the problem and its seam to the simulator --------------------------------------------------
 
 
-def simulate_runs(scenarios, semantics):
+def simulate_runs(scenarios, semantics, reduce=None):
     """Simulate several scenarios; the one place falsification runs the model.
 
     Parameters
     ----------
     scenarios : sequence of formation_model.Scenario
+        Of one shape (the points of one search space around one base).
     semantics : {'sampled', 'continuous'}
+    reduce : callable, optional
+        ``reduce(trace) -> row``, applied to each trace as soon as it is
+        built (memory then holds one chunk of runs); default: keep the traces.
 
     Returns
     -------
-    list of hybrid.Trace
-        In order. Today one run at a time; the batched sampled-data
-        simulation (DESIGN.md section 10) replaces the loop here.
+    list
+        One row (or trace) per scenario, in order. Sampled-data runs go
+        through the batched simulation (:func:`formation_model.simulate_batch`,
+        each trace bit-identical to the run alone); continuous-time runs one
+        at a time.
     """
-    return [simulate_scenario(sc, semantics=semantics) for sc in scenarios]
+    scenarios = list(scenarios)
+    reduce = (lambda trace: trace) if reduce is None else reduce
+    if not scenarios:
+        return []
+    if semantics == "sampled":
+        sampled = [dataclasses.replace(sc, semantics="sampled") for sc in scenarios]
+        return simulate_batch(sampled, reduce=lambda trace, sc: reduce(trace))
+    return [reduce(simulate_scenario(sc, semantics=semantics)) for sc in scenarios]
 
 
 @dataclass(frozen=True)
@@ -261,15 +274,12 @@ class Problem:
                 # can be invalid; it cannot falsify anything.
                 scenarios.append(None)
                 statuses.append(f"invalid: {exc}")
-        traces = iter(simulate_runs([s for s in scenarios if s is not None], self.spec.semantics))
-        rob = np.empty(len(points))
+        rows = iter(simulate_runs([s for s in scenarios if s is not None], self.spec.semantics,
+                                  lambda trace: (self.objective.robustness(trace), trace.status)))
+        rob = np.full(len(points), np.inf)
         for k, sc in enumerate(scenarios):
-            if sc is None:
-                rob[k] = np.inf
-                continue
-            trace = next(traces)
-            rob[k] = self.objective.robustness(trace)
-            statuses[k] = trace.status
+            if sc is not None:
+                rob[k], statuses[k] = next(rows)
         return rob, statuses
 
 

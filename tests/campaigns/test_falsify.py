@@ -124,3 +124,9 @@ def test_cli_falsifying_toml_replays_with_same_robustness(tmp_path):
     verdicts = json.loads((rep / "verdicts.json").read_text())
     margins = [b["margin"] for b in verdicts["bounds"] if b["id"] == "eq17_z1_envelope"]
     assert min(m for m in margins if m is not None) == doc["best_robustness"]
+
+
+def test_same_history_with_one_or_two_workers():
+    # Trial t draws from SeedSequence(seed).spawn(T)[t] wherever it runs.
+    spec = _spec(spec="always(clearance_2 >= 0.4)", optimizer="de", budget=3, trials=2)
+    assert history_csv(run_falsification(spec, workers=2)) == history_csv(run_falsification(spec, workers=1))
