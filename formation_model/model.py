@@ -64,6 +64,7 @@ from .differentiator import differentiator_rhs, leader_velocity_estimates
 from .disturbance import Disturbance
 from .following import following_control
 from .geometry import Neighbours, leader_relative, wrap
+from .kernels import plant_kernel
 from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
@@ -372,6 +373,9 @@ class FormationModel:
         self._u3 = dict(v_max=scalar("v_max"), rho_2=scalar("rho_2"), d_min=scalar("d_min"),
                         d_max=scalar("d_max"), omega_max=scalar("omega_max"), variant=variant("denominator"))
         self.alpha_gain, self.beta_gain = scalar("alpha"), scalar("beta")
+        # per-run gains as the compiled plant reads them
+        self._gains_b = tuple(np.ascontiguousarray(np.broadcast_to(np.ravel(g), B), dtype=float)
+                              for g in (self.alpha_gain, self.beta_gain))
         # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
         self.rdv_sign = check_batch_variants([r["variants"] for r in records])
         # Public per-run views: shape (n,) for a single record.
@@ -500,10 +504,12 @@ class FormationModel:
         if c[1][0] == t:
             return c[1][1]
         pose = self._leaders.pose(t)
+        n = self.n
         if isinstance(pose[0], np.ndarray):
-            f = np.repeat(np.hstack(pose), self.n, axis=1)
+            f = np.repeat(np.hstack(pose), n, axis=1)
         else:
-            f = np.repeat(pose, self.n)
+            # a list is cheaper to build than np.repeat of a tuple, same values
+            f = np.array([pose[0]] * n + [pose[1]] * n + [pose[2]] * n)
         value = (self._disturbances(t), f)
         c[1] = c[0]
         c[0] = (t, value)
@@ -698,7 +704,10 @@ class FormationModel:
             return self.active(p).plant(t, x, p, modes, u)
         n = self.n
         U = u.reshape(-1, 2, n)
-        d = self._inputs(t)[0]
+        d, f = self._inputs(t)
+        if plant_kernel is not None:
+            # the same arithmetic in one compiled loop (formation_model.kernels)
+            return self._out(x, plant_kernel(self._rows(x), U, d, f.reshape(-1, 3 * n), *self._gains_b, n))
         dX, dY, dTH = unicycle_rhs(self._rows(x)[:, 2 * n:3 * n], U[:, 0], U[:, 1], d[:, 0], d[:, 1])
         dxi1, dxi2 = self._diff(t, x)
         return self._out(x, np.concatenate((dX, dY, dTH, dxi1, dxi2), axis=1))
