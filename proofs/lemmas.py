@@ -40,7 +40,8 @@ from .symbols import (SCALAR, K_f, K_rdv, d_max, d_min, delta_min, denominator,
                       eta_bar, k, kappa, omega_L_max, rho_1, rho_2, rho_f,
                       rho_rdv, v_L_max, v_max)
 
-__all__ = ["LemmaResult", "LEMMAS", "check_lemma", "check_lemmas", "problem"]
+__all__ = ["LemmaResult", "LEMMAS", "check_lemma", "check_lemmas", "problem", "control_laws",
+           "LAW_SYMBOLS"]
 
 _r = dict(real=True)
 e, s = sp.symbols("e s", **_r)            # |eps|, sign(eps)
@@ -113,13 +114,39 @@ class _Spec:
     note: str
 
 
-def _vf(variants):
+def _omega_f(variants):
+    """eq. 10 with eps_f = s e, omega_L_hat = s_w w."""
     D = denominator(variants["denominator"])
     # eq. 10's rho_0 with |omega_L_hat| = w (kept polynomial in w)
     rho_0 = bounds.rho_0(variants["denominator"]).expr.subs(sp.Abs(bounds.omega_L_hat), w)
+    return (s_w * w + (K_f * e + rho_f + rho_0) * s) / D
+
+
+def _v_f(variants):
+    """eq. 12 with zeta = 1 (z_1i >= delta_tilde), eps_f = 0, C_alpha = s_c c."""
+    D = denominator(variants["denominator"])
+    return s_c * (eta_bar + d_max * v_hat) / D + v_hat
+
+
+def _v_rdv(variants):
+    """eq. 13 inside the heading cone, eps_rdv = e (cos is even), C_alpha = s_c c."""
+    D = denominator(variants["denominator"])
+    eta_sub = c * eta_bar if variants["eta_v"] == "bound" else 0   # replaces C_alpha eta_v
+    return sp.cos(e) * (s_c * c * v_hat + eta_sub + rho_rdv) / D
+
+
+def _omega_ca(variants):
+    """eq. 19 with rho_ca at its lower bound v_max (1 + d_max)/d_ci, gamma_i = s e."""
+    D = denominator(variants["denominator"])
+    rho_ca = bounds.rho_ca_min.expr.subs(bounds.d_ci, dc)
+    return -(rho_ca + rho_2) * s / D
+
+
+def _vf(variants):
+    D = denominator(variants["denominator"])
     omega_hat = s_w * w
     eps = s * e
-    omega_i = (omega_hat + (K_f * e + rho_f + rho_0) * s) / D        # eq. 10
+    omega_i = _omega_f(variants)                                     # eq. 10
     dV = eps * (omega_hat + eta - omega_i * (1 + d2))                 # eq. 9
     margin = -K_f * e ** 2 - rho_f * e - dV
     prob = Problem(margin, ((s, _SIGNS), (s_w, _SIGNS)),
@@ -135,9 +162,8 @@ def _vf(variants):
 
 
 def _wf(variants):
-    D = denominator(variants["denominator"])
     C = s_c * c
-    v_i = s_c * (eta_bar + d_max * v_hat) / D + v_hat               # eq. 12, zeta = 1, eps_f = 0
+    v_i = _v_f(variants)                                             # eq. 12, zeta = 1, eps_f = 0
     dW_over_z = -(1 + d1) * v_i * C + (v_hat + eta) * C              # W_f derivative / z_1i
     prob = Problem(-dW_over_z, ((s_c, _SIGNS),),
                    ((c, 0, 1), (d1, *_D_BOX), (eta, -eta_bar, eta_bar),
@@ -157,7 +183,7 @@ def _omega_rdv(variants, S, eps):
     if variants["rendezvous_omega"] == "eq14":
         return head - rho_rdv * s - (K_rdv + (d_max - d_min) * sp.Abs(v) / z) * eps
     if variants["rendezvous_omega"] == "eq16":
-        return head - (K_rdv + z / ((d_max - d_min) * v)) * eps
+        return head - (K_rdv + z / ((d_max - d_min) * sp.Abs(v))) * eps
     # corrected: divide by 1 + d_min, put sign(eps) on the robust terms and
     # dominate the unknown gain acting on S_alpha v_L_hat
     robust = (c * eta_bar + c * v_hat * (d_max - d_min) / (1 + d_min)) / z + rho_rdv
@@ -218,7 +244,7 @@ def _wrdv(variants):
     D = denominator(variants["denominator"])
     C = s_c * c
     eta_sub = c * eta_bar if variants["eta_v"] == "bound" else 0   # replaces C_alpha eta_v
-    v_i = sp.cos(e) * (C * v_hat + eta_sub + rho_rdv) / D           # eq. 13, |eps| <= kappa pi/2
+    v_i = _v_rdv(variants)                                           # eq. 13, |eps| <= kappa pi/2
     dW_over_z = C * (v_hat + eta) - sp.cos(e) * v_i * (1 + d1)
     prob = Problem(-rho_1 - dW_over_z, ((s_c, _SIGNS),),
                    ((c, 0, 1), (d1, *_D_BOX), (eta, -eta_bar, eta_bar),
@@ -237,8 +263,7 @@ def _vca(variants, moving_c, n_participants):
     D = denominator(variants["denominator"])
     gamma = s * e
     speed = v_max * (1 + d_max)
-    rho_ca = bounds.rho_ca_min.expr.subs(bounds.d_ci, dc)            # eq. 19 lower bound
-    omega_i = -(rho_ca + rho_2) * s / D                              # eq. 19
+    omega_i = _omega_ca(variants)                                    # eq. 19, rho_ca at its lower bound
     reach = 2 * (Msym - 1) / Msym if moving_c else 1
     gbar_dot = b * reach * speed / dc
     dV = gamma * ((1 + d2) * omega_i - gbar_dot)
@@ -291,6 +316,38 @@ def _dwca(variants, unconditional, M_values):
         "alike (one representative j); bracket with "
         + ("{1 - d_min} as printed" if variants["denominator"] == "literal" else
            "the worst factor of eq. 1"))
+
+
+#: The symbols of :func:`control_laws`: ``e = |angle error|``, ``s`` its sign,
+#: ``w = |omega_L_hat|``, ``s_w`` its sign, ``c = |C_alpha|`` or
+#: ``|S_alpha|``, ``s_c`` its sign, ``v_hat = v_L_hat``, ``z = z_1i``,
+#: ``v = v_i``, ``d_c = d_ci``; parameters are the symbols of
+#: :mod:`proofs.symbols`.
+LAW_SYMBOLS = {"e": e, "s": s, "w": w, "s_w": s_w, "c": c, "s_c": s_c, "v_hat": v_hat, "z": z,
+               "v": v, "d_c": dc}
+
+
+def control_laws(variants):
+    """The control laws as the lemma checks use them (sympy).
+
+    Parameters
+    ----------
+    variants : dict
+        Complete variants dict.
+
+    Returns
+    -------
+    dict of str to sympy.Expr
+        ``omega_f`` (eq. 10), ``v_f`` (eq. 12 with ``zeta = 1`` on ``eps_f =
+        0``), ``v_rdv`` (eq. 13 in the heading cone), ``omega_rdv`` (eq. 14,
+        16 or the corrected law, with ``v_i`` free), ``omega_ca`` (eq. 19 with
+        ``rho_ca`` at its lower bound), in :data:`LAW_SYMBOLS` and the
+        parameter symbols. The simulator's numeric laws
+        (``formation_model.following``, ``.rendezvous``, ``.avoidance``) are
+        held equal to these by tests/proofs/test_twins.py.
+    """
+    return {"omega_f": _omega_f(variants), "v_f": _v_f(variants), "v_rdv": _v_rdv(variants),
+            "omega_rdv": _omega_rdv(variants, s_c * c, s * e), "omega_ca": _omega_ca(variants)}
 
 
 @lru_cache(maxsize=32)
