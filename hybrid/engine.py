@@ -535,7 +535,7 @@ class _Continuous:
                 hit = [watched[n] for n, te in enumerate(sol.t_events) if te.size]
                 stalls = self._count_stall(stalls, t, t_new, hit)
                 t, x = t_new, x_new
-                self._on_events(t, x, hit)
+                self._on_events(t, x, hit, watched)
                 x = self._fire_edges(t, x, hit)
         finally:
             self.progress.close()
@@ -555,13 +555,30 @@ class _Continuous:
                         f"(last: {', '.join(names)})")
         return stalls
 
-    def _on_events(self, t, x, hit):
-        """Surface crossings and sliding exits found at ``(t, x)``."""
+    def _on_events(self, t, x, hit, watched):
+        """Surface crossings and sliding exits found at ``(t, x)``.
+
+        ``solve_ivp`` reports only the first terminal event of a step, so
+        other watched surfaces that cross at the same instant (up to
+        ``event_tol``, the rule of `init_surfaces`) are decided here too;
+        otherwise they would be left behind on the side they came from.
+        """
         for w in hit:
             if w.kind == "surface":
                 self._on_surface(t, x, w.agent, w.slot)
             elif w.kind == "exit":
                 self._on_exit(t, x, w.agent, w.slot)
+        if not any(w.kind == "surface" for w in hit):
+            return
+        r = self.r
+        done = {(w.agent, w.slot) for w in hit if w.kind == "surface"}
+        others = [w for w in watched if w.kind == "surface" and (w.agent, w.slot) not in done]
+        if not others:
+            return
+        values, _ = self.sys.surface_matrix(t, x, r.p, r.modes)
+        for w in others:
+            if (w.agent, w.slot) not in self.sliding and abs(values[w.agent, w.slot]) <= self.sem.event_tol:
+                self.decide(t, x, w.agent, w.slot)
 
     def _on_surface(self, t, x, i, jj):
         r = self.r

@@ -81,3 +81,17 @@ def test_surface_function_with_a_jump_is_crossed_not_stalled():
     assert tr.status == "finished"
     assert tr.x[-1, 0] == pytest.approx(0.0, abs=1e-8)
     assert tr.sliding == []
+
+
+def test_two_surfaces_reached_at_the_same_instant_both_slide():
+    """x_i' = -sign(x_i) + b_i from x_i(0) = 1 - b_i: both reach 0 at t = 1
+    (solve_ivp reports one terminal event per step; the other must not be
+    left on its old side) and slide with sigma_eq = b_i afterwards."""
+    b = np.array([0.0, 0.5])
+    fam = hybrid.Automaton("r", [hybrid.Location("on", surfaces=[lambda t, x, p: x])], copies=2)
+    sys_ = hybrid.System(fam, flow=lambda t, x, p, m, s: -s[:, 0] + b)
+    tr = hybrid.simulate(sys_, 1.0 - b, "on", (0.0, 3.0))
+    assert tr.status == "finished"
+    assert sorted(iv.agent for iv in tr.sliding) == ["r[0]", "r[1]"]
+    assert all(iv.start == pytest.approx(1.0, rel=1e-9) and iv.end == 3.0 for iv in tr.sliding)
+    assert np.max(np.abs(tr.x[-1])) < 1e-9
