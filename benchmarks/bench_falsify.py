@@ -7,13 +7,13 @@ declared search space:
 ============  =====================================================  ===================  ========
 problem       requirement                                            search space         nominal
 ============  =====================================================  ===================  ========
-clearance     ``always(clearance_1 >= 0.3)`` (follower 1's closest   ``poses=0.2``        +0.025 m
-              approach, 0.325 m at t = 47 s)                         (6 coordinates)
-following     ``always((mode_1 < 0.5) implies (z1_1 <= 1.1))``: the  ``disturbance=2``    +0.019 m
-              following zone tightened to 1.1 m (nominal largest    (12 coordinates)
+clearance     ``always(clearance_1 >= 0.25)`` (follower 1's closest  ``poses=0.02``       +0.075 m
+              approach, 0.325 m at t = 47 s near an obstacle)        (6 coordinates)
+following     ``always((mode_1 < 0.5) implies (z1_1 <= 1.15))``: the ``disturbance=2``    +0.069 m
+              following zone tightened to 1.15 m (nominal largest   (12 coordinates)
               z1_1 while following: 1.081 m; Delta_1 = 1.74 m)
-eq20          ``--bound eq20_gamma_envelope:2``: eq. 20's avoidance  ``headings=0.3``     0 (rad)
-              orientation envelope for follower 2                    ``poses=0.1`` (9)
+eq20          ``--bound eq20_gamma_envelope:2``: eq. 20's avoidance  ``headings=0.1``     0 (rad)
+              orientation envelope for follower 2                    (3 coordinates)
 ============  =====================================================  ===================  ========
 
 The eq. 20 robustness is 0 on every run whose envelope holds (the envelope
@@ -43,9 +43,9 @@ from formation_model import scenario, simulate_scenario
 
 #: (name, over, bound, spec) of the three problems (module docstring).
 PROBLEMS = (
-    ("clearance", ("poses=0.2",), None, "always(clearance_1 >= 0.3)"),
-    ("following", ("disturbance=2",), None, "always((mode_1 < 0.5) implies (z1_1 <= 1.1))"),
-    ("eq20", ("headings=0.3", "poses=0.1"), "eq20_gamma_envelope:2", None),
+    ("clearance", ("poses=0.02",), None, "always(clearance_1 >= 0.25)"),
+    ("following", ("disturbance=2",), None, "always((mode_1 < 0.5) implies (z1_1 <= 1.15))"),
+    ("eq20", ("headings=0.1",), "eq20_gamma_envelope:2", None),
 )
 OPTIMIZERS = ("random", "de", "cma")
 #: Formulas timed on the 6 000-sample paper trace: an unbounded one, a

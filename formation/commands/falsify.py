@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import shutil
+import sys
 from pathlib import Path
 
 from .. import common
@@ -96,8 +97,13 @@ def run(args: argparse.Namespace) -> int:
         except StoreError as exc:
             raise common.UsageError(str(exc)) from None
         progress = args.progress if args.progress is not None else True
-        result = run_falsification(spec, store, workers=args.workers, scheduler=args.scheduler,
-                                   progress=progress)
+        try:
+            result = run_falsification(spec, store, workers=args.workers, scheduler=args.scheduler,
+                                       progress=progress)
+        except KeyboardInterrupt:
+            print(f"formation falsify: finished trials are kept in {partial_dir(args.out)}/; the same "
+                  "command resumes from them", file=sys.stderr)
+            raise
         doc = write_outputs(result, tmp)
     shutil.rmtree(partial_dir(args.out), ignore_errors=True)
     rate = doc["falsification_rate"]

@@ -130,3 +130,28 @@ def test_same_history_with_one_or_two_workers():
     # Trial t draws from SeedSequence(seed).spawn(T)[t] wherever it runs.
     spec = _spec(spec="always(clearance_2 >= 0.4)", optimizer="de", budget=3, trials=2)
     assert history_csv(run_falsification(spec, workers=2)) == history_csv(run_falsification(spec, workers=1))
+
+
+def test_cli_interrupted_then_resumed_equals_uninterrupted(tmp_path, monkeypatch, capsys):
+    import campaigns.falsify as fz
+
+    argv = ["falsify", "paper", "--set", f"duration={DURATION}", "--semantics", "sampled", "--spec",
+            "always(clearance_1 >= 0.2)", "--over", "poses=0.1", "--optimizer", "random", "--budget", "2",
+            "--trials", "3", "--no-progress", "--out"]
+    assert main(argv + [str(tmp_path / "whole")]) == 0
+    real = fz.run_trial
+
+    def interrupted(spec_dict, t, *a, **k):
+        if t == 2:
+            raise KeyboardInterrupt
+        return real(spec_dict, t, *a, **k)
+
+    monkeypatch.setattr(fz, "run_trial", interrupted)
+    out = tmp_path / "cut"
+    assert main(argv + [str(out)]) == 130
+    assert not out.exists() and "resumes" in capsys.readouterr().err
+    assert len(list((tmp_path / "cut.partial" / "store").glob("chunk-*.json"))) == 2
+    monkeypatch.setattr(fz, "run_trial", real)
+    assert main(argv + [str(out)]) == 0
+    assert not (tmp_path / "cut.partial").exists()
+    assert (out / "history.csv").read_text() == (tmp_path / "whole" / "history.csv").read_text()
