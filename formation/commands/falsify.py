@@ -82,7 +82,7 @@ def partial_dir(out) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Falsify into ``args.out``; 1 when falsified, 0 when not."""
     from campaigns.falsify import FalsifyError, FalsifySpec, Problem, run_falsification
-    from campaigns.store import Store, StoreError
+    from campaigns.store import Store
     from formation_model import scenario as scenario_mod
 
     sc = common.load_scenario(args)
@@ -92,10 +92,7 @@ def run(args: argparse.Namespace) -> int:
                        args.optimizer, args.budget, args.trials, args.seed)
     Problem(spec)  # every input checked before the output folder is touched
     with common.output_dir(args, KIND) as tmp:
-        try:
-            store = Store(partial_dir(args.out), spec, force=args.force)
-        except StoreError as exc:
-            raise common.UsageError(str(exc)) from None
+        store = Store(partial_dir(args.out), spec, force=args.force)  # StoreError: exit 2
         progress = args.progress if args.progress is not None else True
         try:
             result = run_falsification(spec, store, workers=args.workers, scheduler=args.scheduler,
