@@ -284,13 +284,17 @@ def _many(n, duration):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short runs, small sizes: checks the script only")
-    args = ap.parse_args(argv)
+    # under benchmarks/run.py the command line holds benchmark names: ignored
+    args, _ = ap.parse_known_args(argv)
     duration = 6.0 if args.quick else 60.0
     batches = (1, 10, 100) if args.quick else (1, 10, 100, 1000)
     formations = (3, 30, 300) if args.quick else (3, 30, 300, 3000)
     form_duration = 1.0 if args.quick else 2.0
     rows = []
 
+    # warm-up: imports, and numba's compiled plant loaded from its cache
+    # (compiled on the first use ever; see formation_model.kernels)
+    simulate_scenario(jittered(1, 0.1)[0], semantics="sampled")
     sc = jittered(1, duration)[0]
     rec = sc.record()
     start = time.perf_counter()
@@ -335,11 +339,10 @@ def main(argv=None):
     for name, value, detail in rows:
         print(f"{name:40s} {value:>12s}  {detail}")
     if gap > AGREEMENT_TOL:
-        print(f"WARNING: the plain loop differs from the toolkit by {gap:.2e} m before the first switch")
-        return 1
-    return 0
+        print(f"WARNING: the plain loop differs from the toolkit by {gap:.2e} m before the first switch: "
+              "the comparison is not of the same closed loop")
 
 
 if __name__ == "__main__":
-    # Under benchmarks/run.py the command line names benchmarks, not options.
-    sys.exit(main([] if sys.argv[0].endswith("run.py") else sys.argv[1:]))
+    # no sys.exit: benchmarks/run.py runs the next benchmark after this one
+    main(sys.argv[1:])

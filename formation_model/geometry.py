@@ -89,7 +89,8 @@ class Neighbours:
                         else [None] * len(self._obst))
         # Entries (i, i + 1) of the dense block: follower i and itself.
         own = np.arange(n_robots - 1)
-        self._own = (own, own + 1)
+        self._own_mask = np.zeros((n_robots - 1, n_robots + self.n_obstacles), dtype=bool)
+        self._own_mask[own, own + 1] = True
 
     def _obstacles_of(self, b):
         """Obstacles of run ``b`` (the shared set when there is one)."""
@@ -122,7 +123,7 @@ class Neighbours:
         Pb = P[None] if single else P
         if self.n_obstacles:
             own = self._obst if run is None else self._obst[[run if len(self._obst) > 1 else 0]]
-            O = np.broadcast_to(own, (len(Pb),) + own.shape[1:])
+            O = own if len(own) == len(Pb) else np.broadcast_to(own, (len(Pb),) + own.shape[1:])
             Q = np.concatenate((Pb, O), axis=1)
         else:
             Q = Pb
@@ -147,9 +148,9 @@ class Neighbours:
             [m].
         """
         if self.dense:
-            d2 = self.sq_distances(P) if sq is None else sq.copy()
+            d2 = self.sq_distances(P) if sq is None else sq
             # The follower's own column (j = i + 1) must not count.
-            d2[..., self._own[0], self._own[1]] = np.inf
+            d2 = np.where(self._own_mask, np.inf, d2)
             return np.sqrt(np.minimum.reduce(d2, axis=-1))
         if P.ndim == 3:
             return np.stack([self._tree_clearance(Pb, b) for b, Pb in enumerate(P)])

@@ -147,3 +147,20 @@ def test_simulate_batch_refuses_mixed_shapes_before_work():
     c = scenario.load("paper", overrides={"duration": 1.0, "rendezvous_omega": "eq16"})
     with pytest.raises(ValueError, match="rendezvous_omega"):
         simulate_batch([a, c])
+
+
+def test_a_run_that_ends_early_stops_alone_and_the_others_keep_their_bits():
+    # lambda = 0.9 > Lambda = 0.7: the avoidance edges loop at one instant as
+    # soon as a clearance falls in [0.7, 0.9] (8.57 s); the engine then
+    # compacts that run out and the model serves the remaining rows
+    scs = [scenario.load("paper", overrides=dict(ov, duration=12.0))
+           for ov in ({"seed": 1}, {"lambda": 0.9}, {"seed": 2, "K_f": 4.0})]
+    traces = simulate_batch(scs)
+    assert traces[1].status == "instantaneous_loop" and traces[1].t[-1] < 9.0
+    for tr, sc in zip(traces, scs):
+        alone = simulate_scenario(sc, semantics="sampled")
+        assert (tr.status, tr.message) == (alone.status, alone.message)
+        for key in ("t", "j", "x", "modes"):
+            assert np.asarray(getattr(tr, key)).tobytes() == np.asarray(getattr(alone, key)).tobytes(), key
+        assert tr.events == alone.events
+    assert traces[0].status == traces[2].status == "finished" and traces[0].t[-1] == 12.0
