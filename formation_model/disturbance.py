@@ -128,6 +128,13 @@ class Disturbance:
             self.table = np.ascontiguousarray(points.transpose(2, 1, 0))
             self._scaled = self.table
 
+    @property
+    def held(self):
+        """Held part of ``d`` per interval [-], shape ``(n_holds, 2, n_followers)``:
+        ``rand_amp * table`` (seeded) or the control points; ``d(t) = held[m] +
+        chi sin(t)`` with ``m = floor(t / hold)`` clipped to the table."""
+        return self._scaled
+
     @classmethod
     def from_record(cls, p):
         """The disturbance of a run record (:meth:`formation_model.scenario.Scenario.record`).

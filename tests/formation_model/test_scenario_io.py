@@ -64,6 +64,7 @@ def test_points_replace_the_random_part_by_hand_values():
     for t, m in ((0.0, 0), (14.9, 0), (15.0, 1), (31.0, 2), (59.99, 3), (60.0, 3), (75.0, 3)):
         expect = 0.1 * math.sin(t) + pts[:, :, m].T  # (channel, follower)
         assert np.array_equal(d(t), expect), t
+    assert np.array_equal(d.held, pts.transpose(2, 1, 0)) and d.hold == 15.0
     ts = np.array([1.0, 16.0, 46.0])
     assert np.array_equal(d.at(ts), np.stack([d(t) for t in ts]))
 
