@@ -111,7 +111,7 @@ def main(argv=None):
             medians[opt] = med
             best = min(tr["best_robustness"] for tr in res.trials)
             print(f"{name:<10} {opt:<8} {rate:>6.0%} {med if med is not None else '-':>7} "
-                  f"{statistics.mean(sims) if sims else '-':>7} {best:>10.4g} {wall:>8.1f}", flush=True)
+                  f"{(f'{statistics.mean(sims):.1f}' if sims else '-'):>7} {best:>10.4g} {wall:>8.1f}", flush=True)
         if medians.get("random"):
             for opt in ("de", "cma"):
                 if medians.get(opt):

@@ -44,7 +44,7 @@ from hybrid import jsonio
 
 from .optimizers import OPTIMIZERS, search
 from .space import parse_space
-from .stl import SpecError, compile_requirement, robustness_of_trace
+from .stl import compile_requirement, robustness_of_trace
 
 __all__ = ["FalsifyError", "Objective", "parse_objective", "FalsifySpec", "Problem", "TrialResult",
            "simulate_runs", "run_trial", "run_falsification", "FalsificationResult", "summarize",

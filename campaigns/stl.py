@@ -45,6 +45,7 @@ from __future__ import annotations
 import functools
 import logging
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -215,8 +216,6 @@ def compile_requirement(formula, n_followers, dt):
 
 
 def _mentions(formula, name):
-    import re
-
     return re.search(rf"(?<![A-Za-z0-9_]){re.escape(name)}(?![A-Za-z0-9_])", formula) is not None
 
 

@@ -65,8 +65,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the search (trial t: "
                    "SeedSequence(S).spawn(T)[t]); the disturbance seed is the scenario's")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=1, metavar="W",
-                       help="1: in-process (default); W > 1: a Dask LocalCluster of W processes, one trial per task")
+    where.add_argument("--workers", type=int, default=None, metavar="W",
+                       help="1: in-process; W > 1: a Dask LocalCluster of W processes (default: one per core), "
+                            "one trial per task")
     where.add_argument("--scheduler", metavar="ADDR", default=None, help="an existing Dask scheduler")
     common.add_output_options(p)
     common.add_progress_option(p)

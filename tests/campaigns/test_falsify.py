@@ -111,7 +111,7 @@ def test_cli_falsifying_toml_replays_with_same_robustness(tmp_path):
     out = tmp_path / "f"
     rc = main(["falsify", "paper", "--set", f"duration={DURATION}", "--semantics", "sampled",
                "--bound", "eq17_z1_envelope", "--over", "headings=0.3", "--optimizer", "random",
-               "--budget", "6", "--trials", "1", "--no-progress", "--out", str(out)])
+               "--budget", "6", "--trials", "1", "--workers", "1", "--no-progress", "--out", str(out)])
     doc = json.loads((out / "falsification.json").read_text())
     assert rc == 1 and doc["falsified"] and doc["trials"][0]["simulations"] == 1
     assert doc["replay_robustness"] == doc["best_robustness"]
@@ -137,7 +137,7 @@ def test_cli_interrupted_then_resumed_equals_uninterrupted(tmp_path, monkeypatch
 
     argv = ["falsify", "paper", "--set", f"duration={DURATION}", "--semantics", "sampled", "--spec",
             "always(clearance_1 >= 0.2)", "--over", "poses=0.1", "--optimizer", "random", "--budget", "2",
-            "--trials", "3", "--no-progress", "--out"]
+            "--trials", "3", "--workers", "1", "--no-progress", "--out"]
     assert main(argv + [str(tmp_path / "whole")]) == 0
     real = fz.run_trial
 
