@@ -110,3 +110,19 @@ def test_unknown_disturbance_key_is_refused():
     with pytest.raises(ScenarioError) as info:
         scenario.from_dict({"base": "paper", "disturbance": {"pionts": []}})
     assert info.value.field == "disturbance.pionts"
+
+
+def test_a_run_with_points_replays_bit_for_bit_from_its_toml(tmp_path):
+    # 2 s sampled run: the points reach the plant (the run differs from the seeded one) and the
+    # exported scenario reproduces it exactly
+    from formation_model import simulate_scenario
+    base = {"semantics": "sampled", "duration": 2.0}
+    pts = _points(3, 5, 0.0, 0.1, seed=3)
+    sc = scenario.load("paper", {**base, "disturbance.points": pts.tolist()})
+    back = scenario.load(scenario.dump(sc, tmp_path / "run.toml"))
+    a, b = simulate_scenario(sc), simulate_scenario(back)
+    seeded = simulate_scenario(scenario.load("paper", base))
+    assert np.array_equal(a.t, b.t) and np.array_equal(a.x, b.x)
+    assert np.array_equal(a.t, seeded.t)            # same sampling grid, different disturbance
+    assert not np.array_equal(a.x, seeded.x)
+    assert a.params["disturbance"]["points"] == pts.tolist()
