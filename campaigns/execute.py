@@ -98,8 +98,9 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
 
         client, cluster = _client(workers, scheduler)
         try:
-            spec_future = client.scatter(spec_dict, broadcast=True)
-            futures = {client.submit(run_chunk, spec_future, start, stop, pure=False,
+            # The spec (a few kB) travels inside every task rather than as scattered data: a
+            # scattered copy dies with the worker holding it, and cannot be recomputed.
+            futures = {client.submit(run_chunk, spec_dict, start, stop, pure=False,
                                      key=f"chunk-{store.key[:12]}-{start}-{stop}"): (start, stop)
                        for start, stop in todo}
             for fut in as_completed(futures):
