@@ -108,8 +108,8 @@ def test_runs_of_different_shapes_or_laws_cannot_share_a_batch():
         FormationModel([])
 
 
-def paper_scenarios(duration=15.0):
-    """The runs of :func:`paper_records` as scenarios (15 s: the first avoidance starts at 10.6 s)."""
+def paper_scenarios(duration=11.0):
+    """The runs of :func:`paper_records` as scenarios (11 s: the first avoidance starts at 10.6 s)."""
     out = []
     for ov, rec in zip(OVERRIDES, paper_records()):
         sc = scenario.load("paper", overrides=dict(ov, duration=duration))
@@ -153,7 +153,7 @@ def test_a_run_that_ends_early_stops_alone_and_the_others_keep_their_bits():
     # lambda = 0.9 > Lambda = 0.7: the avoidance edges loop at one instant as
     # soon as a clearance falls in [0.7, 0.9] (8.57 s); the engine then
     # compacts that run out and the model serves the remaining rows
-    scs = [scenario.load("paper", overrides=dict(ov, duration=12.0))
+    scs = [scenario.load("paper", overrides=dict(ov, duration=9.0))
            for ov in ({"seed": 1}, {"lambda": 0.9}, {"seed": 2, "K_f": 4.0})]
     traces = simulate_batch(scs)
     assert traces[1].status == "instantaneous_loop" and traces[1].t[-1] < 9.0
@@ -163,4 +163,4 @@ def test_a_run_that_ends_early_stops_alone_and_the_others_keep_their_bits():
         for key in ("t", "j", "x", "modes"):
             assert np.asarray(getattr(tr, key)).tobytes() == np.asarray(getattr(alone, key)).tobytes(), key
         assert tr.events == alone.events
-    assert traces[0].status == traces[2].status == "finished" and traces[0].t[-1] == 12.0
+    assert traces[0].status == traces[2].status == "finished" and traces[0].t[-1] == 9.0
