@@ -35,9 +35,14 @@ file (read with ``tomllib``)::
     points = [[[0.0, 0.1], [0.05, 0.05]], [[0.1, 0.0], [0.0, 0.1]]]
     # follower and channel, shape (n_followers, 2, K) (formation_model.disturbance)
 
-Without ``base``, every parameter must be given. Unknown keys, missing keys
-and out-of-domain values raise :class:`ScenarioError`, which names the field,
-the value and the rule. ``overrides`` (the CLI's ``--set NAME=VALUE``) name a
+Without ``base``, every parameter must be given. Unknown keys (all of them
+at once), missing keys and physically meaningless values raise
+:class:`ScenarioError`, which names the field, the value and the rule; a
+value that merely violates one of the paper's conditions (``kappa < 1``,
+``lambda_i < Lambda_i``, ...) is accepted and reported by ``formation
+check`` with its margin (the two lists: :func:`_validate_params`).
+Placements that are allowed but probably not meant are listed in
+:attr:`Scenario.warnings`. ``overrides`` (the CLI's ``--set NAME=VALUE``) name a
 parameter, a variant (``denominator`` or ``variants.denominator``), a solver
 option (``solver.rtol``), ``seed``, ``duration``, ``semantics``, ``robots``,
 ``obstacles`` or ``disturbance.points``, and pass the same validation.
