@@ -11,8 +11,9 @@
 3. runs per second of ``formation_model.simulate_batch`` for batches of 1,
    10, 100 and 1000 runs (60 s each, seeds 0.., initial poses jittered by
    +-0.1 m) on one core, and the ratio to the plain loop's runs per second
-   (target >= 100 runs/s at 1000, i.e. >= 30x); peak memory of the process
-   after the 1000 runs (target < 2 GB; ``resource.getrusage``, whole process);
+   (target >= 100 runs/s at 1000, i.e. >= 30x); the 1000 runs also in chunks
+   of ``CHUNK_SIZE``; peak memory of the process after each (target < 2 GB;
+   ``resource.getrusage``, whole process);
 4. cost per follower-sample of single sampled runs for 3, 30, 300 and 3000
    followers (random placement, no obstacles) and the fitted growth exponent.
 
@@ -30,7 +31,7 @@ import time
 
 import numpy as np
 
-from formation_model import scenario, simulate_batch, simulate_scenario
+from formation_model import CHUNK_SIZE, scenario, simulate_batch, simulate_scenario
 
 #: Jitter of the initial positions across the runs of a batch [m] (issue 9).
 JITTER = 0.1
@@ -209,7 +210,8 @@ def plain_loop(rec):
             k2 = rhs([a + h / 2 * b for a, b in zip(q, k1)], u, fm, *dm[i])
             k3 = rhs([a + h / 2 * b for a, b in zip(q, k2)], u, fm, *dm[i])
             k4 = rhs([a + h * b for a, b in zip(q, k3)], u, f1, *d1[i])
-            new.append([a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4) for a, b1, b2, b3, b4 in zip(q, k1, k2, k3, k4)])
+            new.append([a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+                        for a, b1, b2, b3, b4 in zip(q, k1, k2, k3, k4)])
         state[:] = new
         # one geometry per follower and sample: the guards now, the control next
         geo = [geometry(t1, i) for i in range(n)]
@@ -244,7 +246,8 @@ def agreement(rec, tr, X, modes_plain):
     last = np.r_[t[1:] != t[:-1], True]
     xs, mt = xs[last], np.asarray(tr.modes)[last]
     k = min(len(xs), len(X))
-    change = np.flatnonzero((mt[1:k] != mt[:k - 1]).any(axis=1) | (modes_plain[1:k] != modes_plain[:k - 1]).any(axis=1))
+    switched = (mt[1:k] != mt[:k - 1]).any(axis=1) | (modes_plain[1:k] != modes_plain[:k - 1]).any(axis=1)
+    change = np.flatnonzero(switched)
     stop = change[0] + 1 if change.size else k
     gap = np.hypot(xs[:stop, :n] - X[:stop, :, 0], xs[:stop, n:2 * n] - X[:stop, :, 1]).max()
     return float(gap), float(t[last][stop - 1]), bool(np.array_equal(mt[:k], modes_plain[:k]))
@@ -307,20 +310,30 @@ def main(argv=None):
     rows.append(("plain per-robot loop, 1 run", f"{plain_s:.3f} s", f"{1 / plain_s:.2f} runs/s"))
     rows.append(("toolkit single sampled run", f"{single_s:.3f} s",
                  f"{single_s / plain_s:.2f}x plain (target <= 1.0)"))
-    rows.append(("agreement before 1st switch", f"{gap:.2e} m", f"until t={until:.2f} s (tol {AGREEMENT_TOL:g}); "
+    rows.append(("agreement before 1st switch", f"{gap:.2e} m",
+                 f"until t={until:.2f} s (tol {AGREEMENT_TOL:g}); "
                  f"mode sequences {'equal' if same_modes else 'differ later'}"))
 
-    for B in batches:
+    def peak_mb():
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+    # the largest batch twice: in chunks of CHUNK_SIZE (memory bounded by a
+    # chunk; measured first, since the peak of a process only grows), then
+    # as one chunk
+    cases = [(B, B) for B in batches[:-1]] + [(batches[-1], CHUNK_SIZE)] * (batches[-1] > CHUNK_SIZE) \
+        + [(batches[-1], batches[-1])]
+    for B, chunk in cases:
         scs = jittered(B, duration)
         start = time.perf_counter()
-        simulate_batch(scs, reduce=_row, chunk_size=min(B, 1000))
+        simulate_batch(scs, reduce=_row, chunk_size=chunk)
         wall = time.perf_counter() - start
         rate = B / wall
-        rows.append((f"batch of {B} runs", f"{wall:.2f} s",
-                     f"{rate:.1f} runs/s, {rate * plain_s:.1f}x plain"
-                     + (" (target >= 100 runs/s, >= 30x)" if B == 1000 else "")))
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    rows.append(("peak memory of the process", f"{peak_mb:.0f} MB", "target < 2048 MB at 1000 runs"))
+        name = f"batch of {B} runs" + (f" (chunks of {chunk})" if chunk < B else "")
+        rows.append((name, f"{wall:.2f} s", f"{rate:.1f} runs/s, {rate * plain_s:.1f}x plain"
+                     + (" (target >= 100 runs/s, >= 30x)" if B == 1000 and chunk == B else "")))
+        if B == batches[-1]:
+            rows.append(("  peak memory of the process after it", f"{peak_mb():.0f} MB",
+                         "ru_maxrss; target < 2048 MB for 1000 runs"))
 
     per = []
     for n in formations:

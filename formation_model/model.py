@@ -69,7 +69,8 @@ from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
 
-__all__ = ["FormationModel", "avoidance_geometry", "check_batch_variants", "FOLLOWING", "RENDEZVOUS", "AVOIDANCE", "LOCATIONS"]
+__all__ = ["FormationModel", "avoidance_geometry", "check_batch_variants", "FOLLOWING", "RENDEZVOUS",
+           "AVOIDANCE", "LOCATIONS"]
 
 #: Location names in automaton order; index ``p_i - 1`` of eq. 7.
 LOCATIONS = ("following", "rendezvous", "avoidance")
@@ -380,7 +381,8 @@ class FormationModel:
         self.rdv_sign = check_batch_variants([r["variants"] for r in records])
         # Public per-run views: shape (n,) for a single record.
         view = (lambda a: a) if self.batched else (lambda a: a[0])
-        self.delta, self.Delta, self.delta_tilde = view(self._delta), view(self._Delta), view(self._delta_tilde)
+        self.delta, self.Delta = view(self._delta), view(self._Delta)
+        self.delta_tilde = view(self._delta_tilde)
         self.lam, self.Lam, self.r_exit = view(self._lam), view(self._Lam), view(self._r_exit)
         self.robots = view(self._robots)
         self.obstacles = obstacles[0] if not self.batched else np.stack(obstacles)

@@ -134,7 +134,8 @@ def simulate_batch(scenarios, reduce=None, chunk_size=CHUNK_SIZE, progress=False
                                 ("obstacles", len(sc.obstacles), len(first.obstacles)),
                                 ("duration", sc.duration, first.duration),
                                 ("t_s", sc.params["t_s"], first.params["t_s"]),
-                                ("solver.surface_tol", sc.solver["surface_tol"], first.solver["surface_tol"])):
+                                ("solver.surface_tol", sc.solver["surface_tol"],
+                                 first.solver["surface_tol"])):
             if got != want:
                 raise ValueError(f"simulate_batch scenarios[{k}].{name}: {got!r} where scenarios[0] has "
                                  f"{want!r}; the runs of a batch must have one shape and one time grid")

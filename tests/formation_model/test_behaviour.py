@@ -135,9 +135,11 @@ def test_cli_simulate_writes_trace_and_summary(tmp_path, capsys):
 
 def test_cli_bad_input_exit_2_before_work(tmp_path, capsys):
     out = tmp_path / "bad"
-    assert main(["simulate", "paper", "--set", "lambda=0.9", "--out", str(out)]) == 2
+    # a negative radius is meaningless (lambda > Lambda is a paper condition,
+    # left to `formation check`)
+    assert main(["simulate", "paper", "--set", "lambda=-1", "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "params.lambda[0]" in err and "0.9" in err and "Lambda" in err
+    assert "params.lambda[0]" in err and "-1" in err and "> 0" in err
     assert not out.exists()
 
 
