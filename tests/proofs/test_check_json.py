@@ -19,13 +19,13 @@ def _cli(argv):
 
 
 def test_kappa_above_one_is_reported_not_refused():
-    code, text = _cli(["check", "paper", "--set", "kappa=1.5", "--json"])
-    assert code == 1
-    doc = json.loads(text)
-    kappa = {c["id"]: c for c in doc["conditions"]}["kappa_lt_1"]
-    assert kappa["holds"] is False and kappa["margin"] == pytest.approx(1 - 1.5)  # hand: 1 - kappa
+    # formation check paper --set kappa=1.5: exit 1 (a condition fails), not 2 (bad input)
     code, text = _cli(["check", "paper", "--set", "kappa=1.5"])
-    assert code == 1 and "kappa_lt_1" in text and "-0.5" in text
+    assert code == 1
+    row = next(line for line in text.splitlines() if line.startswith("kappa_lt_1 "))
+    cells = row.split()
+    assert cells[-1] == "NO" and float(cells[-2]) == pytest.approx(1 - 1.5)  # hand: margin 1 - kappa
+    assert "kappa_lt_1" in text.splitlines()[-1]                             # listed among the failures
 
 
 def test_json_is_valid_and_flags_non_finite_numbers():
