@@ -9,6 +9,14 @@ Run: ``python benchmarks/bench_hybrid.py`` (prints a table).
 2. Thermostat with hysteresis over 10 s: event location versus a fixed
    small step with guards checked after each step (``Sampled`` with
    ``ts = 1e-3``), error of the first switching time ``ln(20/18)``.
+3. Batched sampled-data throughput (``simulate_batch``): a family of 3
+   thermostats per run (hysteresis edges, one discontinuity surface in
+   ``on``), per-run set points, 10 s at ``ts = 0.01`` (1000 samples), for
+   batches of 1, 10, 100, 1000 runs: runs per second and microseconds per
+   run-sample, against the same runs with single-run callbacks (the engine
+   calls them once per run) and a plain per-run Python loop of the same
+   closed loop (the reference: what a hand-written script costs).
+   Numbers depend on the machine's load; ratios are taken in one process.
 """
 
 import math
@@ -81,5 +89,81 @@ def main():
     print(f"\nrelay: 'none' (1e-4) needs {naive / fil:.0f}x the RHS evaluations of 'filippov' (target >= 100x)")
 
 
+N_AGENTS, TS, T_END = 3, 0.01, 10.0
+
+
+def level(key, batched):
+    """Per-run threshold: a scalar alone, ``(m, 1)`` for a batch of runs."""
+    if batched:
+        return lambda p: p[key][:, None]
+    return lambda p: p[key]
+
+
+def family(batched):
+    """3 thermostats; ``on`` has the surface ``x - 25`` entering its flow."""
+    def temp(t, x, p):
+        return x
+
+    def mid(t, x, p):
+        return x - 25.0
+    aut = hybrid.Automaton("th", [hybrid.Location("off"), hybrid.Location("on", surfaces=[mid])], [
+        hybrid.Edge("off", "on", hybrid.below(temp, level("low", batched)), name="heat"),
+        hybrid.Edge("on", "off", hybrid.above(temp, level("high", batched)), name="cool")], copies=N_AGENTS)
+
+    def flow(t, x, p, m, s):
+        return np.where(m == 1, 30.0 - x - 0.1 * s[..., 0], -x)
+    return hybrid.System(aut, flow=flow, batched=batched)
+
+
+def batch_params(n):
+    rng = np.random.default_rng(1)
+    return [{"low": float(lo), "high": float(lo + 4.0)} for lo in rng.uniform(15.0, 19.0, n)]
+
+
+def plain_loop(x0, p):
+    """The same closed loop by hand: ZOH sigma, RK4 of the flow, urgent edges."""
+    x = np.array(x0, dtype=float)
+    on = np.zeros(N_AGENTS, dtype=bool)
+    low, high = p["low"], p["high"]
+    n_sw = 0
+    for k in range(int(round(T_END / TS))):
+        for i in range(N_AGENTS):
+            if not on[i] and x[i] <= low:
+                on[i], n_sw = True, n_sw + 1
+            elif on[i] and x[i] >= high:
+                on[i], n_sw = False, n_sw + 1
+        sg = np.where(on, np.sign(x - 25.0), 0.0)
+
+        def f(y):
+            return np.where(on, 30.0 - y - 0.1 * sg, -y)
+        k1 = f(x)
+        k2 = f(x + TS / 2 * k1)
+        k3 = f(x + TS / 2 * k2)
+        k4 = f(x + TS * k3)
+        x = x + TS / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return n_sw
+
+
+def batch_main():
+    n_samples = int(round(T_END / TS))
+    print(f"\nbatched sampled-data throughput: {N_AGENTS} thermostats per run, {n_samples} samples")
+    print(f"{'runs':>6} {'batched [runs/s]':>17} {'us/run-sample':>14} {'per-run cb [runs/s]':>20} "
+          f"{'plain loop [runs/s]':>20}")
+    sem = hybrid.Sampled(ts=TS)
+    for B in (1, 10, 100, 1000):
+        params = batch_params(B)
+        x0 = np.full((B, N_AGENTS), 20.0)
+        _, wall = timed(lambda: hybrid.simulate_batch(family(True), x0, "off", (0.0, T_END), params=params,
+                                                      semantics=sem, reduce=lambda tr: tr.status))
+        n_ref = min(B, 10)
+        _, wall_cb = timed(lambda: hybrid.simulate_batch(family(False), x0[:n_ref], "off", (0.0, T_END),
+                                                         params=params[:n_ref], semantics=sem,
+                                                         reduce=lambda tr: tr.status))
+        _, wall_plain = timed(lambda: [plain_loop(x0[b], params[b]) for b in range(n_ref)])
+        print(f"{B:>6d} {B / wall:>17.1f} {1e6 * wall / (B * n_samples):>14.2f} {n_ref / wall_cb:>20.1f} "
+              f"{n_ref / wall_plain:>20.1f}")
+
+
 if __name__ == "__main__":
     main()
+    batch_main()

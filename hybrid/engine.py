@@ -740,8 +740,13 @@ def _batch_violation(atom, t, X, P, cache, copies):
     m = X.shape[0]
     val = val.reshape(m, copies)
     lev = atom.level_value(P)
-    if np.ndim(lev) == 1 and copies == 1:
-        lev = np.reshape(lev, (m, 1))
+    if np.ndim(lev) == 1:
+        if copies == 1:
+            lev = np.reshape(lev, (m, 1))
+        elif lev.shape[0] != copies:
+            raise ValueError(f"level of atom {atom}: shape {lev.shape} for a family of {copies} "
+                             "copies; a per-run level has shape (m, 1) or (m, copies), a per-copy "
+                             "level (copies,)")
     return val - lev if atom.sense == "below" else lev - val
 
 
@@ -809,10 +814,12 @@ class _BatchedCallbacks:
     def control(self, t, X, M, S):
         return self.sys.control(t, X, self.P, M, S) if self.sys.control is not None else None
 
-    def plant(self, t, X, M, U, S):
-        sys = self.sys
-        dx = sys.plant(t, X, self.P, M, U) if sys.control is not None else sys.flow(t, X, self.P, M, S)
-        return np.asarray(dx, dtype=float)
+    def plant_fn(self, X, M, U, S):
+        """``f(t, x) -> dx`` over the batch for one sampling interval."""
+        sys, P = self.sys, self.P
+        if sys.control is not None:
+            return lambda t, xx: np.asarray(sys.plant(t, xx, P, M, U), dtype=float)
+        return lambda t, xx: np.asarray(sys.flow(t, xx, P, M, S), dtype=float)
 
 
 class _PerRunCallbacks:
@@ -836,13 +843,18 @@ class _PerRunCallbacks:
 
     def sigma(self, t, X, M, surface_tol):
         sys = self.sys
-        out = np.zeros((X.shape[0], sys.n_agents, max(1, sys.n_slots)))
         if not sys.n_slots:
-            return out
+            return np.zeros((X.shape[0], sys.n_agents, 1))
+        out = None
         for b, (x, r) in enumerate(zip(self.rows(X), self.runs)):
             values, used = sys.surface_matrix(t, x, r.p, M[b])
             on = np.abs(values) <= surface_tol
-            out[b] = np.where(used & ~on, np.sign(values), 0.0)
+            sg = np.where(used & ~on, np.sign(values), 0.0)
+            if X.shape[0] == 1:
+                return sg[None]
+            if out is None:
+                out = np.empty((X.shape[0],) + sg.shape)
+            out[b] = sg
         return out
 
     def control(self, t, X, M, S):
@@ -851,11 +863,26 @@ class _PerRunCallbacks:
         return [self.sys.compute_control(t, x, r.p, M[b], S[b])
                 for b, (x, r) in enumerate(zip(self.rows(X), self.runs))]
 
-    def plant(self, t, X, M, U, S):
-        out = np.empty_like(X)
-        for b, (x, r) in enumerate(zip(self.rows(X), self.runs)):
-            out[b] = self.sys.compute_plant(t, x, r.p, M[b], None if U is None else U[b], S[b])
-        return out
+    def plant_fn(self, X, M, U, S):
+        """``f(t, x) -> dx`` over the batch for one sampling interval (the
+        held ``M``, ``U``, ``S``); at ``X`` itself the runs get the rows the
+        control got."""
+        compute = self.sys.compute_plant
+        if X.shape[0] == 1:
+            # a single run: no per-row loop, its derivative as a (1, n_state) view
+            p, m0, u0, s0, first = self.runs[0].p, M[0], None if U is None else U[0], S[0], self.rows(X)[0]
+
+            def one(t, xx):
+                return compute(t, first if xx is X else xx[0], p, m0, u0, s0)[None]
+            return one
+        runs = self.runs
+
+        def many(t, xx):
+            out = np.empty_like(xx)
+            for b, (x, r) in enumerate(zip(self.rows(xx), runs)):
+                out[b] = compute(t, x, r.p, M[b], None if U is None else U[b], S[b])
+            return out
+        return many
 
     def plant_row(self, row, t, x, M, U, S):
         """``dx/dt`` of the run at ``row`` alone, at a state ``(n_state,)``."""
@@ -878,6 +905,12 @@ class _SampledBatch:
         self.progress = _Progress(progress, self.n * B, "sample", r0.t0, r0.t1)
         self.wall = np.zeros(B)
         self.n_regular = np.full(B, self.n + 1)
+        # samples integrated so far, and per run when it ended; with the
+        # fixed-step plant every sample costs the same RHS evaluations
+        self.steps = 0
+        self.nstep = np.full(B, -1, dtype=np.int64)
+        self.per_step = (int(system.has_control())
+                         + (4 * semantics.substeps if semantics.plant_method == "rk4" else 0))
         self.start = _time.perf_counter()
 
     def run(self, X0):
@@ -903,12 +936,11 @@ class _SampledBatch:
                 S = self.cb.sigma(t, X, M, sem.surface_tol)
                 U = self.cb.control(t, X, M, S) if has_control else None
                 X, failed = self._step(t, t_next, X, M.copy(), U, S)
-                for b in self.active:
-                    runs[b].nfev += int(has_control)
-                    runs[b].nstep += 1
+                self.steps += 1
                 t = t_next
-                bad = ~np.all(np.isfinite(X), axis=1)
-                for row in np.flatnonzero(bad):
+                finite = np.isfinite(X)
+                bad = () if finite.all() else np.flatnonzero(~finite.all(axis=1))
+                for row in bad:
                     if row not in failed:
                         failed[row] = ("non_finite", "the state became non-finite between "
                                        f"t={t - sem.ts!r} and t={t!r}")
@@ -934,6 +966,7 @@ class _SampledBatch:
             self.runs[b].end(status, message)
             self.wall[b] = _time.perf_counter() - self.start
             self.n_regular[b] = n_regular
+            self.nstep[b] = self.steps
             keep[row] = False
         self.active, X, M, J = self.active[keep], X[keep], M[keep], J[keep]
         if self.active.size:
@@ -944,9 +977,11 @@ class _SampledBatch:
         """Store regular sample ``k`` of the active runs, then take their
         urgent edges; runs whose jumps end them are compacted out."""
         active = self.active
-        self.xs[active, k] = X
-        self.js[active, k] = J
-        self.ms[active, k] = M
+        if active.size == len(self.runs):
+            # no run has ended yet: plain slices, cheaper than an index array
+            self.xs[:, k], self.js[:, k], self.ms[:, k] = X, J, M
+        else:
+            self.xs[active, k], self.js[active, k], self.ms[active, k] = X, J, M
         if self.sys.batched:
             cache = {}
             rows = np.flatnonzero(self.cb.candidates(t, X, M, 0.0, cache))
@@ -986,22 +1021,17 @@ class _SampledBatch:
         adaptive plant integration failed.
         """
         sem, cb = self.sem, self.cb
-        runs = [self.runs[b] for b in self.active]
         if sem.plant_method != "rk4":
-            return self._step_adaptive(t, t_next, X, M, U, S, runs)
+            return self._step_adaptive(t, t_next, X, M, U, S, [self.runs[b] for b in self.active])
 
-        def f(tt, xx):
-            for r in runs:
-                r.nfev += 1
-            dx = cb.plant(tt, xx, M, U, S)
-            if dx.shape != xx.shape:
-                raise ValueError(f"plant/flow: returned shape {dx.shape}, the states have shape {xx.shape}")
-            return dx
+        f = cb.plant_fn(X, M, U, S)
         h = (t_next - t) / sem.substeps
         x = X
         for s in range(sem.substeps):
             tt = t + s * h
             k1 = f(tt, x)
+            if k1.shape != x.shape:
+                raise ValueError(f"plant/flow: returned shape {k1.shape}, the states have shape {x.shape}")
             k2 = f(tt + h / 2, x + h / 2 * k1)
             k3 = f(tt + h / 2, x + h / 2 * k2)
             k4 = f(tt + h, x + h * k3)
@@ -1040,6 +1070,9 @@ class _SampledBatch:
                 m = np.insert(m, pos, np.array(r.rec_m), axis=0)
             else:
                 x, j, m = x.copy(), j.copy(), m.copy()
+            steps = self.steps if self.nstep[b] < 0 else int(self.nstep[b])
+            r.nstep += steps
+            r.nfev += steps * self.per_step
             tr = r.trace(t, j, x, m, float(self.wall[b]))
             out.append(tr if reduce is None else reduce(tr))
         return out
