@@ -343,26 +343,37 @@ def parse_override(text):
     return name.strip(), parsed
 
 
+def _override_target(name, value):
+    """``(table, key)`` an override name sets: table ``None`` for a top-level entry."""
+    short = name.split(".", 1)[-1]
+    if name in _TOP_OVERRIDES:
+        return None, name
+    if name == "disturbance.points":
+        return "disturbance", "points"
+    if name.startswith("variants.") or name in VARIANTS:
+        return "variants", short
+    if name.startswith("solver.") or name in SOLVER_KEYS:
+        return "solver", short
+    if name.removeprefix("params.") in SCALAR_PARAMS + FOLLOWER_PARAMS:
+        return "params", name.removeprefix("params.")
+    known = (_TOP_OVERRIDES + ("disturbance.points",) + SCALAR_PARAMS + FOLLOWER_PARAMS
+             + tuple(VARIANTS) + tuple(SOLVER_KEYS))
+    raise ScenarioError(name, value, "unknown name for --set; known: " + ", ".join(known))
+
+
 def _apply_overrides(raw, overrides):
-    params = raw.setdefault("params", {})
+    seen = {}
     for name, value in overrides.items():
-        short = name.split(".", 1)[-1]
-        if name in _TOP_OVERRIDES:
-            raw[name] = value
-        elif name == "disturbance.points":
-            disturbance = raw.setdefault("disturbance", {})
-            _require(isinstance(disturbance, dict), "disturbance", disturbance, "must be a table")
-            disturbance["points"] = value
-        elif name.startswith("variants.") or (name in VARIANTS):
-            raw.setdefault("variants", {})[short] = value
-        elif name.startswith("solver.") or name in SOLVER_KEYS:
-            raw["solver"][short] = value
-        elif name.removeprefix("params.") in SCALAR_PARAMS + FOLLOWER_PARAMS:
-            params[name.removeprefix("params.")] = value
-        else:
-            known = (_TOP_OVERRIDES + ("disturbance.points",) + SCALAR_PARAMS + FOLLOWER_PARAMS
-                     + tuple(VARIANTS) + tuple(SOLVER_KEYS))
-            raise ScenarioError(name, value, "unknown name for --set; known: " + ", ".join(known))
+        table, key = _override_target(name, value)
+        if (table, key) in seen:
+            raise ScenarioError(name, value, f"sets the same entry as {seen[table, key]}; give it once")
+        seen[table, key] = name
+        if table is None:
+            raw[key] = value
+            continue
+        target = raw.setdefault(table, {})
+        _require(isinstance(target, dict), table, target, "must be a table")
+        target[key] = value
 
 
 # -- validation ------------------------------------------------------------------------------
@@ -496,7 +507,8 @@ def _validate_params(raw, n, n_obstacles, points=None, variants=None):
     - run settings without a paper condition: ``t_s > 0``, ``rand_hold > 0``,
       differentiator gains ``alpha > 0``, ``beta > 0``;
     - ``K_f > 0`` and ``rho_f > 0`` when ``Delta`` is not given (it is then
-      ``delta + v_L_max T_f_bar`` and ``T_f_bar`` needs them);
+      ``delta + v_L_max T_f_bar`` and ``T_f_bar`` needs them), and
+      ``T_f_bar`` finite in floating point;
     - radii ``delta, lambda, Lambda > 0`` (and ``Delta > 0`` when given);
       ``meeting_band < lambda_i`` (the fading band lies inside the radius);
     - the disturbance stays in ``[d_min, d_max]`` (nothing is clipped).
@@ -551,6 +563,9 @@ def _validate_params(raw, n, n_obstacles, points=None, variants=None):
         for key in ("K_f", "rho_f"):
             rule(key, p[key] > 0, "must be > 0 when Delta is not given (Delta = delta + v_L_max T_f_bar, "
                  "T_f_bar = ln(1 + K_f pi/rho_f)/K_f)")
+        rule("K_f", math.isfinite(T_f_bar(p["K_f"], p["rho_f"])),
+             f"gives a non-finite T_f_bar = ln(1 + K_f pi/rho_f)/K_f with rho_f = {p['rho_f']} "
+             "(K_f pi/rho_f overflows); give Delta or a smaller K_f")
     if points is not None:
         _check_points(points, p)
     else:
@@ -599,7 +614,8 @@ def _robots(value, params):
         r_max = _number("robots.r_max", value.get("r_max", 3.0))
         _require(0 < r_min < r_max, "robots.r_max", r_max, f"must satisfy 0 < r_min ({r_min}) < r_max")
         seed = value.get("placement_seed", 0)
-        _require(isinstance(seed, int) and seed >= 0, "robots.placement_seed", seed, "must be an integer >= 0")
+        _require(isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0, "robots.placement_seed", seed,
+                 "must be an integer >= 0")
         return _random_placement(count, r_min, r_max, seed, params)
     return _array("robots", value, 3)
 

@@ -112,3 +112,12 @@ def test_validate_record_rebuilds_the_scenario_and_names_missing_keys():
     with pytest.raises(ScenarioError) as info:
         scenario.validate_record(rec)
     assert info.value.field == "record.semantics"
+
+
+def test_two_names_for_one_entry_are_refused():
+    with pytest.raises(ScenarioError) as info:
+        scenario.load("paper", {"denominator": "literal", "variants.denominator": "corrected"})
+    assert info.value.field == "variants.denominator" and "denominator" in info.value.rule
+    with pytest.raises(ScenarioError) as info:
+        scenario.load("paper", {"K_f": 1.0, "params.K_f": 2.0})
+    assert info.value.field == "params.K_f"
