@@ -26,6 +26,8 @@ Guerra et al. 2015, eq. (2), (3), (9), sections 3.2-3.4, Remark 4.
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .kernels import distance_kernel
+
 __all__ = ["wrap", "leader_relative", "Neighbours", "DENSE_LIMIT"]
 
 #: Number of robots up to which neighbour queries use a dense distance matrix:
@@ -131,6 +133,27 @@ class Neighbours:
         diff = F[:, :, None, :] - Q[:, None, :, :]
         sq = np.einsum("bijk,bijk->bij", diff, diff)
         return sq[0] if single else sq
+
+    def dense_block(self, P):
+        """``sq_distances(P)`` and ``clearance(P)`` of the dense case at once.
+
+        Compiled (:data:`formation_model.kernels.distance_kernel`) when numba
+        is there, with the same values.
+
+        Parameters
+        ----------
+        P : ndarray, shape (B, N, 2)
+            Robot positions, row 0 the leader [m].
+
+        Returns
+        -------
+        sq : ndarray, shape (B, N - 1, N + n_o)
+        clear : ndarray, shape (B, N - 1)
+        """
+        if distance_kernel is not None:
+            return distance_kernel(P, self._obst)
+        sq = self.sq_distances(P)
+        return sq, self.clearance(P, sq)
 
     def clearance(self, P, sq=None):
         """Distance from every follower to its nearest other robot or obstacle.

@@ -1,4 +1,4 @@
-"""Optional compiled kernel of the plant (numba), measured to pay.
+"""Optional compiled kernels (numba) of the plant and of the distance block, measured to pay.
 
 The plant (eq. 1 with the disturbances, and the differentiator of section
 3.1) is evaluated four times per sample by RK4. In numpy it is some twenty
@@ -18,6 +18,12 @@ compiled loop:
   environment, :data:`plant_kernel` is ``None`` and the model uses the numpy
   functions.
 
+The dense distance block of the neighbour queries (section 3, sets
+``X_lambda``) is the other per-sample cost that pays to compile: for a batch
+of 1000 runs its numpy form builds a ``(B, n, N + n_o, 2)`` temporary at every
+sample. :data:`distance_kernel` does the same subtractions, products and sums
+(exact, whatever the compiler) and the minimum.
+
 References
 ----------
 Guerra et al. 2015, eq. (1) and section 3.1.
@@ -28,7 +34,7 @@ import os
 
 import numpy as np
 
-__all__ = ["plant_kernel", "ENABLED"]
+__all__ = ["plant_kernel", "distance_kernel", "ENABLED"]
 
 try:  # pragma: no cover - depends on the installation
     if os.environ.get("FORMATION_NUMBA", "1") == "0":
@@ -80,8 +86,55 @@ def _plant(X, U, d, f, alpha, beta, n):
     return out
 
 
-#: The compiled kernel, or None (numpy path). Compiled on first use and cached
+def _distances(P, obstacles):
+    """Squared distances and clearance of every follower, within each run.
+
+    The arithmetic of :meth:`formation_model.geometry.Neighbours.sq_distances`
+    (``dx*dx + dy*dy`` with ``dx`` the follower's coordinate minus the
+    other's) and of the dense :meth:`~formation_model.geometry.Neighbours.clearance`
+    (the smallest over the other robots and the obstacles, NaN
+    propagating as in ``np.minimum``, then its square root).
+
+    Parameters
+    ----------
+    P : ndarray, shape (B, N, 2)
+        Robot positions, row 0 the leader [m].
+    obstacles : ndarray, shape (1, n_o, 2) or (B, n_o, 2)
+        [m]
+
+    Returns
+    -------
+    sq : ndarray, shape (B, N - 1, N + n_o)
+        [m^2]
+    clear : ndarray, shape (B, N - 1)
+        [m]
+    """
+    B, N = P.shape[0], P.shape[1]
+    n_o = obstacles.shape[1]
+    shared = obstacles.shape[0] == 1
+    sq = np.empty((B, N - 1, N + n_o))
+    clear = np.empty((B, N - 1))
+    for b in range(B):
+        ob = 0 if shared else b
+        for i in range(N - 1):
+            xi, yi = P[b, i + 1, 0], P[b, i + 1, 1]
+            best = np.inf
+            for j in range(N + n_o):
+                if j < N:
+                    dx, dy = xi - P[b, j, 0], yi - P[b, j, 1]
+                else:
+                    dx, dy = xi - obstacles[ob, j - N, 0], yi - obstacles[ob, j - N, 1]
+                v = dx * dx + dy * dy
+                sq[b, i, j] = v
+                if j != i + 1 and best == best and (v < best or v != v):
+                    best = v
+            clear[b, i] = math.sqrt(best)
+    return sq, clear
+
+
+#: The compiled kernels, or None (numpy path). Compiled on first use and cached
 #: on disk by numba, so later processes load it.
 plant_kernel = njit(cache=True, nogil=True)(_plant) if njit is not None else None
+distance_kernel = njit(cache=True, nogil=True)(_distances) if njit is not None else None
 #: Whether the model uses the kernel.
 ENABLED = plant_kernel is not None

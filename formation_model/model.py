@@ -541,8 +541,10 @@ class FormationModel:
         """Clearance of every follower [m], the positions and (dense case) the
         squared distances it was computed from, which the meeting points reuse."""
         P = self.positions(t, x).reshape(-1, self.n + 1, 2)
-        sq = self.neighbours.sq_distances(P) if self.neighbours.dense else None
-        return self.neighbours.clearance(P, sq), P, sq
+        if self.neighbours.dense:
+            sq, clear = self.neighbours.dense_block(P)
+            return clear, P, sq
+        return self.neighbours.clearance(P), P, None
 
     def _avoid_geometry(self, t, x):
         """``gamma_i`` and ``d_ci`` (section 3.4), each (B, n): :func:`avoidance_geometry`."""

@@ -36,3 +36,22 @@ def test_compiled_plant_equals_numpy_bit_for_bit(B, n, shared_f):
     e = X[b, 6 * n - 1] - f[-1, -1]
     assert got[b, 6 * n - 1] == pytest.approx(-alpha[b] * np.sign(e) * abs(e) ** 0.75 + X[b, -1], rel=1e-12)
     assert got[b, -1] == pytest.approx(-beta[b] * np.sign(e) * abs(e) ** 0.5, rel=1e-12)
+
+
+@pytest.mark.skipif(kernels.distance_kernel is None, reason="numba not installed or FORMATION_NUMBA=0")
+@pytest.mark.parametrize("B, n, n_o, shared", [(1, 3, 2, True), (6, 4, 3, False), (3, 5, 0, True)])
+def test_compiled_distance_block_equals_numpy_bit_for_bit(B, n, n_o, shared):
+    from formation_model.geometry import Neighbours
+    rng = np.random.default_rng(B + n + n_o)
+    P = rng.normal(scale=2.0, size=(B, n + 1, 2))
+    P[0, 2] = P[0, 1]                      # two robots on one spot: clearance 0
+    obst = rng.normal(scale=2.0, size=(1 if shared else B, n_o, 2))
+    nb = Neighbours(obst[0] if shared else obst, n + 1)
+    sq, clear = kernels.distance_kernel(P, nb._obst)
+    want_sq = nb.sq_distances(P)
+    assert sq.tobytes() == want_sq.tobytes()
+    assert clear.tobytes() == nb.clearance(P, want_sq).tobytes()
+    assert clear[0, 0] == 0.0 and clear[0, 1] == 0.0
+    # by hand: follower 0 of the last run against every other point of its run
+    others = np.concatenate((np.delete(P[-1], 1, axis=0), obst[-1 if not shared else 0]))
+    assert clear[-1, 0] == pytest.approx(np.min(np.hypot(*(others - P[-1, 1]).T)), rel=1e-15)
