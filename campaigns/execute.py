@@ -82,36 +82,36 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
         Propagated after closing the cluster; stored chunks stay valid.
     """
     todo = [c for c in chunks if not store.done(*c)]
+    if not todo:
+        return 0
+    spec_dict = spec.to_dict()
     total = sum(b - a for a, b in chunks)
+    in_process = workers == 1 and scheduler is None
+    # Connect before the bar appears: an unreachable scheduler is one error line.
+    client, cluster = (None, None) if in_process else _client(workers, scheduler)
     bar = tqdm(total=total, initial=total - sum(b - a for a, b in todo), unit="run", desc=spec.kind,
                disable=not progress, dynamic_ncols=True)
-    spec_dict = spec.to_dict()
     try:
-        if not todo:
-            return 0
-        if workers == 1 and scheduler is None:
+        if in_process:
             for start, stop in todo:
                 store.write(start, stop, run_chunk(spec_dict, start, stop))
                 bar.update(stop - start)
             return len(todo)
         from dask.distributed import as_completed
 
-        client, cluster = _client(workers, scheduler)
-        try:
-            # The spec (a few kB) travels inside every task rather than as scattered data: a
-            # scattered copy dies with the worker holding it, and cannot be recomputed.
-            futures = {client.submit(run_chunk, spec_dict, start, stop, pure=False,
-                                     key=f"chunk-{store.key[:12]}-{start}-{stop}"): (start, stop)
-                       for start, stop in todo}
-            for fut in as_completed(futures):
-                start, stop = futures[fut]
-                store.write(start, stop, fut.result())
-                bar.update(stop - start)
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+        # The spec (a few kB) travels inside every task rather than as scattered data: a
+        # scattered copy dies with the worker holding it, and cannot be recomputed.
+        futures = {client.submit(run_chunk, spec_dict, start, stop, pure=False,
+                                 key=f"chunk-{store.key[:12]}-{start}-{stop}"): (start, stop)
+                   for start, stop in todo}
+        for fut in as_completed(futures):
+            start, stop = futures[fut]
+            store.write(start, stop, fut.result())
+            bar.update(stop - start)
         return len(todo)
     finally:
         bar.close()
-
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()

@@ -18,13 +18,13 @@ def register(subparsers) -> argparse.ArgumentParser:
                                           "'formation simulate FILE.toml' reproduces the run bit for bit on "
                                           "the same machine.")
     p.add_argument("dir", metavar="DIR", help="folder of 'formation ensemble' or 'formation sweep'")
-    p.add_argument("--run", type=int, required=True, metavar="K", help="run index (column 'run' of runs.csv)")
+    p.add_argument("--run", dest="run_index", type=int, required=True, metavar="K", help="run index (column 'run' of runs.csv)")
     p.add_argument("--out", required=True, metavar="FILE.toml")
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Export the run; 0 when written."""
-    path = export_run(args.dir, args.run, args.out)
+    path = export_run(args.dir, args.run_index, args.out)
     print(f"wrote {path}")
     return 0
