@@ -241,3 +241,13 @@ def test_sequential_stop_at_the_first_look_with_bonferroni_confidence(tmp_path):
             assert binom.sf(k - 1, 32, lo) == pytest.approx(0.0125, rel=1e-5)
         assert hi - lo <= 0.8
     assert len(_rows(tmp_path / "seq")) == 32
+
+
+def test_export_command_line(reference, tmp_path):
+    from formation.cli import main
+
+    out, _ = reference
+    assert main(["export", str(out), "--run", "2", "--out", str(tmp_path / "r2.toml")]) == 0
+    assert scenario.load(tmp_path / "r2.toml").seed == int(_rows(out)[2]["seed"])
+    assert main(["export", str(out), "--run", "99", "--out", str(tmp_path / "r99.toml")]) == 2
+    assert main(["export", str(tmp_path), "--run", "0", "--out", str(tmp_path / "r0.toml")]) == 2

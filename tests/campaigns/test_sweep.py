@@ -73,3 +73,14 @@ def test_runs_per_point_give_fractions_recounted_from_runs_csv(base, tmp_path):
         assert float(g["fraction_finished"]) == k / 2
         k = sum(r["conj5_z1_0_holds"] != "false" for r in mine)
         assert float(g["fraction_conj5_z1_follower[0]"]) == k / 2
+
+
+def test_export_of_a_sweep_run_carries_its_grid_value(base, tmp_path):
+    from campaigns.export import export_run
+
+    out = tmp_path / "swr"
+    run_sweep(base, ["K_f=2:4:2"], out=out, runs=2, workers=1, progress=False)
+    runs = _csv(out / "runs.csv")
+    sc = scenario.load(export_run(out, 3, tmp_path / "r3.toml"))
+    assert sc.params["K_f"] == float(runs[3]["K_f"]) == 4.0
+    assert sc.seed == int(runs[3]["seed"])
