@@ -731,8 +731,14 @@ def _batch_violation(atom, t, X, P, cache, copies):
     """Violation ``g`` of an atom for a batch: shape ``(m, copies)``.
 
     The function's value is cached by function (a hysteresis pair shares
-    it); a 1-D level is per copy for a family and per run otherwise.
+    it), the violation by atom (edges sharing an atom, sweeps after a jump);
+    a 1-D level is per copy for a family and per run otherwise. Both are
+    arrays over the runs, so a run's rows of a batch cache are its own cache.
     """
+    gkey = ("g", id(atom))
+    g = cache.get(gkey)
+    if g is not None:
+        return g
     key = id(atom.fn)
     val = cache.get(key)
     if val is None:
@@ -747,7 +753,8 @@ def _batch_violation(atom, t, X, P, cache, copies):
             raise ValueError(f"level of atom {atom}: shape {lev.shape} for a family of {copies} "
                              "copies; a per-run level has shape (m, 1) or (m, copies), a per-copy "
                              "level (copies,)")
-    return val - lev if atom.sense == "below" else lev - val
+    g = cache[gkey] = val - lev if atom.sense == "below" else lev - val
+    return g
 
 
 class _BatchedCallbacks:
@@ -905,6 +912,7 @@ class _SampledBatch:
         self.progress = _Progress(progress, self.n * B, "sample", r0.t0, r0.t1)
         self.wall = np.zeros(B)
         self.n_regular = np.full(B, self.n + 1)
+        self.times = _sample_times(r0.t0, r0.t1, semantics.ts, self.n + 1)
         # samples integrated so far, and per run when it ended; with the
         # fixed-step plant every sample costs the same RHS evaluations
         self.steps = 0
@@ -1061,7 +1069,7 @@ class _SampledBatch:
         for b, r in enumerate(self.runs):
             nk = int(self.n_regular[b])
             x, j, m = self.xs[b, :nk], self.js[b, :nk], self.ms[b, :nk]
-            t = _sample_times(r.t0, r.t1, self.sem.ts, nk)
+            t = self.times[:nk]
             if r.rec_t:
                 pos = np.asarray(r.after) + 1
                 t = np.insert(t, pos, r.rec_t)
@@ -1069,7 +1077,7 @@ class _SampledBatch:
                 x = np.insert(x, pos, np.array(r.rec_x), axis=0)
                 m = np.insert(m, pos, np.array(r.rec_m), axis=0)
             else:
-                x, j, m = x.copy(), j.copy(), m.copy()
+                t, x, j, m = t.copy(), x.copy(), j.copy(), m.copy()
             steps = self.steps if self.nstep[b] < 0 else int(self.nstep[b])
             r.nstep += steps
             r.nfev += steps * self.per_step
