@@ -94,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
     Problem(spec)  # every input checked before the output folder is touched
     with common.output_dir(args, KIND) as tmp:
         store = Store(partial_dir(args.out), spec, force=args.force)  # StoreError: exit 2
-        progress = args.progress if args.progress is not None else True
+        # A falsification lasts minutes: a bar whenever someone watches (a terminal), or on request.
+        progress = args.progress if args.progress is not None else sys.stderr.isatty()
         try:
             result = run_falsification(spec, store, workers=args.workers, scheduler=args.scheduler,
                                        progress=progress)

@@ -155,3 +155,16 @@ def test_cli_interrupted_then_resumed_equals_uninterrupted(tmp_path, monkeypatch
     assert main(argv + [str(out)]) == 0
     assert not (tmp_path / "cut.partial").exists()
     assert (out / "history.csv").read_text() == (tmp_path / "whole" / "history.csv").read_text()
+
+
+def test_continuous_semantics_point_equals_the_run_alone():
+    spec = _spec(spec="always(z1_2 <= 10)", semantics="continuous", budget=1, trials=1)
+    sc = scenario.from_dict(spec.scenario)
+    spec = FalsifySpec(**{**spec.to_dict(), "over": ("headings=0.1",),
+                          "scenario": scenario.to_raw(scenario.with_overrides(sc, {"duration": 1.0}))})
+    pr = Problem(spec)
+    r, status = pr.evaluate_unit(np.array([[0.25, 0.5, 1.0]]))
+    from formation_model import signals
+    z1 = signals(simulate_scenario(pr.scenario(pr.space.from_unit([0.25, 0.5, 1.0])),
+                                   semantics="continuous"))["z1"][:, 2]
+    assert status == ["finished"] and r[0] == pytest.approx(10 - z1.max(), abs=1e-12)

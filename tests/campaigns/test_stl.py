@@ -73,3 +73,22 @@ def test_resample_takes_value_after_jumps():
     grid, idx = resample_uniform(t, 0.01)
     np.testing.assert_allclose(grid, [0.0, 0.01, 0.02, 0.03])
     assert idx.tolist() == [0, 2, 3, 5]
+
+
+def test_trace_signals_of_a_sampled_run_sit_on_the_grid_after_jumps():
+    from campaigns.stl import trace_signals
+    from formation_model import scenario, signals, simulate_scenario
+
+    # The first switches of the paper run come at 10.61 s.
+    trace = simulate_scenario(scenario.load("paper", overrides={"duration": 11.0}), semantics="sampled")
+    t = np.asarray(trace.t)
+    assert np.any(np.diff(t) == 0)            # the run has jumps (two samples at one instant)
+    grid, values = trace_signals(trace)
+    np.testing.assert_allclose(grid, 0.01 * np.arange(1101), atol=1e-12)
+    sig = signals(trace)
+    _, idx = resample_uniform(t, 0.01)
+    np.testing.assert_allclose(t[idx], grid, atol=1e-9)
+    assert np.all((idx == len(t) - 1) | (t[np.minimum(idx + 1, len(t) - 1)] > t[idx]))  # last of duplicates
+    np.testing.assert_array_equal(values["clearance_2"], sig["clearance"][idx, 2])
+    names = {0.0: "following", 1.0: "rendezvous", 2.0: "avoidance"}
+    assert [names[v] for v in values["mode_1"]] == list(sig["mode"][idx, 1])
