@@ -295,6 +295,13 @@ class FormationModel:
     p : dict or sequence of dict
         Run record (see module docstring), or a list of records of one
         shape (a batch).
+    probes : bool, optional
+        Whether callbacks will be asked at equal states held in other arrays
+        (continuous time: the Filippov rates probe surfaces at copies of
+        perturbed states), so that the memos also compare state bytes.
+        Default: for a single record. Sampled-data runs hand every callback
+        of a sample the same array, and identity is enough; the results are
+        the same either way (memo hits return what a fresh evaluation gives).
 
     Attributes
     ----------
@@ -320,7 +327,7 @@ class FormationModel:
         times, or ``rendezvous_omega = eq16`` mixed with the other readings.
     """
 
-    def __init__(self, p):
+    def __init__(self, p, probes=None):
         self.batched = not isinstance(p, dict)
         records = list(p) if self.batched else [p]
         if not records:
@@ -390,9 +397,7 @@ class FormationModel:
             self.leader = self._leaders.paths[0]
             self.disturbance = self._disturbances.dists[0]
         # Two points for what the surfaces read (see _Memo); one for the rest.
-        # Bytes are compared only for single runs (continuous time); a batch
-        # is sampled, where the engine hands every callback the same array.
-        by_value = not self.batched
+        by_value = (not self.batched) if probes is None else bool(probes)
         self._bear = _Memo(self._bearing, size=2, by_value=by_value)
         self._geom = _Memo(self._geometry, size=2, by_value=by_value)
         self._clear = _Memo(self._clearance, size=2, by_value=by_value)
@@ -430,7 +435,7 @@ class FormationModel:
             return self
         key = index.tobytes()
         if self._active[0] != key:
-            self._active = (key, FormationModel([self.records[i] for i in index]))
+            self._active = (key, FormationModel([self.records[i] for i in index], probes=self._bear.by_value))
         return self._active[1]
 
     def level(self, name):

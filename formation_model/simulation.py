@@ -75,8 +75,8 @@ def simulate_scenario(sc, semantics=None, progress=False):
         every event), as in sampled time.
     """
     record = sc.record()
-    model = FormationModel(record)
     sem = semantics_of(sc, semantics)
+    model = FormationModel(record, probes=sem.name == "continuous")
     x0 = model.initial_state()
     t_eval = None
     if sem.name == "continuous":
