@@ -212,23 +212,40 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
     if len(grid_names) == 2:
         x, y = axes[1], axes[0]
         fig, ax = _figure(figsize=(7, 5))
-        ax.pcolormesh(x, y, admissible.astype(float), cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
+        from matplotlib.colors import ListedColormap
+
+        # Pale fills, so that the coloured boundaries stay readable on both sides.
+        ax.pcolormesh(x, y, admissible.astype(float), cmap=ListedColormap(["#f3d6d6", "#cfeccf"]), vmin=0, vmax=1,
+                      shading="nearest")
+        drawn = []
         for cid, m in margins.items():
-            if np.nanmin(m) < 0 < np.nanmax(m):
-                cs = ax.contour(x, y, m, levels=[0.0], linewidths=1)
-                ax.clabel(cs, fmt={0.0: cid}, fontsize=6)
+            # Followers with equal parameters give identical margins: one boundary each.
+            if np.nanmin(m) < 0 < np.nanmax(m) and not any(np.array_equal(m, d, equal_nan=True) for d in drawn):
+                colour = f"C{len(drawn) % 10}"
+                cs = ax.contour(x, y, m, levels=[0.0], linewidths=1.5, colors=[colour])
+                ax.clabel(cs, fmt={0.0: cid}, fontsize=7, colors=[colour])
+                drawn.append(m)
         ax.set_xlabel(grid_names[1])
         ax.set_ylabel(grid_names[0])
-        ax.set_title("admissible (green) with the boundary (margin 0) of each failing condition")
+        ax.set_title("admissible (green) / not (red), with the boundary (margin 0) of each failing condition",
+                     fontsize=9)
         figs.append(_save(fig, folder, "admissible"))
-        for col, f in (fractions or {}).items():
-            fig, ax = _figure(figsize=(6, 4.5))
-            im = ax.pcolormesh(x, y, f, cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
-            fig.colorbar(im, ax=ax)
-            ax.set_xlabel(grid_names[1])
-            ax.set_ylabel(grid_names[0])
-            ax.set_title(col, fontsize=8)
-            figs.append(_save(fig, folder, f"fraction_{col}"))
+        # One panel per verdict whose fraction changes over the grid (the constant ones
+        # are in grid.csv): a handful of panels instead of one page per verdict.
+        varying = {col: f for col, f in (fractions or {}).items() if np.ptp(f) > 0}
+        if varying:
+            cols = min(3, len(varying))
+            nrows = -(-len(varying) // cols)
+            fig, axs = _figure(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
+            for ax, (col, f) in zip(axs.flat, varying.items()):
+                im = ax.pcolormesh(x, y, f, cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
+                ax.set_xlabel(grid_names[1], fontsize=7)
+                ax.set_ylabel(grid_names[0], fontsize=7)
+                ax.set_title(col.removeprefix("fraction_"), fontsize=7)
+            for ax in list(axs.flat)[len(varying):]:
+                ax.axis("off")
+            fig.colorbar(im, ax=axs, fraction=0.02, label="fraction of runs")
+            figs.append(_save(fig, folder, "fractions"))
     elif len(grid_names) == 1:
         x = axes[0]
         fig, ax = _figure(figsize=(7, 4))
