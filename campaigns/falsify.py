@@ -565,8 +565,9 @@ def report_markdown(result, doc):
              f"`{doc['optimizer']}`, budget {doc['budget']} simulations per trial, seed {doc['seed']}.", "",
              f"- falsified: **{'yes' if doc['falsified'] else 'no'}**, rate {doc['falsification_rate']:.0%} "
              f"over {len(doc['trials'])} trials",
-             f"- simulations of falsified trials: mean {doc['mean_simulations']}, median {doc['median_simulations']}",
-             f"- best robustness {doc.get('best_robustness')}, replayed from `falsifying.toml`: "
+             (f"- simulations of falsified trials: mean {doc['mean_simulations']:g}, median "
+              f"{doc['median_simulations']:g}" if doc["falsified"] else "- no trial was falsified"),
+             f"- best robustness {doc.get('best_robustness')} (the run of `falsifying.toml`), replayed: "
              f"{doc.get('replay_robustness')}", "",
              "| trial | falsified | simulations | best robustness | time [s] |",
              "| --- | --- | --- | --- | --- |"]
