@@ -217,6 +217,8 @@ class Agent:
 def pick(value, k):
     """Entry ``k`` of a per-copy value as a float (a scalar is every copy's)."""
     if isinstance(value, np.ndarray):
+        if value.ndim == 1:
+            return float(value[k])
         return float(value.flat[k]) if value.ndim else float(value)
     return float(np.ravel(value)[k]) if np.ndim(value) else float(value)
 

@@ -40,7 +40,7 @@ def _entries(system, modes, keys):
     return out
 
 
-def surface_rates(system, p, t, x, modes, keys, v, with_time=True):
+def surface_rates(system, p, t, x, modes, keys, v, with_time=True, *, entries=None, x_scale=None):
     """Directional derivatives ``ds/dt`` of several surfaces along ``dx/dt = v``.
 
     Central differences ``(s(t+h, x+h v) - s(t-h, x-h v)) / 2h`` with ``h``
@@ -51,19 +51,24 @@ def surface_rates(system, p, t, x, modes, keys, v, with_time=True):
     ----------
     keys : list of (agent, slot)
     v : ndarray, shape (n_state,)
+    entries, x_scale : optional
+        ``_entries(system, modes, keys)`` and ``max(1, max|x|)``, when the
+        caller probes several directions at one state (computed once).
 
     Returns
     -------
     ndarray, shape (len(keys),)
     """
-    h = PROBE_STEP * max(1.0, float(np.max(np.abs(x)))) / max(1.0, float(np.max(np.abs(v))))
+    if x_scale is None:
+        x_scale = max(1.0, float(np.max(np.abs(x))))
+    h = PROBE_STEP * x_scale / max(1.0, float(np.max(np.abs(v))))
     dt = h if with_time else 0.0
     # one pair of probe points for all surfaces, so that a model caching on
     # the state shares its work between them
     xp, xm = x + h * v, x - h * v
     plus, minus = {}, {}
     out = np.empty(len(keys))
-    for n, (fn, k) in enumerate(_entries(system, modes, keys)):
+    for n, (fn, k) in enumerate(_entries(system, modes, keys) if entries is None else entries):
         key = id(fn)
         if key not in plus:
             plus[key] = fn(t + dt, xp, p)
@@ -116,9 +121,12 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding):
         sg[a, j] = 0.5
         cols.append((rhs(t, x, modes, sg) - f0) / 0.5)
     m = len(sliding)
-    avec = surface_rates(system, p, t, x, modes, sliding, f0, with_time=True)
-    bmat = np.column_stack([surface_rates(system, p, t, x, modes, sliding, c, with_time=False)
-                            for c in cols])
+    entries = _entries(system, modes, sliding)
+    x_scale = max(1.0, float(np.max(np.abs(x))))
+    avec = surface_rates(system, p, t, x, modes, sliding, f0, with_time=True, entries=entries,
+                         x_scale=x_scale)
+    bmat = np.column_stack([surface_rates(system, p, t, x, modes, sliding, c, with_time=False,
+                                          entries=entries, x_scale=x_scale) for c in cols])
     scale = max(1.0, float(np.max(np.abs(avec))))
     if m == 1:
         if abs(bmat[0, 0]) <= SINGULAR_RTOL * scale:
