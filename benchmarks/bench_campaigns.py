@@ -61,8 +61,9 @@ def task_round_trip(workers=2):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="64 runs and a 50 x 50 sweep instead of 1000 and 100 x 100")
+    ap.add_argument("--runs", type=int, default=None, help="ensemble size (overrides the two above)")
     args = ap.parse_args()
-    runs = 64 if args.quick else 1000
+    runs = args.runs or (64 if args.quick else 1000)
     side = 50 if args.quick else 100
     base = scenario.load("paper", overrides={"semantics": "sampled"})
     rates = {}

@@ -50,7 +50,6 @@ SEED_SPEC = "seed"
 #: coordinates, and optimizers (CMA-ES, differential evolution) become
 #: hopeless in much more than a few hundred dimensions.
 MAX_DISTURBANCE_POINTS = 100
-_KINDS = ("poses", "headings", "disturbance")
 
 
 class SpaceError(ScenarioError):
