@@ -49,7 +49,7 @@ from .trace import Event, SlidingInterval, Trace
 from .zeno import tail_estimate
 
 __all__ = ["run_continuous", "run_sampled", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "SURFACE_JUMP",
-           "ZENO_DWELL_FRACTION", "SAMPLE_COUNT_RTOL", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S"]
+           "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S"]
 
 #: Relative step ``h = LOOKAHEAD * max(1, |t0|)`` of the first-order look-ahead
 #: ``g(t0 + h, x0 + h f0)`` that tells the side an event function takes just
@@ -69,9 +69,6 @@ SURFACE_JUMP = 1e3
 #: Default ``zeno_dwell`` as a fraction of the time span: a geometric tail of
 #: intervals shorter than this is an accumulation, not fast switching.
 ZENO_DWELL_FRACTION = 1e-4
-#: Round-off allowance when counting samples: a span that is a whole number of
-#: ``ts`` up to round-off gets no extra, nearly empty sample.
-SAMPLE_COUNT_RTOL = 1e-9
 #: Simulated seconds of RHS evaluations allowed before the per-second budget
 #: applies, so that the start (events, sliding decisions) is never cut.
 NFEV_GRACE_S = 1.0
@@ -907,7 +904,7 @@ class _SampledBatch:
         self.sys, self.runs, self.sem = system, runs, semantics
         self.cb = _BatchedCallbacks(system) if system.batched else _PerRunCallbacks(system)
         r0 = runs[0]
-        self.n = int(np.ceil((r0.t1 - r0.t0) / semantics.ts - SAMPLE_COUNT_RTOL))
+        self.n = semantics.n_samples((r0.t0, r0.t1))
         B = len(runs)
         self.progress = _Progress(progress, self.n * B, "sample", r0.t0, r0.t1)
         self.wall = np.zeros(B)

@@ -5,13 +5,17 @@ Filippov sliding, `Sampled` evaluates guards and control laws at the samples
 ``t_k = t0 + k ts`` only and holds the control between them.
 """
 
+import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-__all__ = ["Continuous", "Sampled", "SLIDING_TREATMENTS"]
+__all__ = ["Continuous", "Sampled", "SLIDING_TREATMENTS", "SAMPLE_COUNT_RTOL", "MIN_RTOL", "MAX_RTOL"]
 
 SLIDING_TREATMENTS = ("filippov", "boundary_layer", "none")
+#: Round-off allowance when counting samples: a span that is a whole number of
+#: ``ts`` up to round-off gets no extra, nearly empty sample.
+SAMPLE_COUNT_RTOL = 1e-9
 _IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
@@ -156,6 +160,11 @@ class Sampled:
         Tolerances of an adaptive ``plant_method``.
     max_jumps_per_instant : int
         Cap on edges fired at one sample.
+    max_memory_bytes : float
+        Limit on the sample buffers of a run or batch, estimated before any
+        work as ``B (n_samples + 1) (n_state + n_agents + 1) 8`` bytes (the
+        traces need as much again); a larger simulation is refused with the
+        estimate (raise the limit to allow it, or simulate in chunks).
     """
 
     ts: float = 0.01
@@ -165,9 +174,11 @@ class Sampled:
     rtol: float = 1e-8
     atol: float = 1e-10
     max_jumps_per_instant: int = 100
+    max_memory_bytes: float = 4e9
 
     def __post_init__(self):
         _positive("ts", self.ts, "Sampled")
+        _positive("max_memory_bytes", self.max_memory_bytes, "Sampled")
         _number("surface_tol", self.surface_tol, "Sampled")
         _tolerances(self.rtol, self.atol, "Sampled")
         if self.surface_tol < 0 or not np.isfinite(self.surface_tol):
@@ -179,6 +190,15 @@ class Sampled:
         _count("max_jumps_per_instant", self.max_jumps_per_instant, "Sampled", 1)
 
     name = "sampled"
+
+    def n_samples(self, t_span):
+        """Number of sampling intervals over ``t_span`` (float: may be huge)."""
+        return math.ceil((t_span[1] - t_span[0]) / self.ts - SAMPLE_COUNT_RTOL) \
+            if math.isfinite((t_span[1] - t_span[0]) / self.ts) else math.inf
+
+    def buffer_bytes(self, t_span, n_runs, n_state, n_agents):
+        """Bytes of the sample buffers of ``n_runs`` runs (see ``max_memory_bytes``)."""
+        return float(n_runs) * (float(self.n_samples(t_span)) + 1.0) * (n_state + n_agents + 1) * 8.0
 
     def to_dict(self):
         """JSON-able description recorded in every trace."""

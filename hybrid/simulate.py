@@ -79,6 +79,7 @@ def simulate(system, x0, mode0=None, t_span=(0.0, 1.0), params=None, semantics=N
             raise ValueError("simulate t_eval: must be strictly increasing and inside t_span")
     if semantics.name == "sampled":
         _check_sampled(system, semantics)
+        _check_memory(semantics, (t0, t1), 1, x0.size, system.n_agents, "simulate")
         _check_shapes(system, t0, x0[None, :], [dict(params)], [modes], "simulate x0")
         return run_sampled(system, x0[None, :], [modes], (t0, t1), [params], semantics, progress)[0]
     if system.batched:
@@ -151,6 +152,7 @@ def simulate_batch(system, x0, mode0=None, t_span=(0.0, 1.0), params=None, seman
         modes = [_initial_modes(system, m, f"simulate_batch mode0[{b}]") for b, m in enumerate(mode0)]
     else:
         modes = [_initial_modes(system, mode0, "simulate_batch mode0")] * B
+    _check_memory(semantics, (t0, t1), B, X0.shape[1], system.n_agents, "simulate_batch")
     _check_shapes(system, t0, X0, [dict(p) for p in params], modes, "simulate_batch x0")
     return run_sampled(system, X0, modes, (t0, t1), params, semantics, progress, reduce)
 
@@ -176,6 +178,19 @@ def _check_sampled(system, semantics):
         raise DeclarationError(
             f"Sampled.plant_method: {semantics.plant_method!r} with a batched system; batched runs "
             "need the fixed-step 'rk4' (an adaptive step would be shared by the runs)")
+
+
+def _check_memory(semantics, t_span, n_runs, n_state, n_agents, where):
+    """Refuse a sampled simulation whose sample buffers exceed the limit."""
+    need = semantics.buffer_bytes(t_span, n_runs, n_state, n_agents)
+    if need > semantics.max_memory_bytes:
+        n = semantics.n_samples(t_span)
+        raise ValueError(
+            f"{where}: {n_runs} run(s) x {n:.4g} samples (t_span {t_span[1] - t_span[0]:.4g} s at "
+            f"ts={semantics.ts:g} s) x {n_state + n_agents + 1} numbers need about {need / 2**30:.3g} GiB "
+            f"of sample buffers (and as much for the traces), over Sampled.max_memory_bytes="
+            f"{semantics.max_memory_bytes:.3g}; shorten the run, raise max_memory_bytes, or simulate "
+            "fewer runs at a time (hybrid.chunks)")
 
 
 def _check_progress(progress, where):

@@ -213,3 +213,16 @@ def test_random_bytes_are_refused_without_a_pickle_hint(tmp_path):
     with pytest.raises(hybrid.TraceFormatError) as info:
         hybrid.Trace.load(tmp_path / "obj.npy")
     assert "pickle" not in str(info.value)
+
+
+def test_a_sampled_run_too_large_for_memory_is_refused_with_the_estimate():
+    aut = one_location(lambda t, x, p: [0.0, 0.0, 0.0])
+    # 1e9 s at 0.01 s: 1e11 samples x 5 numbers x 8 bytes = 4e12 bytes = 4e12 / 2**30 = 3725 GiB
+    with pytest.raises(ValueError, match=r"1e\+11 samples .* about 3.73e\+03 GiB"):
+        hybrid.simulate(aut, [0.0, 0.0, 0.0], "a", (0.0, 1e9), semantics=hybrid.Sampled())
+    with pytest.raises(ValueError, match=r"inf samples"):
+        hybrid.simulate(aut, [0.0, 0.0, 0.0], "a", (0.0, 1e308), semantics=hybrid.Sampled())
+    small = hybrid.Sampled(max_memory_bytes=1e4)     # 201 samples x 5 x 8 = 8040 bytes fit
+    assert hybrid.simulate(aut, [0.0] * 3, "a", (0.0, 2.0), semantics=small).status == "finished"
+    with pytest.raises(ValueError, match="simulate_batch: 2 run"):
+        hybrid.simulate_batch(aut, np.zeros((2, 3)), "a", (0.0, 2.0), semantics=small)
