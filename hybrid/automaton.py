@@ -29,7 +29,7 @@ import numpy as np
 
 from .guards import Guard
 
-__all__ = ["Location", "Edge", "Automaton", "System", "Agent", "DeclarationError"]
+__all__ = ["Location", "Edge", "Automaton", "System", "Agent", "Occupied", "Occupancy", "DeclarationError"]
 
 
 class DeclarationError(ValueError):
@@ -191,6 +191,42 @@ class Automaton:
 
     def __repr__(self):
         return f"Automaton({self.name!r}, locations={self.location_names}, copies={self.copies})"
+
+
+@dataclass(frozen=True, eq=False)
+class Occupied:
+    """A location occupied by at least one copy of an automaton.
+
+    Attributes
+    ----------
+    automaton : Automaton
+    base : int
+        System index of the automaton's first agent.
+    location : int
+        Location index.
+    copies : ndarray of int
+        Copy indices in that location.
+    mask : ndarray of bool, shape (automaton.copies,)
+        True for those copies.
+    agents : ndarray of int
+        Their system agent indices (``base + copies``).
+    """
+
+    automaton: "Automaton"
+    base: int
+    location: int
+    copies: np.ndarray
+    mask: np.ndarray
+    agents: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Occupancy:
+    """Occupied locations of a mode vector and the used surface slots
+    (bool ``(n_agents, n_slots)``)."""
+
+    locations: list
+    used: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -358,22 +394,20 @@ class System:
         -------
         values : ndarray, shape (n_agents, n_slots)
         used : ndarray of bool, same shape
-            False for slots the agent's location does not have.
+            False for slots the agent's location does not have (shared
+            between calls with the same modes: read only).
         """
+        occupied = self.occupancy(modes)
         values = np.zeros((self.n_agents, max(1, self.n_slots)))
-        used = np.zeros_like(values, dtype=bool)
-        for a, base, li, here, _ in self.occupancy(modes):
-            for j, s in enumerate(a.locations[li].surfaces):
+        for occ in occupied.locations:
+            for j, s in enumerate(occ.automaton.locations[occ.location].surfaces):
                 v = np.ravel(s(t, x, p))
-                values[base + here, j] = v[here] if v.size > 1 else v[0]
-                used[base + here, j] = True
-        return values, used
+                values[occ.agents, j] = v[occ.copies] if v.size > 1 else v[0]
+        return values, occupied.used
 
     def occupancy(self, modes):
-        """Occupied locations: ``(automaton, first agent index, location index,
-        copy indices there, boolean mask of them)`` for every pair with at
-        least one agent. Cached while the modes do not change, which is most
-        samples of a run."""
+        """The occupied locations for a mode vector (an `Occupancy`), cached
+        while the modes do not change, which is most samples of a run."""
         key = np.asarray(modes).tobytes()
         if self._occupancy[0] == key:
             return self._occupancy[1]
@@ -384,10 +418,16 @@ class System:
             for li in range(len(a.locations)):
                 mask = m == li
                 if mask.any():
-                    out.append((a, base, li, np.flatnonzero(mask), mask))
+                    copies = np.flatnonzero(mask)
+                    out.append(Occupied(a, base, li, copies, mask, base + copies))
             base += a.copies
-        self._occupancy = (key, out)
-        return out
+        used = np.zeros((self.n_agents, max(1, self.n_slots)), dtype=bool)
+        for occ in out:
+            used[occ.agents, :len(occ.automaton.locations[occ.location].surfaces)] = True
+        used.flags.writeable = False
+        occupied = Occupancy(out, used)
+        self._occupancy = (key, occupied)
+        return occupied
 
     def surface_values(self, t, x, p, agent, mode):
         """Values of the surfaces of ``agent``'s location ``mode`` (array)."""

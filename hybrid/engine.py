@@ -317,10 +317,11 @@ class _DictEval:
         """Agents that may have an enabled edge, found with one vectorized
         guard evaluation per (automaton, location, edge)."""
         mask = np.zeros(self.sys.n_agents, dtype=bool)
-        for a, base, li, _, here in self.sys.occupancy(modes):
-            for e in a.outgoing[li]:
+        for occ in self.sys.occupancy(modes).locations:
+            a, base = occ.automaton, occ.base
+            for e in a.outgoing[occ.location]:
                 h = e.guard.holds(t, x, self.p, tol, cache)
-                mask[base:base + a.copies] |= here & h
+                mask[base:base + a.copies] |= occ.mask & h
         return np.flatnonzero(mask).tolist()
 
     def enabled(self, i, mode, t, x, tol, cache):
@@ -702,9 +703,10 @@ class _RowEval:
 
     def candidates(self, modes, t, x, tol, cache):
         mask = np.zeros(self.sys.n_agents, dtype=bool)
-        for a, base, li, _, here in self.sys.occupancy(modes):
-            for e in a.outgoing[li]:
-                mask[base:base + a.copies] |= here & self._truth(e, a.copies, t, x, tol, cache)
+        for occ in self.sys.occupancy(modes).locations:
+            a, base = occ.automaton, occ.base
+            for e in a.outgoing[occ.location]:
+                mask[base:base + a.copies] |= occ.mask & self._truth(e, a.copies, t, x, tol, cache)
         return np.flatnonzero(mask).tolist()
 
     def enabled(self, i, mode, t, x, tol, cache):
