@@ -50,6 +50,9 @@ disturbances are functions of time alone, and are remembered per instant
 for the plant. Memo hits return the very arrays computed before, so
 results do not depend on the memos.
 
+The plant and the dense distance block run compiled when numba is
+installed (:mod:`formation_model.kernels`), with the bits of the numpy path.
+
 References
 ----------
 Guerra et al. 2015, eq. (1)-(3), (7)-(19), section 3.1.
@@ -482,8 +485,9 @@ class FormationModel:
         X = self._rows(x)
         x_L, y_L, _ = self._leaders.pose(t)
         P = np.empty((len(X), n + 1, 2))
-        P[:, 0, 0] = np.ravel(x_L)
-        P[:, 0, 1] = np.ravel(y_L)
+        # a float for one leader path, (B, 1) for several
+        P[:, 0, 0] = x_L if not isinstance(x_L, np.ndarray) else x_L[:, 0]
+        P[:, 0, 1] = y_L if not isinstance(y_L, np.ndarray) else y_L[:, 0]
         P[:, 1:, 0] = X[:, :n]
         P[:, 1:, 1] = X[:, n:2 * n]
         return P if x.ndim == 2 else P[0]

@@ -1,5 +1,8 @@
 """Figure data functions (no drawing) on synthetic input, and the drawing smoke test."""
 
+import subprocess
+import sys
+
 import networkx as nx
 import numpy as np
 import pytest
@@ -73,13 +76,17 @@ def test_snapshot_instants():
 
 
 def test_plots_render_png_headless():
-    from reports import plots
-
-    t = np.linspace(0.0, 1.0, 11)
-    d = figdata.distances_data(t, np.c_[t, 1 - t], ["f1", "f2"], [1.2, 1.3], [0.4, 0.4])
-    png = plots.figure_png(plots.distances_plot(d))
-    assert png[:8] == b"\x89PNG\r\n\x1a\n"
-    # drawn without pyplot: no global figure registry was touched
-    import sys
-
-    assert "matplotlib.pyplot" not in sys.modules
+    # a fresh interpreter: another test of this session may have imported pyplot
+    code = """
+import sys
+import numpy as np
+from reports import figdata, plots
+t = np.linspace(0.0, 1.0, 11)
+d = figdata.distances_data(t, np.c_[t, 1 - t], ["f1", "f2"], [1.2, 1.3], [0.4, 0.4])
+png = plots.figure_png(plots.distances_plot(d))
+assert png[:8] == b"\\x89PNG\\r\\n\\x1a\\n", png[:8]
+# drawn without pyplot: no global figure registry was touched
+assert "matplotlib.pyplot" not in sys.modules
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
