@@ -169,6 +169,9 @@ def load_scenario(args: argparse.Namespace, source: str | None = None):
     """Load and validate the command's scenario (``args.scenario`` unless
     ``source`` is given) with its overrides; call it once per command.
 
+    The scenario's warnings (starts within ``lambda``, an obstacle on the
+    leader's path) are printed on stderr, one line each.
+
     Returns
     -------
     formation_model.Scenario
@@ -177,7 +180,10 @@ def load_scenario(args: argparse.Namespace, source: str | None = None):
     ------
     ScenarioError, UsageError
     """
-    return scenario_mod.load(args.scenario if source is None else source, overrides=scenario_overrides(args))
+    sc = scenario_mod.load(args.scenario if source is None else source, overrides=scenario_overrides(args))
+    for text in sc.warnings:  # reported, not refused (issue 11): one line each, before the work
+        print(f"formation: warning: {text}", file=sys.stderr)
+    return sc
 
 
 # -- budget and progress -------------------------------------------------------------------
@@ -292,14 +298,21 @@ def load_trace(path) -> hybrid.Trace:
     Raises
     ------
     hybrid.TraceFormatError
-        Missing, unreadable or invalid trace (see :meth:`hybrid.Trace.load`).
+        Missing, unreadable or invalid trace (see :meth:`hybrid.Trace.load`),
+        or a parameter record the model refuses
+        (:func:`formation_model.scenario.validate_record`).
     """
     path = Path(path)
     file = path / "trace.npz" if path.is_dir() else path
     if not file.is_file():
         raise hybrid.TraceFormatError(f"{file} does not exist (expected a folder written by "
                                       "'formation simulate' or its trace.npz)")
-    return hybrid.Trace.load(file)
+    trace = hybrid.Trace.load(file)
+    try:  # a record the model cannot run (a missing key, a value it refuses) is not a trace of it
+        scenario_mod.validate_record(trace.params, semantics=(trace.semantics or {}).get("name"))
+    except scenario_mod.ScenarioError as exc:
+        raise hybrid.TraceFormatError(f"{file}: parameter record: {exc}") from None
+    return trace
 
 
 # -- printing ------------------------------------------------------------------------------

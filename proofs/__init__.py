@@ -11,7 +11,8 @@ Modules: :mod:`~proofs.bounds` (derived quantities), :mod:`~proofs.envelopes`
 (time envelopes with numeric twins), :mod:`~proofs.conditions`
 (admissibility), :mod:`~proofs.lemmas` and :mod:`~proofs.decide` (lemma
 inequalities, proof or counterexample), :mod:`~proofs.feasibility` (joint
-feasibility), :mod:`~proofs.check` (entry point), :mod:`~proofs.cli`.
+feasibility), :mod:`~proofs.check` (entry point; the command line is
+``formation check``, in the top package :mod:`formation`).
 
 References
 ----------

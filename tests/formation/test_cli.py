@@ -263,3 +263,46 @@ def test_zeno_of_a_scenario_simulates_it_once(monkeypatch, capsys):
     assert main(["zeno", "paper", *SHORT, "--json"]) == 0
     assert calls == [2.0]
     assert json.loads(capsys.readouterr().out)["run_status"] == "finished"
+
+
+def test_report_reuses_a_trace_without_simulating(run_dir, tmp_path, capsys, no_simulation):
+    out = tmp_path / "rep"
+    assert main(["report", "paper", *SHORT, "--trace", str(run_dir), "--out", str(out)]) == 0
+    doc = json.loads((out / "verdicts.json").read_text())
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert doc["status"] == summary["status"] == "finished"
+
+
+def _trace_without(run_dir, tmp_path, key):
+    """A copy of the run's trace whose parameter record lacks ``key``."""
+    with np.load(run_dir / "trace.npz", allow_pickle=False) as data:
+        arrays = dict(data)
+    meta = json.loads(str(arrays["meta"]))
+    del meta["params"][key]
+    arrays["meta"] = np.array(json.dumps(meta))
+    path = tmp_path / "trace.npz"
+    np.savez(path, **arrays)
+    return path
+
+
+@pytest.mark.parametrize("command", ["zeno", "report"])
+def test_a_trace_whose_record_the_model_cannot_run_is_refused(run_dir, tmp_path, capsys, no_simulation, command):
+    bad = _trace_without(run_dir, tmp_path, "meeting_band")
+    args = ["zeno", str(bad)] if command == "zeno" else \
+        ["report", "paper", *SHORT, "--trace", str(bad), "--out", str(tmp_path / "rep")]
+    assert main(args) == 2
+    assert "record.meeting_band" in _one_error_line(capsys, command)
+    assert not (tmp_path / "rep").exists()
+
+
+def test_a_start_within_lambda_is_warned_not_refused(tmp_path, capsys):
+    toml = tmp_path / "close.toml"
+    # follower 0 starts 0.05 m from follower 1, inside lambda (0.5 m in `paper`)
+    sc = scenario.load("paper")
+    robots = [list(map(float, r)) for r in sc.record()["robots"]]
+    robots[0][:2] = [robots[1][0] + 0.05, robots[1][1]]
+    toml.write_text(f'base = "paper"\nrobots = {robots}\n', encoding="utf-8")
+    assert main(["simulate", str(toml), *SHORT, "--out", str(tmp_path / "run")]) in (0, 1)
+    err = capsys.readouterr().err
+    assert "formation: warning:" in err and "within lambda" in err
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["warnings"]
