@@ -18,7 +18,8 @@ Budget and progress
     `estimate_run` (samples, state size, trace bytes, work of a run, from
     the scenario alone), `check_budget` (refuse before any work what exceeds
     ``--max-trace-mb``), `wants_progress` (a bar for work that lasts more
-    than a few seconds, decided by samples x followers).
+    than a few seconds, decided by samples x followers), `campaign_progress`
+    (a campaign's bar: on a terminal).
 Outputs
     `output_dir` (``with output_dir(args, "simulate") as tmp:``: the
     destination is checked before the work, the folder appears whole or not
@@ -50,7 +51,7 @@ from hybrid.jsonio import dumps
 
 __all__ = ["UsageError", "add_scenario_argument", "add_scenario_options", "add_output_options",
            "add_budget_option", "add_json_option", "add_progress_option", "scenario_overrides",
-           "load_scenario", "RunEstimate", "estimate_run", "check_budget", "wants_progress",
+           "load_scenario", "RunEstimate", "estimate_run", "check_budget", "wants_progress", "campaign_progress",
            "output_dir", "load_trace", "print_json", "error", "MAX_TRACE_MB", "PROGRESS_WORK",
            "STATES_PER_FOLLOWER"]
 
@@ -276,6 +277,17 @@ def wants_progress(est: RunEstimate, args: argparse.Namespace | None = None, str
         return bool(choice)
     stream = sys.stderr if stream is None else stream
     return est.work > PROGRESS_WORK and bool(getattr(stream, "isatty", lambda: False)())
+
+
+def campaign_progress(args: argparse.Namespace, stream=None) -> bool:
+    """Whether a campaign (many runs: always more than a few seconds) shows its bar:
+    ``--progress``/``--no-progress`` when given, else when ``stream`` (default
+    ``sys.stderr``) is a terminal."""
+    choice = getattr(args, "progress", None)
+    if choice is not None:
+        return bool(choice)
+    stream = sys.stderr if stream is None else stream
+    return bool(getattr(stream, "isatty", lambda: False)())
 
 
 # -- outputs -------------------------------------------------------------------------------

@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         summary = run_ensemble(base, runs=args.runs, out=args.out, semantics=args.semantics,
                                perturb=args.perturb, seed=args.seed, confidence=args.confidence,
                                half_width=args.half_width, workers=args.workers, scheduler=args.scheduler,
-                               force=args.force, progress=args.progress is not False)
+                               force=args.force, progress=common.campaign_progress(args))
     except KeyboardInterrupt:
         return interrupted(NAME, args.out)
     low = [v for v in summary["verdicts"] if v["fraction"] < 1]

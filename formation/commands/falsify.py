@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     with common.output_dir(args, KIND) as tmp:
         store = Store(partial_dir(args.out), spec, force=args.force)  # StoreError: exit 2
         # A falsification lasts minutes: a bar whenever someone watches (a terminal), or on request.
-        progress = args.progress if args.progress is not None else sys.stderr.isatty()
+        progress = common.campaign_progress(args)
         try:
             result = run_falsification(spec, store, workers=args.workers, scheduler=args.scheduler,
                                        progress=progress)

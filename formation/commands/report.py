@@ -1,9 +1,18 @@
 """``formation report``: a bound-versus-trace report folder (HTML, Markdown, verdicts.json).
 
+With ``--ensemble N`` (default `DEFAULT_ENSEMBLE_RUNS`; 0 turns it off)
+the report opens with evidence: an ensemble of ``N`` perturbed runs of the
+same scenario in the same semantics (:func:`campaigns.ensemble.run_ensemble`,
+perturbations ``--perturb``, default `DEFAULT_PERTURB`), each verdict's
+fraction of runs with its Clopper-Pearson interval, and the single trace's
+verdict as one sample of it. The ensemble's own folder (``runs.csv``,
+``summary.json``, its report) is ``DIR/ensemble/``.
+
 Exit status: 0 when the report folder was written, whatever its verdicts
 (they are in the report); 2 for unusable input (unknown scenario, invalid
 ``--set``, a ``--trace`` that is unreadable or was produced by another
-scenario, an unusable ``--out``).
+scenario, an unusable ``--out``, a bad ``--ensemble``/``--perturb``, an
+unreachable ``--scheduler``); 130 interrupted (nothing written).
 """
 
 from __future__ import annotations
@@ -11,17 +20,26 @@ from __future__ import annotations
 import argparse
 
 import reports
+from campaigns.ensemble import check_ensemble_args, ensemble_spec, run_ensemble
+from campaigns.execute import SchedulerError
 from formation_model.simulation import simulate_scenario
 from hybrid.jsonio import to_jsonable
 from reports.content import verdict_lines
 
 from .. import common
 
-__all__ = ["NAME", "register", "run", "KIND", "record_mismatch"]
+__all__ = ["NAME", "register", "run", "KIND", "record_mismatch", "DEFAULT_ENSEMBLE_RUNS", "DEFAULT_PERTURB"]
 
 NAME = "report"
 #: Kind recorded in the output folder's marker (:data:`hybrid.atomic.MARKER`).
 KIND = "report"
+#: Runs of the evidence ensemble by default: keeps ``formation report paper``
+#: (continuous, 2 local workers) with its install under the README's 2 minutes
+#: on a 2-core machine; the README says how to ask for more.
+DEFAULT_ENSEMBLE_RUNS = 16
+#: Perturbations of the evidence ensemble by default: a disturbance seed per
+#: run and initial positions uniform within +-0.1 m (campaigns.space specs).
+DEFAULT_PERTURB = ("seed", "poses=0.1")
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -32,6 +50,17 @@ def register(subparsers) -> argparse.ArgumentParser:
     common.add_scenario_options(p)
     p.add_argument("--trace", metavar="DIR", default=None,
                    help="reuse DIR/trace.npz (or a trace.npz file) written by 'formation simulate'")
+    p.add_argument("--ensemble", type=int, default=DEFAULT_ENSEMBLE_RUNS, metavar="N",
+                   help=f"evidence: N perturbed runs in the report's semantics (default {DEFAULT_ENSEMBLE_RUNS}; "
+                        "0: none)")
+    p.add_argument("--perturb", action="append", default=None, metavar="SPEC",
+                   help="perturbation of the evidence runs: seed | poses=M | headings=A | NAME=LO:HI "
+                        f"(repeatable; default: {' '.join(DEFAULT_PERTURB)})")
+    ex = p.add_mutually_exclusive_group()
+    ex.add_argument("--workers", type=int, default=None, metavar="W",
+                    help="evidence runs: 1 in this process, W > 1 a Dask LocalCluster (default: one per core)")
+    ex.add_argument("--scheduler", default=None, metavar="ADDRESS", help="evidence runs on an existing Dask "
+                                                                         "scheduler")
     common.add_output_options(p)
     common.add_budget_option(p)
     common.add_progress_option(p)
@@ -62,17 +91,42 @@ def run(args: argparse.Namespace) -> int:
     est = common.check_budget(sc, args.max_trace_mb)
     progress = common.wants_progress(est, args)
     trace = _reused_trace(args, sc) if args.trace else None
+    semantics = (trace.semantics or {}).get("name") if trace is not None else sc.semantics
+    perturb = DEFAULT_PERTURB if args.perturb is None else tuple(args.perturb)
+    if args.ensemble < 0:
+        raise common.UsageError(f"--ensemble {args.ensemble}: must be an integer >= 0 (0: no evidence section)")
+    if args.ensemble != 0:  # refused before any work, like every other option
+        check_ensemble_args(args.ensemble, 0.95, None, args.workers)
+        ensemble_spec(sc, semantics=semantics, perturb=perturb)
+    elif args.perturb is not None or args.workers is not None or args.scheduler is not None:
+        raise common.UsageError("--perturb, --workers, --scheduler: only apply with --ensemble N > 0")
     with common.output_dir(args, KIND) as tmp:
+        ensemble = None
+        if args.ensemble:
+            try:
+                ensemble = run_ensemble(sc, runs=args.ensemble, out=tmp / "ensemble", semantics=semantics,
+                                        perturb=perturb, workers=args.workers, scheduler=args.scheduler,
+                                        progress=common.campaign_progress(args))
+            except SchedulerError as exc:  # bad input, not an output failure (an OSError otherwise)
+                raise common.UsageError(str(exc)) from None
         error = None
         if trace is None:
             try:
                 trace = simulate_scenario(sc, progress=progress)
             except Exception as exc:  # noqa: BLE001 - the report says so (issue 5), exit stays 0
                 error = f"{type(exc).__name__}: {exc}"
-        doc = reports.build_report(sc, trace, tmp, name=str(args.scenario), error=error, progress=progress)
+        doc = reports.build_report(sc, trace, tmp, name=str(args.scenario), error=error, progress=progress,
+                                   ensemble=ensemble)
     print(f"report of {doc['scenario']} ({doc['semantics']}) written to {args.out}/: "
           "report.html, report.md, figures/, verdicts.json")
     for topic, text, ok in verdict_lines(doc):
         mark = {True: "ok  ", False: "FAIL", None: "-   "}[ok]
         print(f"  {mark} {topic}: {text}")
+    if ensemble is not None:
+        verdicts = ensemble["verdicts"]
+        every = sum(v["fraction"] == 1 for v in verdicts)
+        never = sum(v["fraction"] == 0 for v in verdicts)
+        print(f"  evidence over {ensemble['runs']} perturbed runs ({', '.join(perturb)}): of {len(verdicts)} "
+              f"verdicts, {every} hold in every run, {never} in none, {len(verdicts) - every - never} in some "
+              f"(fractions and {ensemble['confidence']:g} intervals in the report; {args.out}/ensemble/)")
     return 0

@@ -37,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         summary = run_sweep(base, args.grid, out=args.out, runs=args.runs, yes=args.yes, semantics=args.semantics,
                             seed=args.seed, confidence=args.confidence, workers=args.workers,
-                            scheduler=args.scheduler, force=args.force, progress=args.progress is not False)
+                            scheduler=args.scheduler, force=args.force,
+                            progress=common.campaign_progress(args))
     except KeyboardInterrupt:
         return interrupted(NAME, args.out)
     print(f"{summary['points']} grid points, {summary['admissible_points']} admissible; wrote {args.out}/grid.csv")

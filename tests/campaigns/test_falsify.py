@@ -120,7 +120,7 @@ def test_cli_falsifying_toml_replays_with_same_robustness(tmp_path):
     assert (out / "validation.csv").read_text().splitlines()[0] == \
         "system,property,simulations,time,falsified,input"
     rep = tmp_path / "r"
-    assert main(["report", str(out / "falsifying.toml"), "--no-progress", "--out", str(rep)]) == 0
+    assert main(["report", str(out / "falsifying.toml"), "--ensemble", "0", "--no-progress", "--out", str(rep)]) == 0
     verdicts = json.loads((rep / "verdicts.json").read_text())
     margins = [b["margin"] for b in verdicts["bounds"] if b["id"] == "eq17_z1_envelope"]
     assert min(m for m in margins if m is not None) == doc["best_robustness"]

@@ -1,6 +1,7 @@
 """``formation`` end to end, in-process through ``formation.cli.main`` (subprocess only for
 ``python -m formation`` and Ctrl-C)."""
 
+import csv
 import json
 import os
 import signal
@@ -243,7 +244,7 @@ def test_report_writes_a_whole_marked_folder_and_replaces_it(tmp_path, capsys):
     with atomic_output_dir(out, "report") as older:  # an earlier report, with a figure the new one lacks
         (older / "figures").mkdir()
         (older / "figures" / "stale.png").write_bytes(b"old")
-    assert main(["report", "paper", *SHORT, "--out", str(out)]) == 0  # same kind: replaced whole
+    assert main(["report", "paper", *SHORT, "--ensemble", "0", "--out", str(out)]) == 0  # same kind: replaced
     assert {"report.html", "report.md", "verdicts.json", ".output-kind"} <= set(os.listdir(out))
     assert output_kind(out) == "report"
     assert not (out / "figures" / "stale.png").exists()
@@ -267,7 +268,7 @@ def test_zeno_of_a_scenario_simulates_it_once(monkeypatch, capsys):
 
 def test_report_reuses_a_trace_without_simulating(run_dir, tmp_path, capsys, no_simulation):
     out = tmp_path / "rep"
-    assert main(["report", "paper", *SHORT, "--trace", str(run_dir), "--out", str(out)]) == 0
+    assert main(["report", "paper", *SHORT, "--ensemble", "0", "--trace", str(run_dir), "--out", str(out)]) == 0
     doc = json.loads((out / "verdicts.json").read_text())
     summary = json.loads((run_dir / "summary.json").read_text())
     assert doc["status"] == summary["status"] == "finished"
@@ -306,3 +307,32 @@ def test_a_start_within_lambda_is_warned_not_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "formation: warning:" in err and "within lambda" in err
     assert json.loads((tmp_path / "run" / "summary.json").read_text())["warnings"]
+
+
+def _rows_without_wall_time(path):
+    with open(path, newline="") as f:
+        return [{k: v for k, v in row.items() if k != "wall_time_s"} for row in csv.DictReader(f)]
+
+
+def test_report_evidence_is_the_ensemble_of_the_same_runs(tmp_path, capsys):
+    rep, ens = tmp_path / "rep", tmp_path / "ens"
+    assert main(["report", "paper", *SHORT, "--ensemble", "3", "--workers", "1", "--no-progress",
+                 "--out", str(rep)]) == 0
+    assert "evidence over 3 perturbed runs (seed, poses=0.1)" in capsys.readouterr().out
+    # the same campaign run on its own: the report's evidence is exactly its summary
+    assert main(["ensemble", "paper", *SHORT, "--runs", "3", "--perturb", "seed", "--perturb", "poses=0.1",
+                 "--workers", "1", "--no-progress", "--out", str(ens)]) == 0
+    doc = json.loads((rep / "verdicts.json").read_text())
+    alone = json.loads((ens / "summary.json").read_text())
+    assert doc["ensemble"]["runs"] == 3
+    assert doc["ensemble"]["verdicts"] == alone["verdicts"]
+    assert _rows_without_wall_time(rep / "ensemble" / "runs.csv") == _rows_without_wall_time(ens / "runs.csv")
+    assert "Evidence over 3 runs" in (rep / "report.md").read_text()
+
+
+def test_report_ensemble_options_refused_without_ensemble(tmp_path, capsys, no_simulation):
+    assert main(["report", "paper", "--ensemble", "0", "--workers", "2", "--out", str(tmp_path / "r")]) == 2
+    assert "only apply with --ensemble" in _one_error_line(capsys, "report")
+    assert main(["report", "paper", "--ensemble", "-1", "--out", str(tmp_path / "r")]) == 2
+    assert "--ensemble -1" in _one_error_line(capsys, "report")
+    assert not (tmp_path / "r").exists()
