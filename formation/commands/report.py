@@ -1,6 +1,6 @@
 """``formation report``: a bound-versus-trace report folder (HTML, Markdown, verdicts.json).
 
-With ``--ensemble N`` (default `DEFAULT_ENSEMBLE_RUNS`; 0 turns it off)
+With ``--ensemble N`` (default `DEFAULT_ENSEMBLE_RUNS` of the semantics; 0 turns it off)
 the report opens with evidence: an ensemble of ``N`` perturbed runs of the
 same scenario in the same semantics (:func:`campaigns.ensemble.run_ensemble`,
 perturbations ``--perturb``, default `DEFAULT_PERTURB`), each verdict's
@@ -33,10 +33,11 @@ __all__ = ["NAME", "register", "run", "KIND", "record_mismatch", "DEFAULT_ENSEMB
 NAME = "report"
 #: Kind recorded in the output folder's marker (:data:`hybrid.atomic.MARKER`).
 KIND = "report"
-#: Runs of the evidence ensemble by default: keeps ``formation report paper``
-#: (continuous, 2 local workers) with its install under the README's 2 minutes
-#: on a 2-core machine; the README says how to ask for more.
-DEFAULT_ENSEMBLE_RUNS = 16
+#: Runs of the evidence ensemble by default, per semantics: they keep
+#: ``formation report paper`` with its install under the README's 2 minutes on
+#: a 2-core machine (a continuous run costs ~10 s there, a sampled one in a
+#: batch ~0.05 s); ``--ensemble N`` asks for more.
+DEFAULT_ENSEMBLE_RUNS = {"continuous": 12, "sampled": 100}
 #: Perturbations of the evidence ensemble by default: a disturbance seed per
 #: run and initial positions uniform within +-0.1 m (campaigns.space specs).
 DEFAULT_PERTURB = ("seed", "poses=0.1")
@@ -50,9 +51,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     common.add_scenario_options(p)
     p.add_argument("--trace", metavar="DIR", default=None,
                    help="reuse DIR/trace.npz (or a trace.npz file) written by 'formation simulate'")
-    p.add_argument("--ensemble", type=int, default=DEFAULT_ENSEMBLE_RUNS, metavar="N",
-                   help=f"evidence: N perturbed runs in the report's semantics (default {DEFAULT_ENSEMBLE_RUNS}; "
-                        "0: none)")
+    p.add_argument("--ensemble", type=int, default=None, metavar="N",
+                   help="evidence: N perturbed runs in the report's semantics (default "
+                        + ", ".join(f"{n} {sem}" for sem, n in DEFAULT_ENSEMBLE_RUNS.items()) + "; 0: none)")
     p.add_argument("--perturb", action="append", default=None, metavar="SPEC",
                    help="perturbation of the evidence runs: seed | poses=M | headings=A | NAME=LO:HI "
                         f"(repeatable; default: {' '.join(DEFAULT_PERTURB)})")
@@ -93,18 +94,19 @@ def run(args: argparse.Namespace) -> int:
     trace = _reused_trace(args, sc) if args.trace else None
     semantics = (trace.semantics or {}).get("name") if trace is not None else sc.semantics
     perturb = DEFAULT_PERTURB if args.perturb is None else tuple(args.perturb)
-    if args.ensemble < 0:
-        raise common.UsageError(f"--ensemble {args.ensemble}: must be an integer >= 0 (0: no evidence section)")
-    if args.ensemble != 0:  # refused before any work, like every other option
-        check_ensemble_args(args.ensemble, 0.95, None, args.workers)
+    runs = DEFAULT_ENSEMBLE_RUNS[semantics] if args.ensemble is None else args.ensemble
+    if runs < 0:
+        raise common.UsageError(f"--ensemble {runs}: must be an integer >= 0 (0: no evidence section)")
+    if runs != 0:  # refused before any work, like every other option
+        check_ensemble_args(runs, 0.95, None, args.workers)
         ensemble_spec(sc, semantics=semantics, perturb=perturb)
     elif args.perturb is not None or args.workers is not None or args.scheduler is not None:
         raise common.UsageError("--perturb, --workers, --scheduler: only apply with --ensemble N > 0")
     with common.output_dir(args, KIND) as tmp:
         ensemble = None
-        if args.ensemble:
+        if runs:
             try:
-                ensemble = run_ensemble(sc, runs=args.ensemble, out=tmp / "ensemble", semantics=semantics,
+                ensemble = run_ensemble(sc, runs=runs, out=tmp / "ensemble", semantics=semantics,
                                         perturb=perturb, workers=args.workers, scheduler=args.scheduler,
                                         progress=common.campaign_progress(args))
             except SchedulerError as exc:  # bad input, not an output failure (an OSError otherwise)
