@@ -43,7 +43,7 @@ from scipy.integrate import solve_ivp
 
 from .automaton import pick
 from .batch import BatchParams
-from .filippov import equivalent_sigma, side_rates
+from .filippov import equivalent_sigma, probe_plan, side_rates
 from .jsonio import to_jsonable
 from .trace import Event, SlidingInterval, Trace
 from .zeno import tail_estimate
@@ -351,6 +351,7 @@ class _Continuous:
         self._exited = {}                     # (agent, slot) -> time of the last sliding exit
         self._stalled = set()                 # event keys that stopped again without progress
         self._memo = None
+        self._plan = (None, None)             # (modes bytes, sliding set) -> probe plan
         self.progress = _Progress(progress, run.t1 - run.t0, "s", run.t0, run.t1)
         budget = self.sem.max_nfev_per_second
         self._budget = None if budget is None else float(budget)
@@ -366,7 +367,7 @@ class _Continuous:
         dx = self.sys.rhs(t, x, r.p, modes, sigma)
         if dx.shape != x.shape:
             raise ValueError(f"flow: returned shape {dx.shape}, the state has shape {x.shape}")
-        if not np.all(np.isfinite(dx)):
+        if not np.isfinite(dx).all():
             raise _NonFinite(f"non-finite derivative at t={t!r}")
         return dx
 
@@ -391,7 +392,13 @@ class _Continuous:
         if m is not None and m[0] == t and np.array_equal(m[1], x):
             return m[2], m[3]
         r = self.r
-        seq, f, _ = equivalent_sigma(self.sys, r.p, self.rhs_raw, t, x, r.modes, r.sigma, self.sliding)
+        # the probe plan depends on the modes and the sliding set only: kept
+        # while both stay, which is most solver steps
+        key = (r.modes.tobytes(), tuple(self.sliding))
+        if self._plan[0] != key:
+            self._plan = (key, probe_plan(self.sys, r.modes, self.sliding))
+        seq, f, _ = equivalent_sigma(self.sys, r.p, self.rhs_raw, t, x, r.modes, r.sigma, self.sliding,
+                                     plan=self._plan[1])
         self._memo = (t, x.copy(), seq, f)
         return seq, f
 
@@ -518,7 +525,7 @@ class _Continuous:
         try:
             while t < r.t1:
                 fns, watched = self.events(t, x)
-                sol = solve_ivp(lambda tt, yy: self.rhs(tt, yy), (t, r.t1), x, method=sem.method,
+                sol = solve_ivp(self.rhs, (t, r.t1), x, method=sem.method,
                                 rtol=sem.rtol, atol=sem.atol, max_step=sem.max_step, events=fns or None,
                                 dense_output=t_eval is not None, **dict(sem.solve_ivp_kwargs))
                 r.nstep += max(0, sol.t.size - 1)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .automaton import pick
 
-__all__ = ["surface_rates", "side_rates", "equivalent_sigma", "PROBE_STEP", "SINGULAR_RTOL"]
+__all__ = ["surface_rates", "side_rates", "equivalent_sigma", "probe_plan", "PROBE_STEP", "SINGULAR_RTOL"]
 
 #: Relative step of the central differences of ``s`` (scaled by the state and
 #: the direction): about the cube root of double precision, where truncation
@@ -31,16 +31,56 @@ PROBE_STEP = 1e-6
 SINGULAR_RTOL = 1e-12
 
 
-def _entries(system, modes, keys):
-    """(surface function, copy index) of each (agent, slot) key."""
-    out = []
+def probe_plan(system, modes, keys):
+    """What the rates of several surfaces evaluate: each distinct surface
+    function once, and where each key reads its value.
+
+    Parameters
+    ----------
+    keys : list of (agent, slot)
+
+    Returns
+    -------
+    fns : list of callable
+        The distinct surface functions ``s(t, x, p)`` of the keys (the copies
+        of a family share one, evaluated vectorized).
+    picks : list of (int, int)
+        Per key, the index of its function in ``fns`` and its copy index.
+    """
+    fns, where, picks = [], {}, []
     for a, j in keys:
         ag = system.agents[a]
-        out.append((ag.automaton.locations[modes[a]].surfaces[j], ag.copy))
+        fn = ag.automaton.locations[modes[a]].surfaces[j]
+        n = where.get(id(fn))
+        if n is None:
+            n = where[id(fn)] = len(fns)
+            fns.append(fn)
+        picks.append((n, ag.copy))
+    return fns, picks
+
+
+def _state_scale(x):
+    """``max(1, max|x|)``: the scale of the probe step."""
+    return max(1.0, float(np.abs(x).max()))
+
+
+def _rates(plan, p, t, x, v, x_scale, with_time, out):
+    """Central differences of the planned surfaces along ``v`` into ``out``
+    (see `surface_rates`)."""
+    fns, picks = plan
+    h = PROBE_STEP * x_scale / max(1.0, float(np.abs(v).max()))
+    dt = h if with_time else 0.0
+    # one pair of probe points for all surfaces, so that a model caching on
+    # the state shares its work between them
+    xp, xm = x + h * v, x - h * v
+    values = [(fn(t + dt, xp, p), fn(t - dt, xm, p)) for fn in fns]
+    for n, (f, k) in enumerate(picks):
+        plus, minus = values[f]
+        out[n] = (pick(plus, k) - pick(minus, k)) / (2.0 * h)
     return out
 
 
-def surface_rates(system, p, t, x, modes, keys, v, with_time=True, *, entries=None, x_scale=None):
+def surface_rates(system, p, t, x, modes, keys, v, with_time=True, *, plan=None, x_scale=None):
     """Directional derivatives ``ds/dt`` of several surfaces along ``dx/dt = v``.
 
     Central differences ``(s(t+h, x+h v) - s(t-h, x-h v)) / 2h`` with ``h``
@@ -51,30 +91,19 @@ def surface_rates(system, p, t, x, modes, keys, v, with_time=True, *, entries=No
     ----------
     keys : list of (agent, slot)
     v : ndarray, shape (n_state,)
-    entries, x_scale : optional
-        ``_entries(system, modes, keys)`` and ``max(1, max|x|)``, when the
+    plan, x_scale : optional
+        ``probe_plan(system, modes, keys)`` and ``max(1, max|x|)``, when the
         caller probes several directions at one state (computed once).
 
     Returns
     -------
     ndarray, shape (len(keys),)
     """
+    if plan is None:
+        plan = probe_plan(system, modes, keys)
     if x_scale is None:
-        x_scale = max(1.0, float(np.max(np.abs(x))))
-    h = PROBE_STEP * x_scale / max(1.0, float(np.max(np.abs(v))))
-    dt = h if with_time else 0.0
-    # one pair of probe points for all surfaces, so that a model caching on
-    # the state shares its work between them
-    xp, xm = x + h * v, x - h * v
-    plus, minus = {}, {}
-    out = np.empty(len(keys))
-    for n, (fn, k) in enumerate(_entries(system, modes, keys) if entries is None else entries):
-        key = id(fn)
-        if key not in plus:
-            plus[key] = fn(t + dt, xp, p)
-            minus[key] = fn(t - dt, xm, p)
-        out[n] = (pick(plus[key], k) - pick(minus[key], k)) / (2.0 * h)
-    return out
+        x_scale = _state_scale(x)
+    return _rates(plan, p, t, x, v, x_scale, with_time, np.empty(len(keys)))
 
 
 def side_rates(system, p, rhs, t, x, modes, sigma, agent, slot):
@@ -93,13 +122,16 @@ def side_rates(system, p, rhs, t, x, modes, sigma, agent, slot):
     return out[0], out[1]
 
 
-def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding):
+def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding, plan=None):
     """Equivalent side values on the sliding set and the sliding vector field.
 
     Parameters
     ----------
     sliding : list of (agent, slot)
         Surfaces currently slid on.
+    plan : optional
+        ``probe_plan(system, modes, sliding)``, when the caller keeps it
+        while the modes and the sliding set stay the same.
 
     Returns
     -------
@@ -115,19 +147,21 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding):
     for a, j in sliding:
         base[a, j] = 0.0
     f0 = rhs(t, x, modes, base)
+    m = len(sliding)
     cols = []
     for a, j in sliding:
         sg = base.copy()
         sg[a, j] = 0.5
         cols.append((rhs(t, x, modes, sg) - f0) / 0.5)
-    m = len(sliding)
-    entries = _entries(system, modes, sliding)
-    x_scale = max(1.0, float(np.max(np.abs(x))))
-    avec = surface_rates(system, p, t, x, modes, sliding, f0, with_time=True, entries=entries,
-                         x_scale=x_scale)
-    bmat = np.column_stack([surface_rates(system, p, t, x, modes, sliding, c, with_time=False,
-                                          entries=entries, x_scale=x_scale) for c in cols])
-    scale = max(1.0, float(np.max(np.abs(avec))))
+    if plan is None:
+        plan = probe_plan(system, modes, sliding)
+    x_scale = _state_scale(x)
+    avec = _rates(plan, p, t, x, f0, x_scale, True, np.empty(m))
+    # column k of B: the rates along f_k
+    bmat = np.empty((m, m))
+    for k in range(m):
+        _rates(plan, p, t, x, cols[k], x_scale, False, bmat[:, k])
+    scale = max(1.0, float(np.abs(avec).max()))
     if m == 1:
         if abs(bmat[0, 0]) <= SINGULAR_RTOL * scale:
             return np.zeros(1), f0, False
