@@ -156,11 +156,13 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding, plan=None):
     if plan is None:
         plan = probe_plan(system, modes, sliding)
     x_scale = _state_scale(x)
-    avec = _rates(plan, p, t, x, f0, x_scale, True, np.empty(m))
-    # column k of B: the rates along f_k
+    # column k of B: the rates along f_k, probed at time t, before those
+    # along f_0 at t +- h: callbacks that remember values per instant still
+    # hold t's from the flow evaluations above
     bmat = np.empty((m, m))
     for k in range(m):
         _rates(plan, p, t, x, cols[k], x_scale, False, bmat[:, k])
+    avec = _rates(plan, p, t, x, f0, x_scale, True, np.empty(m))
     scale = max(1.0, float(np.abs(avec).max()))
     if m == 1:
         if abs(bmat[0, 0]) <= SINGULAR_RTOL * scale:
