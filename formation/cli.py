@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 
 import hybrid
 from formation_model.scenario import ScenarioError
@@ -97,7 +98,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         out_existed = _exists(getattr(args, "out", None))
-        return args.run(args)
+        # numpy's overflow/invalid-value warnings repeat, with internal file
+        # names, what a run's status says (non_finite, solver_failed); the
+        # library keeps them for its callers
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return args.run(args)
     except INPUT_ERRORS as exc:
         error(getattr(args, "command", None), _message(exc))
         return EXIT_USAGE
