@@ -17,6 +17,13 @@ Run: ``python benchmarks/bench_hybrid.py`` (prints a table).
    calls them once per run) and a plain per-run Python loop of the same
    closed loop (the reference: what a hand-written script costs).
    Numbers depend on the machine's load; ratios are taken in one process.
+4. Filippov sliding overhead: a family of ``k = 1, 2, 3`` relays
+   ``x_i' = -sign(x_i) + a_i sin t`` (``|a_i| < 1``: all reach ``x_i = 0`` and
+   slide on it together) over 200 s, best of `SLIDE_REPEATS` runs. Each solver evaluation while sliding on
+   ``m`` surfaces costs ``1 + m`` flow evaluations and ``2 (1 + m)`` surface
+   evaluations (the equivalent ``sigma``, ``hybrid.filippov``); the engine's
+   own cost is the wall time minus those callbacks, timed on their own in a
+   plain loop of the same counts (the reference, in the same run).
 """
 
 import math
@@ -164,6 +171,47 @@ def batch_main():
               f"{n_ref / wall_plain:>20.1f}")
 
 
+SLIDE_T_END, SLIDE_REPEATS = 200.0, 3
+
+
+def relay_family(k):
+    """``k`` relays ``x_i' = -sign(x_i) + a_i sin t`` with call counters."""
+    amp = 0.5 + 0.1 * np.arange(k)
+    calls = {"flow": 0, "surface": 0}
+
+    def surface(t, x, p):
+        calls["surface"] += 1
+        return x
+
+    def flow(t, x, p, m, s):
+        calls["flow"] += 1
+        return -s[:, 0] + amp * np.sin(t)
+    aut = hybrid.Automaton("relay", [hybrid.Location("on", surfaces=[surface], surface_names=["x"])], copies=k)
+    return hybrid.System(aut, flow=flow), flow, surface, calls
+
+
+def sliding_main():
+    print(f"\nFilippov sliding overhead: k relays sliding together, {SLIDE_T_END:g} s")
+    print(f"{'k':>3} {'RHS evals':>10} {'surface evals':>14} {'wall [s]':>9} {'callbacks [s]':>14} "
+          f"{'engine us/RHS eval':>19}  sliding")
+    for k in (1, 2, 3):
+        system, flow, surface, calls = relay_family(k)
+        x0 = 0.5 + 0.2 * np.arange(k)
+        wall = math.inf
+        for _ in range(SLIDE_REPEATS):
+            calls["flow"] = calls["surface"] = 0
+            tr, w = timed(lambda: hybrid.simulate(system, x0, "on", (0.0, SLIDE_T_END)))
+            wall = min(wall, w)
+        n_flow, n_surf = calls["flow"], calls["surface"]
+        sg, x = np.zeros((k, 1)), np.array(x0)
+        t_cb = min(timed(lambda: ([flow(1.0, x, None, None, sg) for _ in range(n_flow)],
+                                  [surface(1.0, x, None) for _ in range(n_surf)]))[1]
+                   for _ in range(SLIDE_REPEATS))
+        print(f"{k:>3d} {tr.stats['nfev']:>10d} {n_surf:>14d} {wall:>9.4f} {t_cb:>14.4f} "
+              f"{1e6 * (wall - t_cb) / tr.stats['nfev']:>19.1f}  {len(tr.sliding)} intervals, {tr.status}")
+
+
 if __name__ == "__main__":
     main()
     batch_main()
+    sliding_main()
