@@ -95,3 +95,27 @@ def test_two_surfaces_reached_at_the_same_instant_both_slide():
     assert sorted(iv.agent for iv in tr.sliding) == ["r[0]", "r[1]"]
     assert all(iv.start == pytest.approx(1.0, rel=1e-9) and iv.end == 3.0 for iv in tr.sliding)
     assert np.max(np.abs(tr.x[-1])) < 1e-9
+
+
+def test_equivalent_sigma_of_a_relay_family_in_closed_form():
+    """x_i' = -sigma_i + b_i sin(t) on x = 0: ds_i/dt = 0 gives sigma_eq_i =
+    b_i sin(t) (central differences of s = x are exact for this affine flow,
+    up to round-off), and the sliding field is 0. A probe plan passed in
+    gives the bits computed without one."""
+    from hybrid.filippov import equivalent_sigma, probe_plan
+    b = np.array([0.3, -0.8, 0.5])
+    fam = hybrid.Automaton("r", [hybrid.Location("on", surfaces=[lambda t, x, p: x])], copies=3)
+    sys_ = hybrid.System(fam, flow=lambda t, x, p, m, s: -s[:, 0] + b * np.sin(t))
+
+    def rhs(t, x, modes, sigma):
+        return sys_.rhs(t, x, {}, modes, sigma)
+    t, x, modes, sigma = 0.7, np.zeros(3), np.zeros(3, dtype=np.int64), np.ones((3, 1))
+    for sliding in ([(1, 0)], [(0, 0), (2, 0)], [(0, 0), (1, 0), (2, 0)]):
+        seq, f, ok = equivalent_sigma(sys_, {}, rhs, t, x, modes, sigma, sliding)
+        assert ok
+        keys = [a for a, _ in sliding]
+        assert seq == pytest.approx(b[keys] * math.sin(t), rel=1e-8)
+        assert np.max(np.abs(f[keys])) < 1e-9
+        again = equivalent_sigma(sys_, {}, rhs, t, x, modes, sigma, sliding,
+                                 plan=probe_plan(sys_, modes, sliding))
+        assert again[0].tobytes() == seq.tobytes() and again[1].tobytes() == f.tobytes()
