@@ -34,7 +34,8 @@ from .following import denominator
 __all__ = ["avoidance_control", "z2"]
 
 
-def avoidance_control(sigma_gamma, sigma_gate, d_c, *, v_max, rho_2, d_min, d_max, omega_max, variant):
+def avoidance_control(sigma_gamma, sigma_gate, d_c, *, v_max, rho_2, d_min, d_max, omega_max, variant,
+                      state_terms=None):
     """U3 of eq. 19 for many followers.
 
     Parameters
@@ -51,6 +52,11 @@ def avoidance_control(sigma_gamma, sigma_gate, d_c, *, v_max, rho_2, d_min, d_ma
         Saturation of ``omega_i`` [rad/s].
     variant : {'literal', 'corrected'} or ndarray of str, shape (n,)
         The ``denominator`` variant.
+    state_terms : dict, optional
+        Scratch space shared by calls at one state and one set of
+        followers, as in :func:`formation_model.following.following_control`:
+        the gain of ``omega_i``, which does not depend on the sides, is
+        computed on the first call and reused.
 
     Returns
     -------
@@ -61,10 +67,14 @@ def avoidance_control(sigma_gamma, sigma_gate, d_c, *, v_max, rho_2, d_min, d_ma
     ----------
     Guerra et al. 2015, eq. (19).
     """
-    with np.errstate(divide="ignore"):
-        rho_ca = v_max * (1.0 + d_max) / d_c
+    gain = None if state_terms is None else state_terms.get("U3")
+    if gain is None:
+        with np.errstate(divide="ignore"):
+            rho_ca = v_max * (1.0 + d_max) / d_c
+        gain = np.minimum((rho_ca + rho_2) / denominator(d_min, variant), omega_max)
+        if state_terms is not None:
+            state_terms["U3"] = gain
     v = (0.5 * v_max) * (1.0 + sigma_gate)
-    gain = np.minimum((rho_ca + rho_2) / denominator(d_min, variant), omega_max)
     return v, -gain * sigma_gamma
 
 

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from .kernels import distance_kernel
 
-__all__ = ["wrap", "leader_relative", "Neighbours", "DENSE_LIMIT"]
+__all__ = ["wrap", "leader_relative", "Neighbours", "participation_weights", "DENSE_LIMIT"]
 
 #: Number of robots up to which neighbour queries use a dense distance matrix:
 #: below it the O(N^2) numpy block beats building a cKDTree at every call.
@@ -241,7 +241,7 @@ class Neighbours:
                     sq_i[rows] = self.sq_distances(P[b], i_idx[rows], run=b)
             else:
                 sq_i = sq[b_idx, i_idx]
-            w = _weights(np.sqrt(sq_i), radius[:, None], band)
+            w = participation_weights(np.sqrt(sq_i), radius[:, None], band)
             # Robots, then obstacles, each summed on its own (the order of
             # the sums is part of the result); one (1 x N) @ (N x 2) product
             # per participant gives the bits of the (m x N) @ (N x 2) product
@@ -271,13 +271,13 @@ class Neighbours:
                     if g:
                         Qg = Q[g]
                         bw = band if np.ndim(band) == 0 else band[row, 0]
-                        w = _weights(np.hypot(*(Qg - Fi[k]).T), radius[row], bw)
+                        w = participation_weights(np.hypot(*(Qg - Fi[k]).T), radius[row], bw)
                         num[row] += w @ Qg
                         M[row] += w.sum()
         return num / M[:, None], M
 
 
-def _weights(d, radius, band):
+def participation_weights(d, radius, band):
     """Participation weights of section 3.4 (see `Neighbours.meeting_points`).
 
     ``band`` is a float, or an array broadcasting against ``d`` (one band

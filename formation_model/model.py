@@ -66,7 +66,7 @@ from .avoidance import avoidance_control
 from .differentiator import differentiator_rhs, leader_velocity_estimates
 from .disturbance import Disturbance
 from .following import following_control
-from .geometry import Neighbours, leader_relative, wrap
+from .geometry import Neighbours, participation_weights, leader_relative, wrap
 from .kernels import plant_kernel
 from .leader import LeaderPath
 from .rendezvous import rendezvous_control
@@ -279,6 +279,9 @@ def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None):
     """
     gamma = np.zeros(theta.shape)
     d_c = np.full(theta.shape, np.inf)
+    if len(P) == 1 and sq is not None and np.ndim(band) == 0:
+        _single_avoidance_geometry(neighbours, P[0], theta, radius, band, clear, sq, gamma, d_c)
+        return gamma, d_c
     b_idx, i_idx = np.nonzero(clear <= radius)
     if b_idx.size:
         c, _ = neighbours.meeting_points(P, (b_idx, i_idx), radius[b_idx, i_idx],
@@ -288,6 +291,30 @@ def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None):
         gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
         gamma[b_idx, i_idx] = wrap(theta[b_idx, i_idx] - (gamma_bar + np.pi))
     return gamma, d_c
+
+
+def _single_avoidance_geometry(neighbours, P0, theta, radius, band, clear, sq, gamma, d_c):
+    """:func:`avoidance_geometry` of one run with its dense block: the
+    operations of ``Neighbours.meeting_points`` (robots, then obstacles, each
+    summed on its own; one (1 x N) @ (N x 2) product per participant) without
+    the batch indexing. Fills ``gamma`` and ``d_c`` (shape (1, n)) in place."""
+    i_idx = np.flatnonzero(clear[0] <= radius[0])
+    if not i_idx.size:
+        return
+    n_r = P0.shape[0]
+    w = participation_weights(np.sqrt(sq[0, i_idx]), radius[0, i_idx][:, None], band)
+    num = np.zeros((len(i_idx), 2))
+    M = np.zeros(len(i_idx))
+    num += np.matmul(w[:, None, :n_r], P0)[:, 0]
+    M += w[:, :n_r].sum(axis=1)
+    if neighbours.n_obstacles:
+        w_o = w[:, n_r:]
+        num += np.matmul(w_o[:, None, :], neighbours.obstacles)[:, 0]
+        M += w_o.sum(axis=1)
+    rel = num / M[:, None] - P0[i_idx + 1]
+    d_c[0, i_idx] = np.hypot(rel[:, 0], rel[:, 1])
+    gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
+    gamma[0, i_idx] = wrap(theta[0, i_idx] - (gamma_bar + np.pi))
 
 
 class FormationModel:
@@ -412,6 +439,7 @@ class FormationModel:
         self._terms = _Memo(lambda t, x: {}, by_value=False)
         self._diff = _Memo(self._differentiator, by_value=False)
         self._inputs_at = [(None, None), (None, None)]
+        self._modes_at = (None, None)
         self._active = (None, None)
 
     def active(self, p):
@@ -663,7 +691,7 @@ class FormationModel:
         modes = np.asarray(modes).reshape(-1, n)
         sigma = sigma.reshape(-1, n, sigma.shape[-1])
         s0, s1 = sigma[..., 0], sigma[..., 1]
-        n_foll, n_rdv, n_avoid = np.bincount(modes.ravel(), minlength=3).tolist()
+        mkey, (n_foll, n_rdv, n_avoid), foll, avoid, u3 = self._mode_split(modes)
         u = np.empty((len(modes), 2, n))
         if n_foll:
             v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"],
@@ -672,7 +700,6 @@ class FormationModel:
             v2, w2 = rendezvous_control(g["eps_rdv"], s1, s0, g["z1"], g["C_alpha"], g["S_alpha"],
                                         g["v_hat"], state_terms=terms, **self._u2)
         if n_foll and n_rdv:
-            foll = modes == FOLLOWING
             u[:, 0] = np.where(foll, v1, v2)
             u[:, 1] = np.where(foll, w1, w2)
         elif n_foll:
@@ -680,15 +707,38 @@ class FormationModel:
         elif n_rdv:
             u[:, 0], u[:, 1] = v2, w2
         if n_avoid:
-            avoid = modes == AVOIDANCE
-            runs = np.nonzero(avoid)[0]
             _, d_c = self._avoid(t, x)
-            v3, w3 = avoidance_control(s0[avoid], s1[avoid], d_c[avoid],
-                                       **{k: _per_run_subset(v, runs) for k, v in self._u3.items()})
+            # the gain of U3 is kept per set of avoiding followers: the
+            # modes may change at one state (urgent edges at an instant)
+            v3, w3 = avoidance_control(s0[avoid], s1[avoid], d_c[avoid], state_terms=terms.setdefault(mkey, {}),
+                                       **u3)
             u_v, u_w = u[:, 0], u[:, 1]
             u_v[avoid] = v3
             u_w[avoid] = w3
         return self._out(x, u)
+
+    def _mode_split(self, modes):
+        """What :meth:`control` needs of a mode array ``(B, n)``, kept for
+        the last one (modes change only at events).
+
+        Returns
+        -------
+        key : bytes
+            ``modes.tobytes()``.
+        counts : list of int
+            Followers in each location.
+        foll, avoid : ndarray of bool, shape (B, n)
+            Followers in ``following``, in ``avoidance``.
+        u3 : dict
+            Parameters of U3 for the avoiding followers.
+        """
+        key = modes.tobytes()
+        if self._modes_at[0] != key:
+            avoid = modes == AVOIDANCE
+            runs = np.nonzero(avoid)[0]
+            self._modes_at = (key, (key, np.bincount(modes.ravel(), minlength=3).tolist(), modes == FOLLOWING,
+                                    avoid, {k: _per_run_subset(v, runs) for k, v in self._u3.items()}))
+        return self._modes_at[1]
 
     def _differentiator(self, t, x):
         """``xi_1'`` and ``xi_2'`` of section 3.1, each of shape (B, 3 n) in the state layout."""
