@@ -20,6 +20,18 @@ both:
   function that stops the integration again without time passing (a
   tangency) must next cross a band of ``event_tol``; `MAX_STALLS` stops in a
   row without progress end the run as ``'stalled'``, naming the events.
+- **Idle stops.** A stop that changes nothing (no edge fired, no surface
+  side or sliding set changed), within the Zeno dwell of the previous stop,
+  is idle. A surface event that keeps the side the motion was on (both
+  sides' ``ds/dt`` point away from the crossing the root stands for) is a
+  graze, or a root of the solver's interpolant that did not resolve the
+  surface (one far steeper than the state's error control sees). When the
+  same surface does it again at the next idle stop, the fresh initial step
+  of the restart spans the unresolved stretch again: the next segment starts
+  with the solver's step at that root instead. More than `MAX_IDLE_STOPS`
+  idle stops in a row end the run as ``'stalled'`` naming the surface or
+  atom and the time: a run that advances microseconds per stop ends instead
+  of crawling.
 - **Sliding** (``sliding='filippov'``). At a surface crossing both sides'
   ``ds/dt`` decide: crossing, or sliding with the equivalent ``sigma`` until
   it leaves ``[-1, 1]`` (itself an event); after such an exit the motion
@@ -48,8 +60,8 @@ from .jsonio import to_jsonable
 from .trace import Event, SlidingInterval, Trace
 from .zeno import tail_estimate
 
-__all__ = ["run_continuous", "run_sampled", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "SURFACE_JUMP",
-           "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S"]
+__all__ = ["run_continuous", "run_sampled", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "MAX_IDLE_STOPS",
+           "SURFACE_JUMP", "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S"]
 
 #: Relative step ``h = LOOKAHEAD * max(1, |t0|)`` of the first-order look-ahead
 #: ``g(t0 + h, x0 + h f0)`` that tells the side an event function takes just
@@ -62,6 +74,11 @@ STALL_RTOL = 1e-14
 #: Stops in a row without time progress after which the run ends as
 #: ``'stalled'``; a tangency needs one or two, a stuck event function never ends.
 MAX_STALLS = 100
+#: Stops in a row that change nothing, each within the Zeno dwell of the
+#: previous one, after which the run ends as ``'stalled'``: an event function
+#: whose roots are artefacts of the solver's interpolant (a surface far
+#: steeper than the state's error control sees) stops again and again.
+MAX_IDLE_STOPS = 100
 #: A surface farther than ``SURFACE_JUMP * event_tol`` from zero at its own
 #: event jumped across zero (a discontinuous surface function) instead of
 #: crossing it: the root finder leaves a continuous crossing within ~event_tol.
@@ -350,6 +367,8 @@ class _Continuous:
         self.sliding = []                     # list of (agent, slot)
         self._exited = {}                     # (agent, slot) -> time of the last sliding exit
         self._stalled = set()                 # event keys that stopped again without progress
+        self._kept = set()                    # (agent, slot) of this stop's surfaces that kept their side
+        self._dwell = self.sem.zeno_dwell or ZENO_DWELL_FRACTION * (run.t1 - run.t0)
         self._memo = None
         self._plan = (None, None)             # (modes bytes, sliding set) -> probe plan
         self.progress = _Progress(progress, run.t1 - run.t0, "s", run.t0, run.t1)
@@ -521,13 +540,17 @@ class _Continuous:
         x, changed = r.fire(t, x, sem.event_tol, "initial", self.ev)
         self.init_surfaces(t, x, range(self.sys.n_agents))
         r.record(t, x)
-        stalls = 0
+        stalls = idle = 0
+        first_step, kept = None, set()
         try:
             while t < r.t1:
                 fns, watched = self.events(t, x)
+                kwargs = dict(sem.solve_ivp_kwargs)
+                if first_step is not None:
+                    kwargs["first_step"] = min(first_step, kwargs.get("first_step", np.inf), r.t1 - t)
                 sol = solve_ivp(self.rhs, (t, r.t1), x, method=sem.method,
                                 rtol=sem.rtol, atol=sem.atol, max_step=sem.max_step, events=fns or None,
-                                dense_output=t_eval is not None, **dict(sem.solve_ivp_kwargs))
+                                dense_output=t_eval is not None, **kwargs)
                 r.nstep += max(0, sol.t.size - 1)
                 if sol.status == -1:
                     raise _Stop("solver_failed", f"solve_ivp failed at t={sol.t[-1]!r}: {sol.message}")
@@ -539,11 +562,47 @@ class _Continuous:
                 r.nevents += 1
                 hit = [watched[n] for n, te in enumerate(sol.t_events) if te.size]
                 stalls = self._count_stall(stalls, t, t_new, hit)
-                t, x = t_new, x_new
+                before = self._discrete_state()
+                self._kept = set()
+                t_prev, t, x = t, t_new, x_new
                 self._on_events(t, x, hit, watched)
                 x = self._fire_edges(t, x, hit)
+                is_idle = self._discrete_state() == before and t - t_prev < self._dwell
+                idle = self._count_idle(idle, is_idle, t, hit)
+                # the same surface kept its side at two idle stops in a row:
+                # the restart goes on with the solver's step at the root (from
+                # its last node), not a fresh initial step over the stretch
+                # it did not resolve
+                last = float(sol.t[-1] - sol.t[-2]) if sol.t.size > 1 else 0.0
+                first_step = last if is_idle and kept & self._kept and last > 0.0 else None
+                kept = self._kept if is_idle else set()
         finally:
             self.progress.close()
+
+    def _discrete_state(self):
+        """What a stop may change: jump count, surface sides, sliding set."""
+        return self.r.j, self.r.sigma.tobytes(), tuple(self.sliding)
+
+    def _names(self, hit):
+        """``label:kind name`` of the watched functions of a stop, sorted."""
+        out = set()
+        for w in hit:
+            name = w.atom_name
+            if name is None and w.slot is not None:
+                name = self.sys.location(w.agent, self.r.modes[w.agent]).surface_names[w.slot]
+            out.add(f"{self.sys.agents[w.agent].label}:{w.kind}" + (f" {name}" if name else ""))
+        return sorted(out)
+
+    def _count_idle(self, idle, is_idle, t, hit):
+        """Idle stops in a row (see the module docstring); too many end the run."""
+        idle = idle + 1 if is_idle else 0
+        if idle > MAX_IDLE_STOPS:
+            raise _Stop("stalled", f"no progress: {MAX_IDLE_STOPS} events in a row changed nothing (no edge, "
+                        f"surface side or sliding set), each less than {self._dwell:.3g} s after the "
+                        f"previous one, up to t={t!r} (last: {', '.join(self._names(hit))}); the solver "
+                        "cannot resolve these event functions here (a surface or guard far steeper than "
+                        "the state's error control sees, or chattering)")
+        return idle
 
     def _count_stall(self, stalls, t, t_new, hit):
         """Stops in a row without time progress; too many end the run."""
@@ -554,10 +613,8 @@ class _Continuous:
         self._stalled.update(w.stall_key for w in hit if w.stall_key is not None)
         stalls += 1
         if stalls > MAX_STALLS:
-            names = sorted({f"{self.sys.agents[w.agent].label}:{w.kind}"
-                            + (f" {w.atom_name}" if w.atom_name else "") for w in hit})
             raise _Stop("stalled", f"no time progress: {MAX_STALLS} events in a row at t={t_new!r} "
-                        f"(last: {', '.join(names)})")
+                        f"(last: {', '.join(self._names(hit))})")
         return stalls
 
     def _on_events(self, t, x, hit, watched):
@@ -587,6 +644,7 @@ class _Continuous:
 
     def _on_surface(self, t, x, i, jj):
         r = self.r
+        side = r.sigma[i, jj]
         v = self.sys.surface_values(t, x, r.p, i, r.modes[i])[jj]
         if abs(v) > self.sem.event_tol * SURFACE_JUMP:
             # the surface function jumped across zero: no sliding decision,
@@ -596,6 +654,10 @@ class _Continuous:
             r.sigma[i, jj] = 1.0 if ahead >= 0 else -1.0
         else:
             self.decide(t, x, i, jj)
+        if (i, jj) not in self.sliding and r.sigma[i, jj] == side:
+            # no crossing where a root was located: a graze, or the solver's
+            # interpolant did not resolve this surface (module docstring)
+            self._kept.add((i, jj))
 
     def _on_exit(self, t, x, i, jj):
         r = self.r

@@ -9,7 +9,7 @@ import pytest
 
 import hybrid
 import hybrid.engine
-from hybrid_systems import temperature, thermostat
+from hybrid_systems import relay, temperature, thermostat
 
 
 def one_location(flow, name="a"):
@@ -121,6 +121,37 @@ def test_no_time_progress_ends_as_stalled_naming_the_events(monkeypatch):
     assert f"no time progress: {hybrid.engine.MAX_STALLS} events in a row at t=0.0" in tr.message
     assert "th:atom temperature <= 18" in tr.message
     assert len(stops) == hybrid.engine.MAX_STALLS + 1
+
+
+def test_spurious_surface_roots_end_as_stalled_naming_the_surface(monkeypatch):
+    """A root finder that reports a root of the relay's surface ``x`` every
+    microsecond while ``x`` stays near 1 (injected; the crawl of issue 12,
+    where a surface far steeper than the state's error control had roots on
+    the solver's interpolant only): every stop keeps the side and changes
+    nothing. From the second such stop of the same surface on, the restart
+    takes the solver's step at the root as its first step."""
+    real = hybrid.engine.solve_ivp
+    calls = []
+
+    def spurious(fun, t_span, y0, events=None, **kw):
+        first_step = kw.pop("first_step", None)
+        sol = real(fun, (t_span[0], t_span[0] + 1e-6), y0, **kw)
+        sol.t_events = [np.array([sol.t[-1]])] + [np.array([])] * (len(events) - 1)
+        sol.status = 1
+        calls.append((first_step, sol.t[-1] - sol.t[-2]))
+        return sol
+    monkeypatch.setattr(hybrid.engine, "solve_ivp", spurious)
+    tr = hybrid.simulate(relay(0.5), [1.0], "on", (0.0, 1.0))
+    n = hybrid.engine.MAX_IDLE_STOPS
+    assert tr.status == "stalled"
+    assert f"no progress: {n} events in a row changed nothing" in tr.message
+    assert "(last: relay:surface x)" in tr.message
+    t_end = float(re.search(r"up to t=([0-9.e+-]+)", tr.message).group(1))
+    assert t_end == pytest.approx((n + 1) * 1e-6, rel=1e-9)
+    assert len(calls) == n + 1
+    assert calls[0][0] is None and calls[1][0] is None
+    assert all(calls[k][0] == calls[k - 1][1] for k in range(2, n + 1))
+    assert not tr.events and not tr.sliding
 
 
 def test_progress_shows_simulated_time_with_four_digits(capsys):
