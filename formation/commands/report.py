@@ -35,9 +35,11 @@ NAME = "report"
 KIND = "report"
 #: Runs of the evidence ensemble by default, per semantics: they keep
 #: ``formation report paper`` with its install under the README's 2 minutes on
-#: a 2-core machine (a continuous run costs ~10 s there, a sampled one in a
-#: batch ~0.05 s); ``--ensemble N`` asks for more.
-DEFAULT_ENSEMBLE_RUNS = {"continuous": 12, "sampled": 100}
+#: a 2-core machine. A continuous perturbed run of ``paper`` costs 7-55 s there
+#: (one in 40 took 5 min), a sampled one in a batch well under a second; four
+#: runs give wide intervals, which the report shows: ``--ensemble N`` asks for
+#: more, ``--semantics sampled`` gets 100 in seconds.
+DEFAULT_ENSEMBLE_RUNS = {"continuous": 4, "sampled": 100}
 #: Perturbations of the evidence ensemble by default: a disturbance seed per
 #: run and initial positions uniform within +-0.1 m (campaigns.space specs).
 DEFAULT_PERTURB = ("seed", "poses=0.1")
