@@ -490,5 +490,11 @@ def markdown_table(bounds: Sequence[Bound] = BOUNDS) -> str:
         signal, bound, units.
     """
     rows = ["| id | equation | applies | signal | bound | units |", "|---|---|---|---|---|---|"]
-    rows += [f"| `{b.id}` | {b.equation} | {b.applies} | `{b.signal}` | {b.bound} | {b.units} |" for b in bounds]
+    rows += [f"| `{b.id}` | {b.equation} | {b.applies} | `{b.signal}` | {_cell(b.bound)} | {b.units} |"
+             for b in bounds]
     return "\n".join(rows)
+
+
+def _cell(text: str) -> str:
+    """A table cell: ``|`` (absolute values in the bounds) escaped so it does not split the cell."""
+    return text.replace("|", "\\|")

@@ -2,6 +2,7 @@
 
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -182,6 +183,8 @@ def test_registry_table_and_lookup():
     # the generated table has one row per bound, in registry order
     rows = registry.markdown_table().splitlines()[2:]
     assert [r.split("|")[1].strip().strip("`") for r in rows] == ids
+    # six cells per row: the |x| of a bound is escaped, not a cell separator
+    assert all(len(re.split(r"(?<!\\)\|", r)) == 8 for r in rows)
 
 
 def test_evaluate_order_and_robustness():
