@@ -102,13 +102,17 @@ def test_this_trace_is_one_sample(doc):
     doc["ensemble"] = _ensemble()
     assert trace_verdict(doc, "eq11_eps_f_envelope", "f1") is False  # the fixture's bound is violated
     assert trace_verdict(doc, "finished", None) is True
-    assert trace_verdict(doc, "zeno_none", "f1") == "unknown"
+    # the fixture's Zeno analysis says 'none' for f1; its summary has no final modes
+    assert trace_verdict(doc, "zeno_none", "f1") is True
+    assert trace_verdict(doc, "final_following", "f1") == "unknown"
+    doc_with_modes = {**doc, "summary": {**doc.get("summary", {}), "final_modes": {"f1": "avoidance"}}}
+    assert trace_verdict(doc_with_modes, "final_following", "f1") is False
     head = evidence_headlines(doc)
     # one row per id, its worst follower: eq11 -> f1 (0.35 < 1.0); never-applied last within an id
     rows = {r[0]: r for r in head.rows}
     assert rows["eq11_eps_f_envelope"][1:] == ["f1", "7/20", "0.35", "[0.15391, 0.59219]", "VIOLATED"]
     assert rows["finished"][1] == "run" and rows["finished"][5] == "holds"
-    assert rows["zeno_none"][5] == "-"
+    assert rows["zeno_none"][5] == "holds"
     assert head.ok[list(rows).index("eq11_eps_f_envelope")] is None  # neither always nor never
 
 
