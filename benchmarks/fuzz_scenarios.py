@@ -265,11 +265,11 @@ def report(outcomes, args, n, wall, warm, stopped):
     """Print the tables of a fuzz run; return the number of failures."""
     budget = args.nfev_per_second or hybrid.Continuous().max_nfev_per_second
     done = len(outcomes)
-    print(f"generated scenarios: {done} of {n} runs (seed {args.seed}, domain {args.domain} "
-          f"{DOMAINS[args.domain]}), continuous work budget max_nfev_per_second={budget:g}"
+    print(f"generated scenarios: {done} of {n} runs from index {args.start} (seed {args.seed}, "
+          f"domain {args.domain} {DOMAINS[args.domain]}), continuous work budget max_nfev_per_second={budget:g}"
           + (" (engine default)" if args.nfev_per_second is None else ""))
     if stopped:
-        print(f"STOPPED after {done} runs ({stopped}): indices 0..{done - 1} ran")
+        print(f"STOPPED after {done} runs ({stopped}): indices {args.start}..{args.start + done - 1} ran")
     runs = [o for o in outcomes if o.kind != "filtered"]
     print(f"\n{'ended as':20s} {'continuous':>10s} {'sampled':>8s} {'total':>7s} {'wall s':>9s} {'max s':>8s}")
     for kind in (*hybrid.STATUSES, "failure"):
@@ -308,6 +308,9 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=DEFAULT_RUNS, help=f"runs (default {DEFAULT_RUNS})")
     ap.add_argument("--quick", action="store_true", help=f"{QUICK_RUNS} runs: checks the script only")
     ap.add_argument("--seed", type=int, default=0, help="seed of the stream of scenarios (default 0)")
+    ap.add_argument("--start", type=int, default=0, metavar="K",
+                    help="first index (default 0): runs K .. K+N-1, so a long stream can be split "
+                         "into parts (each index draws independently of the others)")
     ap.add_argument("--domain", choices=sorted(DOMAINS), default="cheap",
                     help="strategies.CHEAP (default, the tests' domain) or strategies.FULL")
     ap.add_argument("--hang-after", type=float, default=HANG_AFTER_S, metavar="S",
@@ -336,14 +339,14 @@ def main(argv=None):
     outcomes, stopped = [], ""
     every = max(1, n // PROGRESS_LINES)
     try:
-        for k in range(n):
+        for k in range(args.start, args.start + n):
             if args.max_wall is not None and time.perf_counter() - start > args.max_wall:
                 stopped = f"--max-wall {args.max_wall:g} s reached"
                 break
             outcomes.append(run_one(k, args.seed, domain, args.hang_after, args.nfev_per_second)[0])
-            if (k + 1) % every == 0:
+            if len(outcomes) % every == 0:
                 bad = sum(o.kind == "failure" for o in outcomes)
-                print(f"[{k + 1}/{n} runs, {time.perf_counter() - start:.0f} s, {bad} failures]",
+                print(f"[{len(outcomes)}/{n} runs, {time.perf_counter() - start:.0f} s, {bad} failures]",
                       file=sys.stderr, flush=True)
     except (Stopped, KeyboardInterrupt) as exc:
         stopped = f"{type(exc).__name__} {exc}".strip()
