@@ -275,8 +275,7 @@ def wants_progress(est: RunEstimate, args: argparse.Namespace | None = None, str
     choice = getattr(args, "progress", None) if args is not None else None
     if choice is not None:
         return bool(choice)
-    stream = sys.stderr if stream is None else stream
-    return est.work > PROGRESS_WORK and bool(getattr(stream, "isatty", lambda: False)())
+    return est.work > PROGRESS_WORK and _on_terminal(stream)
 
 
 def campaign_progress(args: argparse.Namespace, stream=None) -> bool:
@@ -284,8 +283,11 @@ def campaign_progress(args: argparse.Namespace, stream=None) -> bool:
     ``--progress``/``--no-progress`` when given, else when ``stream`` (default
     ``sys.stderr``) is a terminal."""
     choice = getattr(args, "progress", None)
-    if choice is not None:
-        return bool(choice)
+    return bool(choice) if choice is not None else _on_terminal(stream)
+
+
+def _on_terminal(stream=None) -> bool:
+    """Whether ``stream`` (default ``sys.stderr``, where tqdm writes) is a terminal."""
     stream = sys.stderr if stream is None else stream
     return bool(getattr(stream, "isatty", lambda: False)())
 

@@ -74,7 +74,7 @@ from .leader import LeaderPath
 from .paper import paper_scenario
 from .variants import VARIANTS, check_variants
 
-__all__ = ["Scenario", "ScenarioError", "load", "from_dict", "parse_override", "T_f_bar",
+__all__ = ["Scenario", "ScenarioError", "load", "from_dict", "parse_override", "toml_text", "T_f_bar",
            "to_raw", "to_toml", "dump", "with_overrides", "validate_record", "RECORD_KEYS",
            "RULE_RTOL", "COINCIDENT_FRACTION", "SOLVER_RANGES",
            "SCALAR_PARAMS", "FOLLOWER_PARAMS", "SOLVER_KEYS"]
@@ -785,22 +785,56 @@ def to_raw(sc):
     return raw
 
 
-def _toml_value(value):
-    """One TOML value: finite floats by ``repr`` (shortest round-trip), strings as basic strings."""
+def _toml_value(value, nonfinite=False):
+    """One TOML value: finite floats by ``repr`` (shortest round-trip), strings as basic strings;
+    NaN and infinities as TOML's ``nan``/``inf`` only when ``nonfinite``."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
         if not math.isfinite(value):
-            raise ValueError(f"cannot write the non-finite number {value!r} in a scenario")
+            if not nonfinite:
+                raise ValueError(f"cannot write the non-finite number {value!r} in a scenario")
+            return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
         return repr(value)
     if isinstance(value, str):
         # A JSON string without \u escapes of astral characters is a valid TOML basic string.
         return json.dumps(value, ensure_ascii=False)
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+        return "[" + ", ".join(_toml_value(v, nonfinite) for v in value) + "]"
     raise TypeError(f"cannot write {type(value).__name__} {value!r} as TOML")
+
+
+def toml_text(raw, header=None, *, nonfinite=False):
+    """TOML text of a raw scenario dict: its dict values as tables (one level deep).
+
+    Parameters
+    ----------
+    raw : dict
+        The TOML schema of a scenario file; not validated, so that tests can
+        write what the loader must refuse.
+    header : str, optional
+        A comment line put first.
+    nonfinite : bool
+        Write NaN and infinities as TOML's ``nan``/``inf`` (they are refused
+        by the loader) instead of raising ``ValueError``.
+
+    Returns
+    -------
+    str
+    """
+    lines = [] if header is None else [f"# {header}"]
+    tables = []
+    for key, value in raw.items():
+        if isinstance(value, dict):
+            tables.append((key, value))
+        else:
+            lines.append(f"{key} = {_toml_value(value, nonfinite)}")
+    for key, table in tables:
+        lines.append(f"\n[{key}]")
+        lines.extend(f"{k} = {_toml_value(v, nonfinite)}" for k, v in table.items())
+    return "\n".join(lines) + "\n"
 
 
 def to_toml(sc):
@@ -817,18 +851,7 @@ def to_toml(sc):
         :meth:`Scenario.record` equals ``sc.record()`` (floats are written
         with ``repr``, which round-trips exactly).
     """
-    raw = to_raw(sc)
-    lines = [f"# scenario {sc.name!r}, written by formation_model.scenario.to_toml"]
-    tables = []
-    for key, value in raw.items():
-        if isinstance(value, dict):
-            tables.append((key, value))
-        else:
-            lines.append(f"{key} = {_toml_value(value)}")
-    for key, table in tables:
-        lines.append(f"\n[{key}]")
-        lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
-    return "\n".join(lines) + "\n"
+    return toml_text(to_raw(sc), f"scenario {sc.name!r}, written by formation_model.scenario.to_toml")
 
 
 def dump(sc, path):

@@ -233,8 +233,9 @@ def build_report(scenario, trace, out_dir, *, name: str | None = None, semantics
         doc["summary"] = to_jsonable({
             "t_start": float(trace.t[0]), "t_end": float(trace.t[-1]), "samples": int(trace.t.size),
             "events": len(trace.events), **summary_numbers(trace.t, sig, obstacles),
-            "final_modes": {lab: trace.location_names[i][int(m)]
-                            for i, (lab, m) in enumerate(zip(labels, trace.modes[-1]))},
+            "final_modes": {lab: str(trace.mode_names(lab)[-1]) for lab in labels},
+            # the campaigns' run-wide separation (campaigns.jobs.reduce_trace): robots and obstacles
+            "min_clearance": float(np.min(sig["clearance"])) if np.size(sig["clearance"]) else None,
             "rhs_evaluations": trace.stats.get("nfev"), "wall_time_s": trace.stats.get("wall_time_s")})
         # Drawing loads matplotlib: only here, so that importing reports does not.
         from .figures import make_figures

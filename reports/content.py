@@ -255,7 +255,7 @@ def trace_verdict(doc: dict, verdict_id: str, robot: str | None) -> bool | None 
     bool, None or str
         ``holds`` of the bound for a registered bound id (``None``: not
         applicable), ``status == "finished"`` for ``finished``, minimum
-        separation > 0 for ``no_contact``, Zeno verdict ``none`` for
+        clearance (to robots and obstacles) > 0 for ``no_contact``, Zeno verdict ``none`` for
         ``zeno_none``, final mode ``following`` for ``final_following``; the
         string ``"unknown"`` for any other verdict.
     """
@@ -263,8 +263,8 @@ def trace_verdict(doc: dict, verdict_id: str, robot: str | None) -> bool | None 
         return doc["status"] == "finished"
     summary = doc.get("summary") or {}
     # the campaign definitions of campaigns.stats.verdicts_of, read off this trace
-    if verdict_id == "no_contact" and robot is None and summary.get("min_separation") is not None:
-        return summary["min_separation"] > 0
+    if verdict_id == "no_contact" and robot is None and summary.get("min_clearance") is not None:
+        return summary["min_clearance"] > 0
     if verdict_id == "zeno_none" and robot in doc["zeno"]["agents"]:
         return doc["zeno"]["agents"][robot]["verdict"] == "none"
     if verdict_id == "final_following" and robot in summary.get("final_modes", {}):

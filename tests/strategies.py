@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 from hypothesis import strategies as st
 
-from formation_model.scenario import COINCIDENT_FRACTION, SOLVER_RANGES, from_dict
+from formation_model.scenario import COINCIDENT_FRACTION, SOLVER_RANGES, from_dict, toml_text
 from formation_model.variants import VARIANTS
 
 __all__ = ["Domain", "FULL", "CHEAP", "Draws", "HypothesisDraws", "NumpyDraws", "build_raw",
@@ -441,37 +441,11 @@ def _leader_xy(raw):
 # -- TOML text ----------------------------------------------------------------------------
 
 
-def _toml_value(value):
-    """A TOML value; non-finite floats as TOML's own ``nan``/``inf`` (for invalid inputs)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if math.isnan(value):
-            return "nan"
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {type(value).__name__} {value!r} as TOML")
-
-
 def to_toml_text(raw):
-    """TOML text of a raw scenario dict (tables for dict values, one level deep).
+    """TOML text of a raw scenario dict (:func:`formation_model.scenario.toml_text`).
 
     Unlike :func:`formation_model.scenario.to_toml` it writes any raw dict,
     valid or not (NaN as ``nan``), and keeps ``robots.random`` and waypoint
     leaders as given, so that the files exercise the loader's TOML path.
     """
-    lines, tables = [], []
-    for key, value in raw.items():
-        (tables if isinstance(value, dict) else lines).append((key, value))
-    text = [f"{k} = {_toml_value(v)}" for k, v in lines]
-    for key, table in tables:
-        text.append(f"\n[{key}]")
-        text.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
-    return "\n".join(text) + "\n"
+    return toml_text(raw, nonfinite=True)

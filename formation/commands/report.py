@@ -20,7 +20,7 @@ from __future__ import annotations
 import argparse
 
 import reports
-from campaigns.ensemble import check_ensemble_args, ensemble_spec, run_ensemble
+from campaigns.ensemble import run_ensemble
 from campaigns.execute import SchedulerError
 from formation_model.simulation import simulate_scenario
 from hybrid.jsonio import to_jsonable
@@ -35,10 +35,10 @@ NAME = "report"
 KIND = "report"
 #: Runs of the evidence ensemble by default, per semantics: they keep
 #: ``formation report paper`` with its install under the README's 2 minutes on
-#: a 2-core machine. A continuous perturbed run of ``paper`` costs 7-55 s there
-#: (one in 40 took 5 min), a sampled one in a batch well under a second; four
-#: runs give wide intervals, which the report shows: ``--ensemble N`` asks for
-#: more, ``--semantics sampled`` gets 100 in seconds.
+#: a 2-core machine. Perturbed continuous runs of ``paper`` took 7-56 s there
+#: (35 of 40; one took 5 min, two more than 10 min), a sampled one in a batch
+#: well under a second; four runs give wide intervals, which the report shows:
+#: ``--ensemble N`` asks for more, ``--semantics sampled`` gets 100 in seconds.
 DEFAULT_ENSEMBLE_RUNS = {"continuous": 4, "sampled": 100}
 #: Perturbations of the evidence ensemble by default: a disturbance seed per
 #: run and initial positions uniform within +-0.1 m (campaigns.space specs).
@@ -99,14 +99,11 @@ def run(args: argparse.Namespace) -> int:
     runs = DEFAULT_ENSEMBLE_RUNS[semantics] if args.ensemble is None else args.ensemble
     if runs < 0:
         raise common.UsageError(f"--ensemble {runs}: must be an integer >= 0 (0: no evidence section)")
-    if runs != 0:  # refused before any work, like every other option
-        check_ensemble_args(runs, 0.95, None, args.workers)
-        ensemble_spec(sc, semantics=semantics, perturb=perturb)
-    elif args.perturb is not None or args.workers is not None or args.scheduler is not None:
+    if runs == 0 and (args.perturb is not None or args.workers is not None or args.scheduler is not None):
         raise common.UsageError("--perturb, --workers, --scheduler: only apply with --ensemble N > 0")
     with common.output_dir(args, KIND) as tmp:
         ensemble = None
-        if runs:
+        if runs:  # first: run_ensemble refuses bad --perturb/--workers before any run or simulation
             try:
                 ensemble = run_ensemble(sc, runs=runs, out=tmp / "ensemble", semantics=semantics,
                                         perturb=perturb, workers=args.workers, scheduler=args.scheduler,
