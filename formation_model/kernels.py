@@ -1,4 +1,4 @@
-"""Optional compiled kernels (numba) of the plant and of the distance block, measured to pay.
+"""Optional compiled kernels (numba) of the plant, of U1/U2 and of the distance block, measured to pay.
 
 The plant (eq. 1 with the disturbances, and the differentiator of section
 3.1) is evaluated four times per sample by RK4. In numpy it is some twenty
@@ -18,6 +18,13 @@ compiled loop:
   environment, :data:`plant_kernel` is ``None`` and the model uses the numpy
   functions.
 
+:data:`rk4_kernel` is a whole RK4 step of that plant over one sample (the
+four stages and their sum, for ``hybrid.System(plant_step=...)``), and
+:data:`laws_kernel` the following and rendezvous laws U1, U2 with their
+geometry: for a single run the numpy forms of these cost a few microseconds
+per call each, some sixty calls per sample, against a plain per-robot loop
+(issue 9); in continuous time the control is evaluated at every RHS call.
+
 The dense distance block of the neighbour queries (section 3, sets
 ``X_lambda``) is the other per-sample cost that pays to compile: for a batch
 of 1000 runs its numpy form builds a ``(B, n, N + n_o, 2)`` temporary at every
@@ -34,7 +41,11 @@ import os
 
 import numpy as np
 
-__all__ = ["plant_kernel", "distance_kernel", "ENABLED"]
+#: Largest finite double: what np.nan_to_num puts for +inf.
+_FLOAT_MAX = float(np.finfo(float).max)
+
+__all__ = ["plant_kernel", "rk4_kernel", "laws_kernel", "distance_kernel", "ENABLED", "LAW_PARAMS",
+           "LAW_CODES"]
 
 try:  # pragma: no cover - depends on the installation
     if os.environ.get("FORMATION_NUMBA", "1") == "0":
@@ -86,6 +97,160 @@ def _plant(X, U, d, f, alpha, beta, n):
     return out
 
 
+def _rk4(X, U, d0, dm, d1, f0, fm, f1, alpha, beta, n, h):
+    """One classical RK4 step of :func:`_plant` over ``[t, t + h]`` with ``U`` held.
+
+    The stages and their combination are the engine's
+    (:func:`hybrid.rk4_step`): ``k2`` at ``X + (h/2) k1``, ``k3`` at
+    ``X + (h/2) k2``, ``k4`` at ``X + h k3``, then ``X + (h/6)(((k1 + 2 k2)
+    + 2 k3) + k4)``, elementwise in that order, so the step is the engine's
+    four plant calls bit for bit in one call.
+
+    Parameters
+    ----------
+    X, U, alpha, beta, n
+        As :func:`_plant`.
+    d0, dm, d1 : ndarray, shape (B, 2, n)
+        Disturbances at ``t``, ``t + h/2`` and ``t + h``.
+    f0, fm, f1 : ndarray, shape (1, 3 n) or (B, 3 n)
+        Measured leader pose at the same instants.
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    ndarray, shape (B, 9 n)
+        The state at ``t + h``.
+    """
+    half = h / 2
+    k1 = _plant_compiled(X, U, d0, f0, alpha, beta, n)
+    k2 = _plant_compiled(X + half * k1, U, dm, fm, alpha, beta, n)
+    k3 = _plant_compiled(X + half * k2, U, dm, fm, alpha, beta, n)
+    k4 = _plant_compiled(X + h * k3, U, d1, f1, alpha, beta, n)
+    return X + h / 6 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+#: Columns of the ``prm`` array of :func:`_laws` (per run).
+LAW_PARAMS = ("K_f", "rho_f", "eta_bar", "d_min", "d_max", "rho_rdv", "K_rdv", "omega_max")
+#: Columns of the ``codes`` array of :func:`_laws` and the readings they encode
+#: (formation_model.variants): index in each tuple.
+LAW_CODES = (("denominator", ("literal", "corrected")),
+             ("rendezvous_omega", ("eq14", "corrected", "eq16")),
+             ("eta_v", ("zero", "bound")))
+
+
+def _maximum(a, b):
+    # np.maximum: NaN propagates from either operand
+    return a if (a >= b or a != a) else b
+
+
+def _minimum(a, b):
+    # np.minimum: NaN propagates from either operand
+    return a if (a <= b or a != a) else b
+
+
+def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, n):
+    """U1 (eq. 10-12) and U2 (eq. 13-14, 16 or the correction) of the
+    followers in ``following`` and ``rendezvous``, one run and follower at a time.
+
+    The operations, in the order and with the operands of the numpy path:
+    the geometry of :meth:`formation_model.model.FormationModel._geometry`
+    (:func:`formation_model.geometry.leader_relative`, ``wrap``,
+    :func:`formation_model.differentiator.leader_velocity_estimates`), then
+    :func:`formation_model.following.following_control` and
+    :func:`formation_model.rendezvous.rendezvous_control` (with
+    :func:`~formation_model.rendezvous.rendezvous_omega_corrected`), each
+    variant as its reading in :mod:`formation_model.variants`. ``np.maximum``,
+    ``np.minimum``, ``np.clip`` and ``np.nan_to_num`` are written out with
+    numpy's NaN rules; tests/formation_model/test_kernels.py holds the two
+    paths equal bit for bit.
+
+    Parameters
+    ----------
+    X : ndarray, shape (B, 9 n)
+        States.
+    pose : ndarray, shape (B, 3)
+        Leader pose ``x_L, y_L, theta_L`` of each run [m, m, rad].
+    modes : ndarray of int, shape (B, n)
+        0 following, 1 rendezvous; others get 0 (the caller fills in U3).
+    sigma : ndarray, shape (B, n, 2)
+        Sides: following ``(eps_f, C_alpha)``, rendezvous ``(gate, eps_rdv)``.
+    prm : ndarray, shape (B, len(LAW_PARAMS))
+    codes : ndarray of int, shape (B, len(LAW_CODES))
+    delta, delta_tilde : ndarray, shape (B, n)
+        ``zeta`` thresholds [m].
+    n : int
+
+    Returns
+    -------
+    ndarray, shape (B, 2, n)
+        ``v_i`` [m/s], ``omega_i`` [rad/s].
+    """
+    B = X.shape[0]
+    u = np.zeros((B, 2, n))
+    two_pi = 2.0 * math.pi
+    for b in range(B):
+        K_f, rho_f, eta_bar, d_min, d_max = prm[b, 0], prm[b, 1], prm[b, 2], prm[b, 3], prm[b, 4]
+        rho_rdv, K_rdv, omega_max = prm[b, 5], prm[b, 6], prm[b, 7]
+        literal = codes[b, 0] == 0
+        den = 1.0 - d_min if literal else 1.0 + d_min
+        spread = d_max - d_min
+        x_L, y_L, th_L = pose[b, 0], pose[b, 1], pose[b, 2]
+        for i in range(n):
+            m = modes[b, i]
+            if m != 0 and m != 1:
+                continue
+            th = X[b, 2 * n + i]
+            dx, dy = x_L - X[b, i], y_L - X[b, n + i]
+            z1, alpha = math.hypot(dx, dy), math.atan2(dy, dx)
+            v_hat, omega_hat = math.hypot(X[b, 6 * n + i], X[b, 7 * n + i]), X[b, 8 * n + i]
+            if m == 0:
+                s_eps, s_C = sigma[b, i, 0], sigma[b, i, 1]
+                eps_f = (th_L - th + math.pi) % two_pi - math.pi
+                if literal:
+                    rho0 = abs(omega_hat) ** (spread / (1.0 - d_min)) + eta_bar
+                else:
+                    rho0 = abs(omega_hat) * (spread / (1.0 + d_min)) + eta_bar
+                gain = K_f * abs(eps_f) + rho_f + rho0
+                ramp = _minimum(_maximum((z1 - delta[b, i]) / (delta_tilde[b, i] - delta[b, i]), 0.0), 1.0)
+                speed = (eta_bar + d_max * v_hat) / den
+                u[b, 1, i] = (omega_hat + gain * s_eps) / den
+                u[b, 0, i] = ramp * s_C * speed + v_hat if abs(s_eps) < 1.0 else 0.0
+                continue
+            s_gate, s_eps = sigma[b, i, 0], sigma[b, i, 1]
+            eps = (th - alpha + math.pi) % two_pi - math.pi
+            rel = alpha - th_L
+            C, S = math.cos(rel), math.sin(rel)
+            lead = C * v_hat
+            if codes[b, 2] == 1:
+                lead = lead + abs(C) * eta_bar
+            v_open = math.cos(eps) * (lead + rho_rdv) / den
+            head = S * v_hat + abs(S) * eta_bar
+            sin_gain = math.sin(eps) * (1.0 + d_max)
+            v = (0.5 * (1.0 + s_gate)) * v_open
+            comp = -(head + sin_gain * v) / z1
+            reading = codes[b, 1]
+            if reading == 0:
+                w = comp - rho_rdv * s_eps - (K_rdv + spread * abs(v) / z1) * eps
+            elif reading == 1:
+                abs_S = abs(S)
+                robust = (abs_S * eta_bar + abs_S * v_hat * spread / (1.0 + d_min)) / z1 + rho_rdv
+                w = -(S * v_hat / z1 + s_eps * robust + (1.0 + d_max) * v * math.sin(eps) / z1
+                      + K_rdv * eps) / (1.0 + d_min)
+            else:
+                # IEEE division (error_model="numpy"): +-inf where v = 0, NaN at 0/0
+                q = z1 * eps / (spread * abs(v))
+                if q != q:
+                    q = 0.0
+                elif q == math.inf:
+                    q = _FLOAT_MAX
+                elif q == -math.inf:
+                    q = -_FLOAT_MAX
+                w = _minimum(_maximum(comp - K_rdv * eps - q, -omega_max), omega_max)
+            u[b, 0, i], u[b, 1, i] = v, w
+    return u
+
+
 def _distances(P, obstacles):
     """Squared distances and clearance of every follower, within each run.
 
@@ -135,6 +300,12 @@ def _distances(P, obstacles):
 #: The compiled kernels, or None (numpy path). Compiled on first use and cached
 #: on disk by numba, so later processes load it.
 plant_kernel = njit(cache=True, nogil=True)(_plant) if njit is not None else None
+# the name _rk4 calls: the compiled plant when compiling, the Python one otherwise
+_plant_compiled = plant_kernel if plant_kernel is not None else _plant
+rk4_kernel = njit(cache=True, nogil=True)(_rk4) if njit is not None else None
+if njit is not None:
+    _maximum, _minimum = njit(_maximum), njit(_minimum)
+laws_kernel = njit(cache=True, nogil=True, error_model="numpy")(_laws) if njit is not None else None
 distance_kernel = njit(cache=True, nogil=True)(_distances) if njit is not None else None
 #: Whether the model uses the kernel.
 ENABLED = plant_kernel is not None

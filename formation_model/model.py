@@ -50,8 +50,9 @@ disturbances are functions of time alone, and are remembered per instant
 for the plant. Memo hits return the very arrays computed before, so
 results do not depend on the memos.
 
-The plant and the dense distance block run compiled when numba is
-installed (:mod:`formation_model.kernels`), with the bits of the numpy path.
+The plant, its RK4 step over a sample (:meth:`FormationModel.plant_step`),
+U1 and U2, and the dense distance block run compiled when numba is installed
+(:mod:`formation_model.kernels`), with the bits of the numpy path.
 
 References
 ----------
@@ -67,7 +68,7 @@ from .differentiator import differentiator_rhs, leader_velocity_estimates
 from .disturbance import Disturbance
 from .following import following_control
 from .geometry import Neighbours, participation_weights, leader_relative, wrap
-from .kernels import plant_kernel
+from .kernels import LAW_CODES, LAW_PARAMS, laws_kernel, plant_kernel, rk4_kernel
 from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
@@ -414,6 +415,10 @@ class FormationModel:
         # per-run gains as the compiled plant reads them
         self._gains_b = tuple(np.ascontiguousarray(np.broadcast_to(np.ravel(g), B), dtype=float)
                               for g in (self.alpha_gain, self.beta_gain))
+        # the laws' parameters and readings as the compiled U1/U2 read them
+        self._law_prm = np.array([[float(r[k]) for k in LAW_PARAMS] for r in records])
+        self._law_codes = np.array([[choices.index(r["variants"][key]) for key, choices in LAW_CODES]
+                                    for r in records], dtype=np.int64)
         # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
         self.rdv_sign = check_batch_variants([r["variants"] for r in records])
         # Public per-run views: shape (n,) for a single record.
@@ -627,7 +632,8 @@ class FormationModel:
         """``C_alpha``: surface of ``sign(C_alpha)`` in eq. 12."""
         if self.batched and len(x) != self.B:
             return self.active(p).s_C_alpha(t, x, p)
-        return self._out(x, self._geom(t, x)["C_alpha"])
+        _, alpha, th_L = self._bear(t, x)
+        return self._out(x, np.cos(alpha - th_L))
 
     def s_eps_rdv(self, t, x, p):
         """``sin(eps_rdv)``: surface of ``sign(eps_rdv)`` in eq. 14 and its correction."""
@@ -686,13 +692,19 @@ class FormationModel:
         if self.batched and len(x) != self.B:
             return self.active(p).control(t, x, p, modes, sigma)
         n = self.n
-        g = self._geom(t, x)
         terms = self._terms(t, x)
         modes = np.asarray(modes).reshape(-1, n)
         sigma = sigma.reshape(-1, n, sigma.shape[-1])
         s0, s1 = sigma[..., 0], sigma[..., 1]
         mkey, (n_foll, n_rdv, n_avoid), foll, avoid, u3 = self._mode_split(modes)
-        u = np.empty((len(modes), 2, n))
+        if laws_kernel is not None:
+            # U1 and U2 in one compiled call, with the numpy path's bits
+            u = laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm, self._law_codes,
+                            self._delta, self._delta_tilde, n)
+            n_foll = n_rdv = 0
+        else:
+            u = np.empty((len(modes), 2, n))
+            g = self._geom(t, x)
         if n_foll:
             v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"],
                                        state_terms=terms, **self._u1)
@@ -716,6 +728,13 @@ class FormationModel:
             u_v[avoid] = v3
             u_w[avoid] = w3
         return self._out(x, u)
+
+    def _pose_rows(self, t):
+        """The leader's pose of every run, shape (B, 3) [m, m, rad]."""
+        pose = self._leaders.pose(t)
+        if isinstance(pose[0], np.ndarray):
+            return np.hstack(pose)
+        return np.array([pose] * self.B)
 
     def _mode_split(self, modes):
         """What :meth:`control` needs of a mode array ``(B, n)``, kept for
@@ -774,3 +793,30 @@ class FormationModel:
         dX, dY, dTH = unicycle_rhs(self._rows(x)[:, 2 * n:3 * n], U[:, 0], U[:, 1], d[:, 0], d[:, 1])
         dxi1, dxi2 = self._diff(t, x)
         return self._out(x, np.concatenate((dX, dY, dTH, dxi1, dxi2), axis=1))
+
+    def plant_step(self, t, h, x, p, modes, u):
+        """One RK4 step of :meth:`plant` over ``[t, t + h]`` with ``u`` held,
+        in one compiled call (:data:`formation_model.kernels.rk4_kernel`).
+
+        ``hybrid.System(plant_step=...)``: the same values, bit for bit, as
+        the engine's four :meth:`plant` calls (``hybrid.rk4_step``);
+        tests/formation_model/test_kernels.py holds the two together.
+
+        Parameters
+        ----------
+        t, h : float
+            Start of the step and its length [s].
+        x, p, modes, u
+            As :meth:`plant`.
+
+        Returns
+        -------
+        ndarray, shape (9 n,) or (B, 9 n)
+            The state at ``t + h``.
+        """
+        if self.batched and len(x) != self.B:
+            return self.active(p).plant_step(t, h, x, p, modes, u)
+        n = self.n
+        (d0, f0), (dm, fm), (d1, f1) = (self._inputs(t), self._inputs(t + h / 2), self._inputs(t + h))
+        return self._out(x, rk4_kernel(self._rows(x), u.reshape(-1, 2, n), d0, dm, d1, f0.reshape(-1, 3 * n),
+                                       fm.reshape(-1, 3 * n), f1.reshape(-1, 3 * n), *self._gains_b, n, h))

@@ -44,6 +44,7 @@ import hybrid
 import numpy as np
 
 from .model import AVOIDANCE, FOLLOWING, LOCATIONS, RENDEZVOUS
+from .kernels import rk4_kernel
 
 __all__ = ["build_automaton", "build_system", "initial_modes"]
 
@@ -97,6 +98,8 @@ def build_system(model):
     single record the per-run callbacks of both semantics.
     """
     extra = {"batched": True} if model.batched else {}
+    if rk4_kernel is not None:
+        extra["plant_step"] = model.plant_step
     return hybrid.System([build_automaton(model)], control=model.control, plant=model.plant, **extra)
 
 

@@ -12,6 +12,7 @@ This package knows nothing about robots.
 
 from .automaton import Agent, Automaton, DeclarationError, Edge, Location, System
 from .batch import BatchParams, chunks
+from .engine import rk4_step
 from .guards import Atom, Guard, above, below
 from .semantics import Continuous, Sampled
 from .simulate import simulate, simulate_batch
@@ -22,7 +23,7 @@ from .zeno import (AgentSwitching, SwitchingReport, analyze_switching, geometric
 __all__ = [
     "Automaton", "Location", "Edge", "System", "Agent", "DeclarationError",
     "Guard", "Atom", "below", "above",
-    "Continuous", "Sampled", "simulate", "simulate_batch", "BatchParams", "chunks",
+    "Continuous", "Sampled", "simulate", "simulate_batch", "BatchParams", "chunks", "rk4_step",
     "Trace", "Event", "SlidingInterval", "TraceFormatError", "STATUSES",
     "analyze_switching", "zeno_candidates", "geometric_tail", "tail_estimate", "SwitchingReport", "AgentSwitching",
 ]

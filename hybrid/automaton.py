@@ -275,6 +275,13 @@ class System:
     control, plant : callable, optional
         Vectorized split: ``control(t, x, p, modes, sigma) -> u`` and
         ``plant(t, x, p, modes, u) -> dx``.
+    plant_step : callable, optional
+        ``plant_step(t, h, x, p, modes, u) -> x(t + h)``: one classical RK4
+        step of ``plant`` with ``u`` held, in one call (a compiled kernel,
+        say). Sampled semantics with ``plant_method='rk4'`` use it instead
+        of four ``plant`` calls; it must equal :func:`hybrid.rk4_step`
+        of ``plant`` bit for bit (the model's tests hold the two together).
+        Needs ``control`` and ``plant``.
     batched : bool, optional
         The callbacks (system flow or control/plant, atoms, surfaces,
         resets) take a batch of runs at once: ``x`` of shape
@@ -283,7 +290,7 @@ class System:
         semantics only; needs a system-level ``flow`` or ``control``+``plant``.
     """
 
-    def __init__(self, automata, flow=None, control=None, plant=None, batched=False):
+    def __init__(self, automata, flow=None, control=None, plant=None, batched=False, plant_step=None):
         if isinstance(automata, Automaton):
             automata = [automata]
         self.automata = list(automata)
@@ -296,10 +303,12 @@ class System:
         for a in self.automata:
             if not isinstance(a, Automaton):
                 raise DeclarationError(f"System automata: {a!r} is not an Automaton")
-        for what, fn in (("flow", flow), ("control", control), ("plant", plant)):
+        if plant_step is not None and plant is None:
+            raise DeclarationError("System plant_step: a step of the plant needs control and plant")
+        for what, fn in (("flow", flow), ("control", control), ("plant", plant), ("plant_step", plant_step)):
             if fn is not None and not callable(fn):
                 raise DeclarationError(f"System {what}: {fn!r} is not callable")
-        self.flow, self.control, self.plant = flow, control, plant
+        self.flow, self.control, self.plant, self.plant_step = flow, control, plant, plant_step
         self.batched = bool(batched)
         self.agents = []
         base = 0

@@ -60,7 +60,7 @@ from .jsonio import to_jsonable
 from .trace import Event, SlidingInterval, Trace
 from .zeno import tail_estimate
 
-__all__ = ["run_continuous", "run_sampled", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "MAX_IDLE_STOPS",
+__all__ = ["run_continuous", "run_sampled", "rk4_step", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "MAX_IDLE_STOPS",
            "SURFACE_JUMP", "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S"]
 
 #: Relative step ``h = LOOKAHEAD * max(1, |t0|)`` of the first-order look-ahead
@@ -896,6 +896,13 @@ class _BatchedCallbacks:
             return lambda t, xx: np.asarray(sys.plant(t, xx, P, M, U), dtype=float)
         return lambda t, xx: np.asarray(sys.flow(t, xx, P, M, S), dtype=float)
 
+    def step_fn(self, X, M, U):
+        """``step(t, h, x) -> x(t + h)`` from the system's ``plant_step``, or None."""
+        sys, P = self.sys, self.P
+        if sys.plant_step is None:
+            return None
+        return lambda t, h, xx: np.asarray(sys.plant_step(t, h, xx, P, M, U), dtype=float)
+
 
 class _PerRunCallbacks:
     """Evaluation over the active runs of a system with single-run callbacks:
@@ -958,6 +965,20 @@ class _PerRunCallbacks:
                 out[b] = compute(t, x, r.p, M[b], None if U is None else U[b], S[b])
             return out
         return many
+
+    def step_fn(self, X, M, U):
+        """``step(t, h, x) -> x(t + h)`` from the system's ``plant_step``, or None."""
+        plant_step = self.sys.plant_step
+        if plant_step is None:
+            return None
+        runs = self.runs
+
+        def step(t, h, xx):
+            out = np.empty_like(xx)
+            for b, r in enumerate(runs):
+                out[b] = plant_step(t, h, xx[b], r.p, M[b], None if U is None else U[b])
+            return out
+        return step
 
     def plant_row(self, row, t, x, M, U, S):
         """``dx/dt`` of the run at ``row`` alone, at a state ``(n_state,)``."""
@@ -1100,18 +1121,18 @@ class _SampledBatch:
         if sem.plant_method != "rk4":
             return self._step_adaptive(t, t_next, X, M, U, S, [self.runs[b] for b in self.active])
 
-        f = cb.plant_fn(X, M, U, S)
+        step = cb.step_fn(X, M, U)
+        if step is None:
+            f = cb.plant_fn(X, M, U, S)
+
+            def step(tt, h, x):
+                return rk4_step(f, tt, h, x)
         h = (t_next - t) / sem.substeps
         x = X
         for s in range(sem.substeps):
-            tt = t + s * h
-            k1 = f(tt, x)
-            if k1.shape != x.shape:
-                raise ValueError(f"plant/flow: returned shape {k1.shape}, the states have shape {x.shape}")
-            k2 = f(tt + h / 2, x + h / 2 * k1)
-            k3 = f(tt + h / 2, x + h / 2 * k2)
-            k4 = f(tt + h, x + h * k3)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x = step(t + s * h, h, x)
+            if x.shape != X.shape:
+                raise ValueError(f"plant/flow: gave states of shape {x.shape}, the states have shape {X.shape}")
         return x, {}
 
     def _step_adaptive(self, t, t_next, X, M, U, S, runs):
@@ -1152,6 +1173,34 @@ class _SampledBatch:
             tr = r.trace(t, j, x, m, float(self.wall[b]))
             out.append(tr if reduce is None else reduce(tr))
         return out
+
+
+def rk4_step(f, t, h, x):
+    """One classical Runge-Kutta step of ``x' = f(t, x)`` over ``[t, t + h]``.
+
+    The definition of the sampled plant step (``Sampled(plant_method='rk4')``):
+    a system's ``plant_step`` must give these values bit for bit.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(t, x) -> dx``, same shape as ``x``.
+    t, h : float
+        Start and length of the step [s].
+    x : ndarray
+
+    Returns
+    -------
+    ndarray
+        The state at ``t + h``.
+    """
+    k1 = f(t, x)
+    if k1.shape != x.shape:
+        raise ValueError(f"plant/flow: returned shape {k1.shape}, the states have shape {x.shape}")
+    k2 = f(t + h / 2, x + h / 2 * k1)
+    k3 = f(t + h / 2, x + h / 2 * k2)
+    k4 = f(t + h, x + h * k3)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def _sample_times(t0, t1, ts, count):

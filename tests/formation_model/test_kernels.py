@@ -55,3 +55,119 @@ def test_compiled_distance_block_equals_numpy_bit_for_bit(B, n, n_o, shared):
     # by hand: follower 0 of the last run against every other point of its run
     others = np.concatenate((np.delete(P[-1], 1, axis=0), obst[-1 if not shared else 0]))
     assert clear[-1, 0] == pytest.approx(np.min(np.hypot(*(others - P[-1, 1]).T)), rel=1e-15)
+
+
+_READINGS = [dict(denominator=den, rendezvous_omega=om, eta_v=eta)
+             for den in ("literal", "corrected") for om in ("eq14", "corrected", "eq16") for eta in ("zero", "bound")]
+
+
+def _control_both_paths(monkeypatch, model, t, x, modes, sigma):
+    from formation_model import model as model_module
+    got = model.control(t, x, model.p, modes, sigma)
+    with monkeypatch.context() as m:
+        m.setattr(model_module, "laws_kernel", None)
+        want = model.control(t, x, model.p, modes, sigma)
+    return got, want
+
+
+@pytest.mark.skipif(kernels.laws_kernel is None, reason="numba not installed or FORMATION_NUMBA=0")
+@pytest.mark.parametrize("reading", _READINGS, ids=lambda r: "-".join(r.values()))
+def test_compiled_laws_equal_numpy_bit_for_bit(monkeypatch, reading):
+    """U1 and U2 from the compiled kernel are the numpy laws' values, bit for
+    bit, for every reading, at random states, modes and sides (0 included)."""
+    from formation_model import scenario
+    from formation_model.model import FormationModel
+    sc = scenario.load("paper", overrides=dict(reading, d_min=-0.15, d_max=0.2))
+    model = FormationModel(sc.record())
+    n = model.n
+    rng = np.random.default_rng(sorted(_READINGS, key=str).index(reading))
+    for trial in range(40):
+        t = float(rng.uniform(0, 60))
+        x = model.initial_state() + rng.normal(scale=2.0, size=9 * n)
+        # the leader's estimated velocity exactly 0 (v_hat = 0, omega_hat = 0)
+        if trial % 5 == 0:
+            x[6 * n:] = 0.0
+        modes = rng.integers(0, 3, n)
+        sigma = rng.choice([-1.0, 0.0, 1.0], size=(n, 2))
+        got, want = _control_both_paths(monkeypatch, model, t, x, modes, sigma)
+        assert got.shape == want.shape == (2, n)
+        assert got.tobytes() == want.tobytes(), (trial, got, want)
+
+
+@pytest.mark.skipif(kernels.laws_kernel is None, reason="numba not installed or FORMATION_NUMBA=0")
+def test_compiled_laws_batch_with_per_run_readings(monkeypatch):
+    """A batch whose runs have different parameters and readings: each run's
+    U1/U2 equal the numpy path's, and a run's values equal it alone."""
+    from formation_model import scenario
+    from formation_model.model import FormationModel
+    readings = [r for r in _READINGS if r["rendezvous_omega"] != "eq16"]
+    recs = [scenario.load("paper", overrides=dict(r, seed=k, K_f=1.0 + 0.1 * k)).record()
+            for k, r in enumerate(readings)]
+    batch = FormationModel(recs)
+    n, B = batch.n, batch.B
+    rng = np.random.default_rng(7)
+    X = batch.initial_state() + rng.normal(scale=1.5, size=(B, 9 * n))
+    modes = rng.integers(0, 3, (B, n))
+    sigma = rng.choice([-1.0, 0.0, 1.0], size=(B, n, 2))
+    got, want = _control_both_paths(monkeypatch, batch, 3.0, X, modes, sigma)
+    assert got.tobytes() == want.tobytes()
+    for b in (0, B - 1):
+        alone = FormationModel(recs[b]).control(3.0, X[b].copy(), recs[b], modes[b], sigma[b])
+        assert alone.tobytes() == got[b].tobytes()
+
+
+def test_laws_by_hand():
+    """U1 of eq. 10/12 and U2 of eq. 13/14 at one follower, from the paper's
+    formulas written out here (literal denominator, eta_v = bound)."""
+    from formation_model import scenario
+    from formation_model.model import FormationModel
+    rec = scenario.load("paper").record()
+    model = FormationModel(rec)
+    n = model.n
+    x = model.initial_state()
+    x[6 * n:9 * n] = np.repeat([0.3, -0.4, 0.2], n)          # xi_2: v_hat = 0.5, omega_hat = 0.2
+    x_L, y_L, th_L = model.leader.state(0.0)[:3]
+    modes = np.array([0, 1] + [0] * (n - 2))
+    sigma = np.array([[1.0, -1.0], [1.0, -1.0]] + [[0.0, 0.0]] * (n - 2))
+    u = model.control(0.0, x, rec, modes, sigma)
+    den = 1.0 - rec["d_min"]
+    for i in (0, 1):
+        dx, dy = x_L - x[i], y_L - x[n + i]
+        z1, alpha = np.hypot(dx, dy), np.arctan2(dy, dx)
+        th = x[2 * n + i]
+        if i == 0:
+            eps = np.angle(np.exp(1j * (th_L - th)))
+            rho0 = 0.2 ** ((rec["d_max"] - rec["d_min"]) / (1 - rec["d_min"])) + rec["eta_bar"]
+            w = (0.2 + (rec["K_f"] * abs(eps) + rec["rho_f"] + rho0) * 1.0) / den
+            assert u[1, i] == pytest.approx(w, rel=1e-12)
+            assert u[0, i] == 0.0                 # |sign(eps_f)| = 1: v = 0 (eq. 12)
+        else:
+            eps = np.angle(np.exp(1j * (th - alpha)))
+            C, S = np.cos(alpha - th_L), np.sin(alpha - th_L)
+            v = np.cos(eps) * (C * 0.5 + abs(C) * rec["eta_bar"] + rec["rho_rdv"]) / den   # gate open
+            w = (-(S * 0.5 + abs(S) * rec["eta_bar"] + np.sin(eps) * (1 + rec["d_max"]) * v) / z1
+                 - rec["rho_rdv"] * -1.0 - (rec["K_rdv"] + (rec["d_max"] - rec["d_min"]) * abs(v) / z1) * eps)
+            assert u[0, i] == pytest.approx(v, rel=1e-12)
+            assert u[1, i] == pytest.approx(w, rel=1e-12)
+
+
+@pytest.mark.skipif(kernels.rk4_kernel is None, reason="numba not installed or FORMATION_NUMBA=0")
+@pytest.mark.parametrize("batched", [False, True])
+def test_plant_step_is_the_engines_rk4_of_the_plant(batched):
+    """``FormationModel.plant_step`` (one compiled call) gives the engine's
+    RK4 of ``plant`` (four calls) bit for bit: hybrid.System(plant_step=...)."""
+    from formation_model import scenario
+    from formation_model.model import FormationModel
+    from hybrid.engine import rk4_step
+    recs = [scenario.load("paper", overrides={"seed": k, "alpha": 2.0 + k}).record() for k in range(3)]
+    model = FormationModel(recs if batched else recs[0])
+    n = model.n
+    rng = np.random.default_rng(3)
+    x = model.initial_state() + rng.normal(scale=0.5, size=model.initial_state().shape)
+    u = rng.normal(size=(3, 2, n) if batched else (2, n))
+    modes = np.zeros((3, n) if batched else n, dtype=np.int64)
+    for t, h in ((0.0, 0.01), (17.97, 0.01), (29.995, 0.005)):
+        got = model.plant_step(t, h, x, model.p, modes, u)
+        want = rk4_step(lambda tt, xx: model.plant(tt, xx, model.p, modes, u), t, h, x)
+        assert got.shape == x.shape
+        assert got.tobytes() == want.tobytes()

@@ -188,3 +188,49 @@ def test_batch_input_is_checked():
     with pytest.raises(hybrid.DeclarationError, match="rk4"):
         hybrid.simulate_batch(system, np.zeros((1, 1)), "off", (0, 1), params=[{"low": 1, "high": 2}],
                               semantics=hybrid.Sampled(plant_method="RK45"))
+
+
+def heater(plant_step=None):
+    """Thermostat split into control ``u = 30`` (on) / ``0`` (off) and plant ``x' = u - x``."""
+    aut = hybrid.Automaton("th", [hybrid.Location("off"), hybrid.Location("on")], [
+        hybrid.Edge("off", "on", hybrid.below(lambda t, x, p: x[0], 18.0), name="heat"),
+        hybrid.Edge("on", "off", hybrid.above(lambda t, x, p: x[0], 22.0), name="cool")])
+    calls = {"plant": 0, "step": 0}
+
+    def control(t, x, p, modes, sigma):
+        return np.array([30.0 * modes[0]])
+
+    def plant(t, x, p, modes, u):
+        calls["plant"] += 1
+        return u - x
+
+    def step(t, h, x, p, modes, u):
+        # RK4 of the linear plant in closed form: x - u shrinks by R per step
+        calls["step"] += 1
+        return u + (x - u) * R
+    return hybrid.System(aut, control=control, plant=plant, plant_step=step if plant_step else None), calls
+
+
+def test_plant_step_replaces_the_four_plant_calls():
+    sem = hybrid.Sampled(ts=TS)
+    sys_step, calls = heater(plant_step=True)
+    tr = hybrid.simulate(sys_step, [20.0], "off", (0.0, 3.0), semantics=sem)
+    n_samples = round(3.0 / TS)
+    # the plant once, where simulate checks its output shape before the run
+    assert calls == {"plant": 1, "step": n_samples}
+    sys_plain, calls_plain = heater()
+    ref = hybrid.simulate(sys_plain, [20.0], "off", (0.0, 3.0), semantics=sem)
+    assert calls_plain["plant"] == 1 + 4 * n_samples
+    # the closed form of RK4 and the engine's RK4 agree to rounding
+    assert np.allclose(tr.x, ref.x, rtol=0, atol=1e-12)
+    assert [e.t for e in tr.events] == [e.t for e in ref.events]
+    # heat at the first sample with 20 R^k <= 18
+    assert tr.events[0].t == pytest.approx(TS * math.ceil(math.log(18.0 / 20.0) / math.log(R)), abs=1e-12)
+
+
+def test_plant_step_needs_a_plant_and_must_be_callable():
+    aut = hybrid.Automaton("a", [hybrid.Location("only")], [])
+    with pytest.raises(hybrid.DeclarationError, match="plant_step"):
+        hybrid.System(aut, flow=lambda t, x, p, m, s: -x, plant_step=lambda *a: a[2])
+    with pytest.raises(hybrid.DeclarationError, match="plant_step"):
+        hybrid.System(aut, control=lambda *a: 0.0, plant=lambda *a: -a[1], plant_step=3)
