@@ -44,8 +44,8 @@ import numpy as np
 #: Largest finite double: what np.nan_to_num puts for +inf.
 _FLOAT_MAX = float(np.finfo(float).max)
 
-__all__ = ["plant_kernel", "rk4_kernel", "laws_kernel", "distance_kernel", "ENABLED", "LAW_PARAMS",
-           "LAW_CODES"]
+__all__ = ["plant_kernel", "rk4_kernel", "laws_kernel", "meeting_weights_kernel", "meeting_finish_kernel",
+           "distance_kernel", "ENABLED", "LAW_PARAMS", "LAW_CODES"]
 
 try:  # pragma: no cover - depends on the installation
     if os.environ.get("FORMATION_NUMBA", "1") == "0":
@@ -131,7 +131,7 @@ def _rk4(X, U, d0, dm, d1, f0, fm, f1, alpha, beta, n, h):
 
 
 #: Columns of the ``prm`` array of :func:`_laws` (per run).
-LAW_PARAMS = ("K_f", "rho_f", "eta_bar", "d_min", "d_max", "rho_rdv", "K_rdv", "omega_max")
+LAW_PARAMS = ("K_f", "rho_f", "eta_bar", "d_min", "d_max", "rho_rdv", "K_rdv", "omega_max", "v_max", "rho_2")
 #: Columns of the ``codes`` array of :func:`_laws` and the readings they encode
 #: (formation_model.variants): index in each tuple.
 LAW_CODES = (("denominator", ("literal", "corrected")),
@@ -149,9 +149,9 @@ def _minimum(a, b):
     return a if (a <= b or a != a) else b
 
 
-def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, n):
-    """U1 (eq. 10-12) and U2 (eq. 13-14, 16 or the correction) of the
-    followers in ``following`` and ``rendezvous``, one run and follower at a time.
+def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, d_c, n):
+    """U1 (eq. 10-12), U2 (eq. 13-14, 16 or the correction) and U3 (eq. 19)
+    of every follower by its mode, one run and follower at a time.
 
     The operations, in the order and with the operands of the numpy path:
     the geometry of :meth:`formation_model.model.FormationModel._geometry`
@@ -159,8 +159,9 @@ def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, n):
     :func:`formation_model.differentiator.leader_velocity_estimates`), then
     :func:`formation_model.following.following_control` and
     :func:`formation_model.rendezvous.rendezvous_control` (with
-    :func:`~formation_model.rendezvous.rendezvous_omega_corrected`), each
-    variant as its reading in :mod:`formation_model.variants`. ``np.maximum``,
+    :func:`~formation_model.rendezvous.rendezvous_omega_corrected`) and
+    :func:`formation_model.avoidance.avoidance_control`, each variant as its
+    reading in :mod:`formation_model.variants`. ``np.maximum``,
     ``np.minimum``, ``np.clip`` and ``np.nan_to_num`` are written out with
     numpy's NaN rules; tests/formation_model/test_kernels.py holds the two
     paths equal bit for bit.
@@ -172,13 +173,16 @@ def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, n):
     pose : ndarray, shape (B, 3)
         Leader pose ``x_L, y_L, theta_L`` of each run [m, m, rad].
     modes : ndarray of int, shape (B, n)
-        0 following, 1 rendezvous; others get 0 (the caller fills in U3).
+        0 following, 1 rendezvous, 2 avoidance.
     sigma : ndarray, shape (B, n, 2)
-        Sides: following ``(eps_f, C_alpha)``, rendezvous ``(gate, eps_rdv)``.
+        Sides: following ``(eps_f, C_alpha)``, rendezvous ``(gate, eps_rdv)``,
+        avoidance ``(gamma, gate)``.
     prm : ndarray, shape (B, len(LAW_PARAMS))
     codes : ndarray of int, shape (B, len(LAW_CODES))
     delta, delta_tilde : ndarray, shape (B, n)
         ``zeta`` thresholds [m].
+    d_c : ndarray, shape (B, n)
+        Distance to the meeting point [m] (read for followers in avoidance).
     n : int
 
     Returns
@@ -191,14 +195,18 @@ def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, n):
     two_pi = 2.0 * math.pi
     for b in range(B):
         K_f, rho_f, eta_bar, d_min, d_max = prm[b, 0], prm[b, 1], prm[b, 2], prm[b, 3], prm[b, 4]
-        rho_rdv, K_rdv, omega_max = prm[b, 5], prm[b, 6], prm[b, 7]
+        rho_rdv, K_rdv, omega_max, v_max, rho_2 = prm[b, 5], prm[b, 6], prm[b, 7], prm[b, 8], prm[b, 9]
         literal = codes[b, 0] == 0
         den = 1.0 - d_min if literal else 1.0 + d_min
         spread = d_max - d_min
         x_L, y_L, th_L = pose[b, 0], pose[b, 1], pose[b, 2]
         for i in range(n):
             m = modes[b, i]
-            if m != 0 and m != 1:
+            if m == 2:
+                s_gamma, s_gate = sigma[b, i, 0], sigma[b, i, 1]
+                gain = _minimum((v_max * (1.0 + d_max) / d_c[b, i] + rho_2) / den, omega_max)
+                u[b, 0, i] = (0.5 * v_max) * (1.0 + s_gate)
+                u[b, 1, i] = -gain * s_gamma
                 continue
             th = X[b, 2 * n + i]
             dx, dy = x_L - X[b, i], y_L - X[b, n + i]
@@ -249,6 +257,77 @@ def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, n):
                 w = _minimum(_maximum(comp - K_rdv * eps - q, -omega_max), omega_max)
             u[b, 0, i], u[b, 1, i] = v, w
     return u
+
+
+def _meeting_weights(sq, clear, radius, band):
+    """Participants and their weights of section 3.4 for one run: the
+    followers with ``clear <= radius`` and, per participant, the weight of
+    every robot and obstacle (:func:`formation_model.geometry.participation_weights`
+    of ``sqrt(sq)``, numpy's NaN rules).
+
+    Parameters
+    ----------
+    sq : ndarray, shape (n, N + n_o)
+        Squared distances of the dense block [m^2].
+    clear, radius : ndarray, shape (n,)
+        Clearance and participation radius of each follower [m].
+    band : float
+        ``meeting_band`` [m]; 0 gives 0/1 weights.
+
+    Returns
+    -------
+    idx : ndarray of int, shape (k,)
+        The participants.
+    w : ndarray, shape (k, N + n_o)
+    """
+    n, width = sq.shape
+    k = 0
+    for i in range(n):
+        if clear[i] <= radius[i]:
+            k += 1
+    idx = np.empty(k, dtype=np.int64)
+    w = np.empty((k, width))
+    a = 0
+    for i in range(n):
+        if not clear[i] <= radius[i]:
+            continue
+        idx[a] = i
+        r = radius[i]
+        for j in range(width):
+            d = math.sqrt(sq[i, j])
+            if band > 0:
+                w[a, j] = _minimum(_maximum((r - d) / band, 0.0), 1.0)
+            else:
+                w[a, j] = 1.0 if d <= r else 0.0
+        a += 1
+    return idx, w
+
+
+def _meeting_finish(num, M, P0, idx, theta, gamma, d_c):
+    """``d_ci`` and ``gamma_i`` of the participants from the weighted sums of
+    their meeting points (``c = num / M``), in place: the arithmetic of
+    :func:`formation_model.model.avoidance_geometry`.
+
+    Parameters
+    ----------
+    num : ndarray, shape (k, 2)
+        Weighted sums of the positions [m].
+    M : ndarray, shape (k,)
+        Sums of the weights.
+    P0 : ndarray, shape (N, 2)
+        Positions, leader first [m].
+    idx : ndarray of int, shape (k,)
+    theta : ndarray, shape (n,)
+        Headings [rad].
+    gamma, d_c : ndarray, shape (n,)
+        Written at ``idx`` [rad, m].
+    """
+    for a in range(idx.shape[0]):
+        i = idx[a]
+        rx = num[a, 0] / M[a] - P0[i + 1, 0]
+        ry = num[a, 1] / M[a] - P0[i + 1, 1]
+        d_c[i] = math.hypot(rx, ry)
+        gamma[i] = (theta[i] - (math.atan2(ry, rx) + math.pi) + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def _distances(P, obstacles):
@@ -306,6 +385,10 @@ rk4_kernel = njit(cache=True, nogil=True)(_rk4) if njit is not None else None
 if njit is not None:
     _maximum, _minimum = njit(_maximum), njit(_minimum)
 laws_kernel = njit(cache=True, nogil=True, error_model="numpy")(_laws) if njit is not None else None
+meeting_weights_kernel = njit(cache=True, nogil=True, error_model="numpy")(_meeting_weights) \
+    if njit is not None else None
+meeting_finish_kernel = njit(cache=True, nogil=True, error_model="numpy")(_meeting_finish) \
+    if njit is not None else None
 distance_kernel = njit(cache=True, nogil=True)(_distances) if njit is not None else None
 #: Whether the model uses the kernel.
 ENABLED = plant_kernel is not None

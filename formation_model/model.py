@@ -68,7 +68,8 @@ from .differentiator import differentiator_rhs, leader_velocity_estimates
 from .disturbance import Disturbance
 from .following import following_control
 from .geometry import Neighbours, participation_weights, leader_relative, wrap
-from .kernels import LAW_CODES, LAW_PARAMS, laws_kernel, plant_kernel, rk4_kernel
+from .kernels import (LAW_CODES, LAW_PARAMS, laws_kernel, meeting_finish_kernel, meeting_weights_kernel,
+                      plant_kernel, rk4_kernel)
 from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
@@ -299,11 +300,18 @@ def _single_avoidance_geometry(neighbours, P0, theta, radius, band, clear, sq, g
     operations of ``Neighbours.meeting_points`` (robots, then obstacles, each
     summed on its own; one (1 x N) @ (N x 2) product per participant) without
     the batch indexing. Fills ``gamma`` and ``d_c`` (shape (1, n)) in place."""
-    i_idx = np.flatnonzero(clear[0] <= radius[0])
+    compiled = meeting_weights_kernel is not None
+    if compiled:
+        # the elementwise parts compiled (formation_model.kernels); the sums
+        # stay numpy's (matmul and sum: their summation order is numpy's own)
+        i_idx, w = meeting_weights_kernel(sq[0], clear[0], radius[0], float(band))
+    else:
+        i_idx = np.flatnonzero(clear[0] <= radius[0])
     if not i_idx.size:
         return
     n_r = P0.shape[0]
-    w = participation_weights(np.sqrt(sq[0, i_idx]), radius[0, i_idx][:, None], band)
+    if not compiled:
+        w = participation_weights(np.sqrt(sq[0, i_idx]), radius[0, i_idx][:, None], band)
     num = np.zeros((len(i_idx), 2))
     M = np.zeros(len(i_idx))
     num += np.matmul(w[:, None, :n_r], P0)[:, 0]
@@ -312,6 +320,9 @@ def _single_avoidance_geometry(neighbours, P0, theta, radius, band, clear, sq, g
         w_o = w[:, n_r:]
         num += np.matmul(w_o[:, None, :], neighbours.obstacles)[:, 0]
         M += w_o.sum(axis=1)
+    if compiled:
+        meeting_finish_kernel(num, M, P0, i_idx, theta[0], gamma[0], d_c[0])
+        return
     rel = num / M[:, None] - P0[i_idx + 1]
     d_c[0, i_idx] = np.hypot(rel[:, 0], rel[:, 1])
     gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
@@ -419,6 +430,8 @@ class FormationModel:
         self._law_prm = np.array([[float(r[k]) for k in LAW_PARAMS] for r in records])
         self._law_codes = np.array([[choices.index(r["variants"][key]) for key, choices in LAW_CODES]
                                     for r in records], dtype=np.int64)
+        # d_c when nobody avoids (the kernel reads it for followers in avoidance only)
+        self._no_meeting = np.full((B, n), np.inf)
         # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
         self.rdv_sign = check_batch_variants([r["variants"] for r in records])
         # Public per-run views: shape (n,) for a single record.
@@ -692,19 +705,18 @@ class FormationModel:
         if self.batched and len(x) != self.B:
             return self.active(p).control(t, x, p, modes, sigma)
         n = self.n
-        terms = self._terms(t, x)
         modes = np.asarray(modes).reshape(-1, n)
         sigma = sigma.reshape(-1, n, sigma.shape[-1])
-        s0, s1 = sigma[..., 0], sigma[..., 1]
         mkey, (n_foll, n_rdv, n_avoid), foll, avoid, u3 = self._mode_split(modes)
         if laws_kernel is not None:
-            # U1 and U2 in one compiled call, with the numpy path's bits
-            u = laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm, self._law_codes,
-                            self._delta, self._delta_tilde, n)
-            n_foll = n_rdv = 0
-        else:
-            u = np.empty((len(modes), 2, n))
-            g = self._geom(t, x)
+            # the three laws in one compiled call, with the numpy path's bits
+            d_c = self._avoid(t, x)[1] if n_avoid else self._no_meeting
+            return self._out(x, laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm,
+                                            self._law_codes, self._delta, self._delta_tilde, d_c, n))
+        terms = self._terms(t, x)
+        s0, s1 = sigma[..., 0], sigma[..., 1]
+        u = np.empty((len(modes), 2, n))
+        g = self._geom(t, x)
         if n_foll:
             v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"],
                                        state_terms=terms, **self._u1)

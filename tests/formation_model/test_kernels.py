@@ -171,3 +171,28 @@ def test_plant_step_is_the_engines_rk4_of_the_plant(batched):
         want = rk4_step(lambda tt, xx: model.plant(tt, xx, model.p, modes, u), t, h, x)
         assert got.shape == x.shape
         assert got.tobytes() == want.tobytes()
+
+
+@pytest.mark.skipif(kernels.meeting_weights_kernel is None, reason="numba not installed or FORMATION_NUMBA=0")
+@pytest.mark.parametrize("band", [0.05, 0.0])
+def test_compiled_meeting_points_equal_numpy_bit_for_bit(monkeypatch, band):
+    """gamma_i and d_ci of section 3.4 (one run, dense block): the compiled
+    weights and finish give the numpy path's bits, participants or none."""
+    from formation_model import model as model_module
+    from formation_model.geometry import Neighbours
+    rng = np.random.default_rng(int(band * 100))
+    n, n_o = 4, 2
+    nb = Neighbours(rng.normal(scale=1.0, size=(n_o, 2)), n + 1)
+    hits = 0
+    for trial in range(200):
+        P = rng.normal(scale=1.0 if trial % 4 else 5.0, size=(1, n + 1, 2))
+        theta = rng.uniform(-4, 4, (1, n))
+        radius = rng.uniform(0.3, 1.2, (1, n))
+        sq, clear = nb.dense_block(P)
+        got = model_module.avoidance_geometry(nb, P, theta, radius, band, clear, sq)
+        with monkeypatch.context() as m:
+            m.setattr(model_module, "meeting_weights_kernel", None)
+            want = model_module.avoidance_geometry(nb, P, theta, radius, band, clear, sq)
+        hits += int(np.isfinite(want[1]).sum())
+        assert got[0].tobytes() == want[0].tobytes() and got[1].tobytes() == want[1].tobytes()
+    assert hits > 50                     # the comparison saw many participants
