@@ -45,7 +45,7 @@ import numpy as np
 _FLOAT_MAX = float(np.finfo(float).max)
 
 __all__ = ["plant_kernel", "rk4_kernel", "laws_kernel", "meeting_weights_kernel", "meeting_finish_kernel",
-           "distance_kernel", "ENABLED", "LAW_PARAMS", "LAW_CODES"]
+           "distance_kernel", "positions_kernel", "bearing_kernel", "ENABLED", "LAW_PARAMS", "LAW_CODES"]
 
 try:  # pragma: no cover - depends on the installation
     if os.environ.get("FORMATION_NUMBA", "1") == "0":
@@ -330,6 +330,41 @@ def _meeting_finish(num, M, P0, idx, theta, gamma, d_c):
         gamma[i] = (theta[i] - (math.atan2(ry, rx) + math.pi) + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def _positions(X, pose, n):
+    """Robot positions of every run, leader first: ``(B, n + 1, 2)`` [m]
+    (:meth:`formation_model.model.FormationModel.positions`, copies only).
+
+    Parameters
+    ----------
+    X : ndarray, shape (B, 9 n)
+    pose : ndarray, shape (B, 3)
+        Leader pose of each run.
+    n : int
+    """
+    B = X.shape[0]
+    P = np.empty((B, n + 1, 2))
+    for b in range(B):
+        P[b, 0, 0], P[b, 0, 1] = pose[b, 0], pose[b, 1]
+        for i in range(n):
+            P[b, i + 1, 0], P[b, i + 1, 1] = X[b, i], X[b, n + i]
+    return P
+
+
+def _bearing(X, pose, n):
+    """``z_1i`` (eq. 2) and the bearing ``alpha_i`` of the leader, each
+    ``(B, n)``: :func:`formation_model.geometry.leader_relative`
+    (``hypot`` and ``atan2`` of ``leader - follower``) [m, rad]."""
+    B = X.shape[0]
+    z1 = np.empty((B, n))
+    alpha = np.empty((B, n))
+    for b in range(B):
+        for i in range(n):
+            dx, dy = pose[b, 0] - X[b, i], pose[b, 1] - X[b, n + i]
+            z1[b, i] = math.hypot(dx, dy)
+            alpha[b, i] = math.atan2(dy, dx)
+    return z1, alpha
+
+
 def _distances(P, obstacles):
     """Squared distances and clearance of every follower, within each run.
 
@@ -390,5 +425,7 @@ meeting_weights_kernel = njit(cache=True, nogil=True, error_model="numpy")(_meet
 meeting_finish_kernel = njit(cache=True, nogil=True, error_model="numpy")(_meeting_finish) \
     if njit is not None else None
 distance_kernel = njit(cache=True, nogil=True)(_distances) if njit is not None else None
+positions_kernel = njit(cache=True, nogil=True)(_positions) if njit is not None else None
+bearing_kernel = njit(cache=True, nogil=True)(_bearing) if njit is not None else None
 #: Whether the model uses the kernel.
 ENABLED = plant_kernel is not None

@@ -68,8 +68,8 @@ from .differentiator import differentiator_rhs, leader_velocity_estimates
 from .disturbance import Disturbance
 from .following import following_control
 from .geometry import Neighbours, participation_weights, leader_relative, wrap
-from .kernels import (LAW_CODES, LAW_PARAMS, laws_kernel, meeting_finish_kernel, meeting_weights_kernel,
-                      plant_kernel, rk4_kernel)
+from .kernels import (LAW_CODES, LAW_PARAMS, bearing_kernel, laws_kernel, meeting_finish_kernel,
+                      meeting_weights_kernel, plant_kernel, positions_kernel, rk4_kernel)
 from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
@@ -457,6 +457,7 @@ class FormationModel:
         self._terms = _Memo(lambda t, x: {}, by_value=False)
         self._diff = _Memo(self._differentiator, by_value=False)
         self._inputs_at = [(None, None), (None, None)]
+        self._pose_at = (None, None)
         self._modes_at = (None, None)
         self._active = (None, None)
 
@@ -529,6 +530,9 @@ class FormationModel:
         """Robot positions ``(N, 2)`` (batch: ``(B, N, 2)``) with the leader in row 0 [m]."""
         n = self.n
         X = self._rows(x)
+        if positions_kernel is not None:
+            P = positions_kernel(X, self._pose_rows(t), n)
+            return P if x.ndim == 2 else P[0]
         x_L, y_L, _ = self._leaders.pose(t)
         P = np.empty((len(X), n + 1, 2))
         # a float for one leader path, (B, 1) for several
@@ -579,7 +583,10 @@ class FormationModel:
         n = self.n
         X = self._rows(x)
         x_L, y_L, th_L = self._leaders.pose(t)
-        z1, alpha = leader_relative(X[:, :n], X[:, n:2 * n], x_L, y_L)
+        if bearing_kernel is not None:
+            z1, alpha = bearing_kernel(X, self._pose_rows(t), n)
+        else:
+            z1, alpha = leader_relative(X[:, :n], X[:, n:2 * n], x_L, y_L)
         return z1, alpha, th_L
 
     def _geometry(self, t, x):
@@ -742,11 +749,14 @@ class FormationModel:
         return self._out(x, u)
 
     def _pose_rows(self, t):
-        """The leader's pose of every run, shape (B, 3) [m, m, rad]."""
+        """The leader's pose of every run, shape (B, 3) [m, m, rad] (what the
+        compiled kernels read), remembered for the last instant."""
+        if self._pose_at[0] == t:
+            return self._pose_at[1]
         pose = self._leaders.pose(t)
-        if isinstance(pose[0], np.ndarray):
-            return np.hstack(pose)
-        return np.array([pose] * self.B)
+        rows = np.hstack(pose) if isinstance(pose[0], np.ndarray) else np.array([pose] * self.B)
+        self._pose_at = (t, rows)
+        return rows
 
     def _mode_split(self, modes):
         """What :meth:`control` needs of a mode array ``(B, n)``, kept for

@@ -54,8 +54,10 @@ class Guard:
             atom that stopped the integration sits at zero up to the root
             finder's accuracy.
         cache : dict, optional
-            ``id(fn) -> fn(t, x, p)`` values already computed at ``(t, x)``;
-            atoms sharing a function (a hysteresis pair) evaluate it once.
+            What is already known at ``(t, x)``: ``id(fn) -> fn(t, x, p)``
+            (atoms sharing a function, a hysteresis pair, evaluate it once)
+            and ``(id(atom), tol) -> holds`` (an atom in several guards is
+            decided once). Valid for one point only.
 
         Returns
         -------
@@ -150,7 +152,13 @@ class Atom(Guard):
         yield self
 
     def _holds(self, t, x, p, tol, cache):
-        return self.violation(t, x, p, cache) <= tol
+        # an atom shared by several guards (the edges into one location)
+        # is decided once per point and tolerance
+        key = (id(self), tol)
+        held = cache.get(key)
+        if held is None:
+            held = cache[key] = self.violation(t, x, p, cache) <= tol
+        return held
 
     def _truth(self, violation, tol):
         return violation(self) <= tol

@@ -196,3 +196,25 @@ def test_compiled_meeting_points_equal_numpy_bit_for_bit(monkeypatch, band):
         hits += int(np.isfinite(want[1]).sum())
         assert got[0].tobytes() == want[0].tobytes() and got[1].tobytes() == want[1].tobytes()
     assert hits > 50                     # the comparison saw many participants
+
+
+@pytest.mark.skipif(kernels.bearing_kernel is None, reason="numba not installed or FORMATION_NUMBA=0")
+def test_compiled_positions_and_bearing_equal_numpy(monkeypatch):
+    """Positions (leader first) and z_1i, alpha_i of eq. 2: compiled and
+    numpy paths give the same bits, for one run and a batch with two leader paths."""
+    from formation_model import model as model_module
+    from formation_model import scenario
+    recs = [scenario.load("paper", overrides={"seed": k}).record() for k in range(3)]
+    recs[2]["leader"] = {"start": [1.0, -2.0, 0.3], "segments": [[60.0, 0.2, 0.05]]}
+    rng = np.random.default_rng(11)
+    for model in (model_module.FormationModel(recs[0]), model_module.FormationModel(recs)):
+        x = model.initial_state() + rng.normal(scale=2.0, size=model.initial_state().shape)
+        for t in (0.0, 12.345, 59.99):
+            got_P, got_b = model.positions(t, x), model._bearing(t, x)
+            with monkeypatch.context() as m:
+                m.setattr(model_module, "positions_kernel", None)
+                m.setattr(model_module, "bearing_kernel", None)
+                want_P, want_b = model.positions(t, x), model._bearing(t, x)
+            assert got_P.tobytes() == want_P.tobytes()
+            for g, w in zip(got_b, want_b):
+                assert np.asarray(g).tobytes() == np.asarray(w).tobytes()
