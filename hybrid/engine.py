@@ -37,6 +37,12 @@ both:
   it leaves ``[-1, 1]`` (itself an event); after such an exit the motion
   continues on the side it left on and does not re-enter sliding at the same
   instant. A surface function that jumps across zero is crossed.
+- **Crawl** (continuous). More than ``max_crawl_evals`` right-hand-side
+  evaluations while simulated time advances by less than ``CRAWL_RTOL *
+  max(1, |t|)`` end the run as ``'stalled'``, naming the sliding set: the
+  solver's step collapsed (an equivalent control that jumps between
+  evaluations, say, where a surface function is ill-conditioned), and the
+  run would otherwise crawl for hours before the work budget ends it.
 - **Work budget** (continuous). More than ``max_nfev_per_second`` right-hand
   side evaluations per simulated second (after `NFEV_GRACE_S`) end the run
   as ``'solver_failed'``: a solver that crawls (huge gains, stiffness) ends
@@ -61,7 +67,7 @@ from .trace import Event, SlidingInterval, Trace
 from .zeno import tail_estimate
 
 __all__ = ["run_continuous", "run_sampled", "rk4_step", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "MAX_IDLE_STOPS",
-           "SURFACE_JUMP", "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S"]
+           "SURFACE_JUMP", "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S", "CRAWL_RTOL"]
 
 #: Relative step ``h = LOOKAHEAD * max(1, |t0|)`` of the first-order look-ahead
 #: ``g(t0 + h, x0 + h f0)`` that tells the side an event function takes just
@@ -86,6 +92,11 @@ SURFACE_JUMP = 1e3
 #: Default ``zeno_dwell`` as a fraction of the time span: a geometric tail of
 #: intervals shorter than this is an accumulation, not fast switching.
 ZENO_DWELL_FRACTION = 1e-4
+#: Relative span of simulated time of the crawl test: more than
+#: ``Continuous.max_crawl_evals`` right-hand-side evaluations within
+#: ``CRAWL_RTOL * max(1, |t|)`` end a run as ``'stalled'`` (the solver's step
+#: collapsed; an event or a sliding entry costs some tens of evaluations).
+CRAWL_RTOL = 1e-6
 #: Simulated seconds of RHS evaluations allowed before the per-second budget
 #: applies, so that the start (events, sliding decisions) is never cut.
 NFEV_GRACE_S = 1.0
@@ -374,10 +385,25 @@ class _Continuous:
         self.progress = _Progress(progress, run.t1 - run.t0, "s", run.t0, run.t1)
         budget = self.sem.max_nfev_per_second
         self._budget = None if budget is None else float(budget)
+        self._crawl = (run.t0, 0)             # (start time, nfev) of the current crawl window
+        self._max_crawl = self.sem.max_crawl_evals
+
+    def _check_crawl(self, t):
+        """End the run when the solver's steps collapsed (module docstring, Crawl)."""
+        t0, n0 = self._crawl
+        if t - t0 > CRAWL_RTOL * max(1.0, abs(t0)):
+            self._crawl = (t, self.r.nfev)
+        elif self._max_crawl is not None and self.r.nfev - n0 > self._max_crawl:
+            sliding = ", ".join(f"{self.sys.agents[a].label}:"
+                                f"{self.sys.location(a, self.r.modes[a]).surface_names[j]}" for a, j in self.sliding)
+            raise _Stop("stalled", f"the solver crawls: {self.r.nfev - n0} right-hand-side evaluations while "
+                        f"simulated time advanced by less than {CRAWL_RTOL * max(1.0, abs(t0)):.3g} s, at "
+                        f"t={float(t)!r} (sliding on: {sliding or 'nothing'}); the step size collapsed")
 
     def rhs_raw(self, t, x, modes, sigma):
         r = self.r
         r.nfev += 1
+        self._check_crawl(t)
         if self._budget is not None and r.nfev > self._budget * (t - r.t0 + NFEV_GRACE_S):
             raise _Stop("solver_failed",
                         f"work budget exceeded: {r.nfev} right-hand-side evaluations by t={float(t)!r} "

@@ -93,6 +93,13 @@ class Continuous:
         stiff or exploding dynamics ends instead of running for hours).
         None disables the budget. The default is ~100 times what the
         formation ``paper`` run needs (about 1000 per simulated second).
+    max_crawl_evals : int or None
+        A run whose solver spends more right-hand-side evaluations than this
+        while simulated time advances by less than ``CRAWL_RTOL * max(1,
+        |t|)`` (`hybrid.engine`) ends as ``'stalled'``, naming its sliding
+        set: the step size collapsed, and the run would crawl for minutes
+        or hours (it may escape the crawl eventually; None lets it try). A
+        healthy run spends some hundreds to thousands per simulated second.
     solve_ivp_kwargs : dict
         Further options passed through to ``solve_ivp``.
     """
@@ -108,6 +115,7 @@ class Continuous:
     zeno_tail: int = 10
     zeno_dwell: float | None = None
     max_nfev_per_second: float | None = 1e5
+    max_crawl_evals: int | None = 20_000
     solve_ivp_kwargs: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -126,6 +134,8 @@ class Continuous:
             _positive("zeno_dwell", self.zeno_dwell, "Continuous")
         if self.max_nfev_per_second is not None:
             _positive("max_nfev_per_second", self.max_nfev_per_second, "Continuous")
+        if self.max_crawl_evals is not None:
+            _count("max_crawl_evals", self.max_crawl_evals, "Continuous", 1)
         if not isinstance(self.solve_ivp_kwargs, dict):
             raise ValueError(f"Continuous.solve_ivp_kwargs: {self.solve_ivp_kwargs!r} must be a dict")
 

@@ -27,7 +27,8 @@ FORMAT_VERSION = 1
 #: How a run ends: reached the end of its time span; event times accumulate
 #: (Zeno); too many jumps at one instant; the solver failed or exceeded its
 #: work budget; the state became non-finite; integration stops repeat
-#: without time passing, or without changing anything (``stalled``).
+#: without time passing, or without changing anything, or the solver's steps
+#: collapse (``stalled``).
 STATUSES = ("finished", "zeno", "instantaneous_loop", "solver_failed", "non_finite", "stalled")
 #: Metadata fields every trace file holds.
 META_FIELDS = ("format", "format_version", "agents", "location_names", "events", "sliding", "stats",

@@ -71,6 +71,7 @@ def test_declaration_arguments_are_checked():
     ({"atol": -1.0}, r"Continuous.atol: -1.0 must be a finite number > 0"),
     ({"max_jumps_per_instant": 2.5}, "must be an integer >= 1"),
     ({"max_nfev_per_second": 0.0}, "max_nfev_per_second"),
+    ({"max_crawl_evals": 0}, "max_crawl_evals: 0 must be an integer >= 1"),
     ({"rtol": "1e-6"}, "must be a number")])
 def test_solver_options_outside_sane_ranges_are_refused(kwargs, rule):
     with pytest.raises(ValueError, match=rule):
@@ -101,6 +102,29 @@ def test_a_crawling_solver_ends_as_solver_failed():
         method="Radau", rtol=1e-6, atol=1e-9, max_nfev_per_second=budget))
     assert stiff.status == "finished"
     assert stiff.x[-1, 0] == pytest.approx(np.cos(10.0), abs=1e-5)
+
+
+def test_a_collapsed_step_ends_as_stalled_long_before_the_work_budget():
+    """x' = -1e12 (x - cos t): explicit RK45 is stable only for steps below
+    ~3e-12 s, so 1e-6 s of simulated time costs ~2e6 evaluations. The run ends
+    as 'stalled' after max_crawl_evals evaluations, far below what the
+    default work budget (1e5 per simulated second) would allow."""
+    aut = one_location(lambda t, x, p: [-1e12 * (x[0] - np.cos(t))])
+    tr = hybrid.simulate(aut, [0.0], "a", (0.0, 10.0), semantics=hybrid.Continuous())
+    limit = hybrid.Continuous().max_crawl_evals
+    assert tr.status == "stalled"
+    assert "the solver crawls" in tr.message and "step size collapsed" in tr.message
+    assert "sliding on: nothing" in tr.message
+    assert limit < tr.stats["nfev"] <= limit + 20
+    # max_crawl_evals=None leaves it to the work budget
+    budget = hybrid.simulate(aut, [0.0], "a", (0.0, 10.0), semantics=hybrid.Continuous(
+        max_crawl_evals=None, max_nfev_per_second=3 * limit))
+    assert budget.status == "solver_failed" and budget.stats["nfev"] > 3 * limit
+    # simulated time advanced by less than the crawl span
+    assert tr.t[-1] < hybrid.engine.CRAWL_RTOL
+    # the same system with a stiff method is not a crawl
+    ok = hybrid.simulate(aut, [0.0], "a", (0.0, 1.0), semantics=hybrid.Continuous(method="Radau"))
+    assert ok.status == "finished" and ok.x[-1, 0] == pytest.approx(np.cos(1.0), abs=1e-6)
 
 
 def test_no_time_progress_ends_as_stalled_naming_the_events(monkeypatch):
