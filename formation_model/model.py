@@ -754,7 +754,11 @@ class FormationModel:
         if self._pose_at[0] == t:
             return self._pose_at[1]
         pose = self._leaders.pose(t)
-        rows = np.hstack(pose) if isinstance(pose[0], np.ndarray) else np.array([pose] * self.B)
+        if isinstance(pose[0], np.ndarray):
+            rows = np.hstack(pose)
+        else:
+            rows = np.empty((self.B, 3))
+            rows[:] = pose
         self._pose_at = (t, rows)
         return rows
 

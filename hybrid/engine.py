@@ -1039,9 +1039,10 @@ class _SampledBatch:
     def run(self, X0):
         sys, sem, runs = self.sys, self.sem, self.runs
         B, n = len(runs), self.n
-        self.xs = np.empty((B, n + 1, X0.shape[1]))
-        self.js = np.empty((B, n + 1), dtype=np.int64)
-        self.ms = np.empty((B, n + 1, sys.n_agents), dtype=np.int64)
+        # sample-major: each sample writes one contiguous block for the batch
+        self.xs = np.empty((n + 1, B, X0.shape[1]))
+        self.js = np.empty((n + 1, B), dtype=np.int64)
+        self.ms = np.empty((n + 1, B, sys.n_agents), dtype=np.int64)
         self.active = np.arange(B)
         X = np.array(X0, dtype=float)
         M = np.array([r.modes for r in runs])
@@ -1102,9 +1103,9 @@ class _SampledBatch:
         active = self.active
         if active.size == len(self.runs):
             # no run has ended yet: plain slices, cheaper than an index array
-            self.xs[:, k], self.js[:, k], self.ms[:, k] = X, J, M
+            self.xs[k], self.js[k], self.ms[k] = X, J, M
         else:
-            self.xs[active, k], self.js[active, k], self.ms[active, k] = X, J, M
+            self.xs[k, active], self.js[k, active], self.ms[k, active] = X, J, M
         if self.sys.batched:
             cache = {}
             rows = np.flatnonzero(self.cb.candidates(t, X, M, 0.0, cache))
@@ -1183,7 +1184,7 @@ class _SampledBatch:
         out = []
         for b, r in enumerate(self.runs):
             nk = int(self.n_regular[b])
-            x, j, m = self.xs[b, :nk], self.js[b, :nk], self.ms[b, :nk]
+            x, j, m = self.xs[:nk, b], self.js[:nk, b], self.ms[:nk, b]
             t = self.times[:nk]
             if r.rec_t:
                 pos = np.asarray(r.after) + 1
