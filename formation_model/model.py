@@ -29,9 +29,12 @@ The leader is a closed-form function of time (:mod:`formation_model.leader`)
 and has no slot. The callbacks follow the ``hybrid.System`` contract:
 
 - ``control(t, x, p, modes, sigma) -> u``, ``u`` of shape ``(2, n)``
-  (rows ``v_i``, ``omega_i``): U1, U2 and U3 evaluated with numpy over the
-  followers and selected by mode masks (U3 only for the followers in
-  ``avoidance``, since it needs neighbour queries);
+  (rows ``v_i``, ``omega_i``): each follower's law by its mode (U1, U2, U3;
+  the meeting points of U3 only for the followers in ``avoidance``, since
+  they need neighbour queries), compiled or with numpy over the followers
+  and selected by mode masks;
+- ``plant_step(t, h, x, p, modes, u)``: one RK4 step of the plant with ``u``
+  held (compiled; the engine's RK4 of ``plant`` bit for bit);
 - ``plant(t, x, p, modes, u) -> dx``: eq. 1 with the disturbances, and the
   differentiator of section 3.1 driven by the leader's pose;
 - atoms ``z1`` and ``clearance`` and the discontinuity surfaces of each
