@@ -53,9 +53,11 @@ SEED_LIMIT = 2 ** 31
 #: per job).
 CHUNK_SAMPLES = 2000
 #: Runs per chunk in sampled semantics at least: they share one vectorized
-#: batch (formation_model.simulate_batch), measured ~7x cheaper per run than
-#: alone for 16 paper runs, under load.
-BATCH_RUNS = 16
+#: batch (formation_model.simulate_batch). Measured per worker on a 2-core
+#: x86_64 machine (sampled paper runs, reduction included): 6.4 runs/s in
+#: chunks of 16, 9.2 of 32, 12.1 of 64. 32 is also the first look of the
+#: sequential stopping rule (campaigns.stats), which a larger chunk would overrun.
+BATCH_RUNS = 32
 #: Most runs per chunk: bounds the work lost when a chunk is interrupted.
 MAX_CHUNK_RUNS = 64
 

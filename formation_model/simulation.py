@@ -145,14 +145,21 @@ def simulate_batch(scenarios, reduce=None, chunk_size=CHUNK_SIZE, progress=False
     for chunk in hybrid.chunks(len(scenarios), int(chunk_size)):
         members = [scenarios[i] for i in chunk]
         records = [sc.record() for sc in members]
-        model = FormationModel(records)
-        x0 = model.initial_state()
+        if len(records) == 1:
+            # a chunk of one: the single-record model, whose callbacks skip
+            # the batch bookkeeping (same bits, tests/formation_model/test_batch.py)
+            model = FormationModel(records[0])
+            x0 = model.initial_state()[None]
+            modes0 = [initial_modes(model, x0[0])]
+        else:
+            model = FormationModel(records)
+            x0 = model.initial_state()
+            modes0 = initial_modes(model, x0)
         pending = iter(members)
         # hybrid.simulate_batch reduces the traces in batch order
         run_reduce = None if reduce is None else (lambda tr: reduce(tr, next(pending)))
-        rows.extend(hybrid.simulate_batch(build_system(model), x0, initial_modes(model, x0),
-                                          (0.0, first.duration), params=records, semantics=sem,
-                                          progress=progress, reduce=run_reduce))
+        rows.extend(hybrid.simulate_batch(build_system(model), x0, modes0, (0.0, first.duration),
+                                          params=records, semantics=sem, progress=progress, reduce=run_reduce))
     return rows
 
 

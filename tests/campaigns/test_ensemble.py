@@ -29,8 +29,8 @@ from formation_model import scenario, simulate_scenario
 ROOT = Path(__file__).resolve().parents[2]
 DURATION = 2.0
 PERTURB = ["seed", "poses=0.1", "headings=0.1"]
-#: Runs of the reference ensemble: two chunks (a sampled chunk holds 16 runs).
-RUNS = 20
+#: Runs of the reference ensemble: two chunks (a sampled chunk holds 32 runs).
+RUNS = 40
 #: Bound on waiting for subprocesses (a loaded 2-core machine).
 WAIT_S = 120
 
@@ -94,7 +94,7 @@ def test_contract_and_fractions_recounted_from_runs_csv(reference):
 
 def test_a_row_depends_only_on_its_index_and_the_spec(reference, tmp_path):
     out, _ = reference
-    # 5 runs: one chunk [0, 5) instead of [0, 16): same rows for the same indices.
+    # 5 runs: one chunk [0, 5) instead of [0, 32): same rows for the same indices.
     short = tmp_path / "short"
     run_ensemble(_base(), runs=5, out=short, perturb=PERTURB, seed=7, workers=1, progress=False)
     assert _rows(short) == _rows(out)[:5]

@@ -120,10 +120,12 @@ def paper_scenarios(duration=11.0):
     return out
 
 
-def test_each_trace_of_a_batch_equals_the_run_alone():
+@pytest.mark.parametrize("chunk_size", [3, 7])
+def test_each_trace_of_a_batch_equals_the_run_alone(chunk_size):
     scs = paper_scenarios()
-    # chunks of 3: the batch is simulated as 3 + 3 + 2 runs
-    traces = simulate_batch(scs, reduce=lambda tr, sc: (tr, sc), chunk_size=3)
+    # chunks of 3: 3 + 3 + 2 runs; of 7: 7 + 1 (a chunk of one takes the
+    # single-record model)
+    traces = simulate_batch(scs, reduce=lambda tr, sc: (tr, sc), chunk_size=chunk_size)
     switches = 0
     for (tr, sc_seen), sc in zip(traces, scs):
         assert sc_seen is sc
