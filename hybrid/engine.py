@@ -998,6 +998,10 @@ class _PerRunCallbacks:
         if plant_step is None:
             return None
         runs = self.runs
+        if X.shape[0] == 1:
+            # a single run: its step as a (1, n_state) view, no per-row loop
+            p, m0, u0 = runs[0].p, M[0], None if U is None else U[0]
+            return lambda t, h, xx: np.asarray(plant_step(t, h, xx[0], p, m0, u0), dtype=float)[None]
 
         def step(t, h, xx):
             out = np.empty_like(xx)
