@@ -1,4 +1,4 @@
-"""Optional compiled kernels (numba) of the plant, of U1/U2 and of the distance block, measured to pay.
+"""Optional compiled kernels (numba) of the plant, the control laws, the surfaces and the geometry, measured to pay.
 
 The plant (eq. 1 with the disturbances, and the differentiator of section
 3.1) is evaluated four times per sample by RK4. In numpy it is some twenty
@@ -19,11 +19,14 @@ compiled loop:
   functions.
 
 :data:`rk4_kernel` is a whole RK4 step of that plant over one sample (the
-four stages and their sum, for ``hybrid.System(plant_step=...)``), and
-:data:`laws_kernel` the following and rendezvous laws U1, U2 with their
-geometry: for a single run the numpy forms of these cost a few microseconds
-per call each, some sixty calls per sample, against a plain per-robot loop
-(issue 9); in continuous time the control is evaluated at every RHS call.
+four stages and their sum, for ``hybrid.System(plant_step=...)``),
+:data:`laws_kernel` the three laws U1-U3 with their geometry, and
+:data:`surfaces_kernel` every follower's surfaces at once: for a single run
+the numpy forms of these cost a few microseconds per call each, some sixty
+calls per sample, against a plain per-robot loop (issue 9); in continuous
+time the control is evaluated at every RHS call. :data:`positions_kernel`,
+:data:`bearing_kernel` and the meeting-point kernels cut the geometry's
+small calls the same way.
 
 The dense distance block of the neighbour queries (section 3, sets
 ``X_lambda``) is the other per-sample cost that pays to compile: for a batch
@@ -33,7 +36,7 @@ sample. :data:`distance_kernel` does the same subtractions, products and sums
 
 References
 ----------
-Guerra et al. 2015, eq. (1) and section 3.1.
+Guerra et al. 2015, eq. (1)-(3), (10)-(19), sections 3.1 and 3.4.
 """
 
 import math
@@ -45,7 +48,8 @@ import numpy as np
 _FLOAT_MAX = float(np.finfo(float).max)
 
 __all__ = ["plant_kernel", "rk4_kernel", "laws_kernel", "meeting_weights_kernel", "meeting_finish_kernel",
-           "distance_kernel", "positions_kernel", "bearing_kernel", "ENABLED", "LAW_PARAMS", "LAW_CODES"]
+           "distance_kernel", "positions_kernel", "bearing_kernel", "surfaces_kernel", "ENABLED", "LAW_PARAMS",
+           "LAW_CODES"]
 
 try:  # pragma: no cover - depends on the installation
     if os.environ.get("FORMATION_NUMBA", "1") == "0":
@@ -365,6 +369,47 @@ def _bearing(X, pose, n):
     return z1, alpha
 
 
+def _surfaces(X, pose, modes, gamma, gates, n):
+    """The discontinuity surfaces of every follower's current location,
+    ``(B, n, 2)``: following ``(sin(eps_f), C_alpha)``, rendezvous
+    ``(cos(eps_rdv) - cos(kappa pi/2), sin(eps_rdv))``, avoidance
+    ``(sin(gamma), cos(gamma) - cos(k pi))``; the arithmetic of the model's
+    surface functions (``FormationModel.s_eps_f`` ... ``s_gate_ca``) on the
+    unwrapped angles, with the bearing of :func:`_bearing`.
+
+    Parameters
+    ----------
+    X : ndarray, shape (B, 9 n)
+    pose : ndarray, shape (B, 3)
+    modes : ndarray of int, shape (B, n)
+    gamma : ndarray, shape (B, n)
+        ``gamma_i`` (read for followers in avoidance) [rad].
+    gates : ndarray, shape (B, 2)
+        ``cos(kappa pi/2)`` and ``cos(k pi)`` of each run.
+    n : int
+    """
+    B = X.shape[0]
+    out = np.empty((B, n, 2))
+    for b in range(B):
+        x_L, y_L, th_L = pose[b, 0], pose[b, 1], pose[b, 2]
+        for i in range(n):
+            m = modes[b, i]
+            if m == 2:
+                out[b, i, 0] = math.sin(gamma[b, i])
+                out[b, i, 1] = math.cos(gamma[b, i]) - gates[b, 1]
+                continue
+            th = X[b, 2 * n + i]
+            if m == 0:
+                alpha = math.atan2(y_L - X[b, n + i], x_L - X[b, i])
+                out[b, i, 0] = math.sin(th_L - th)
+                out[b, i, 1] = math.cos(alpha - th_L)
+            else:
+                alpha = math.atan2(y_L - X[b, n + i], x_L - X[b, i])
+                out[b, i, 0] = math.cos(th - alpha) - gates[b, 0]
+                out[b, i, 1] = math.sin(th - alpha)
+    return out
+
+
 def _distances(P, obstacles):
     """Squared distances and clearance of every follower, within each run.
 
@@ -427,5 +472,6 @@ meeting_finish_kernel = njit(cache=True, nogil=True, error_model="numpy")(_meeti
 distance_kernel = njit(cache=True, nogil=True)(_distances) if njit is not None else None
 positions_kernel = njit(cache=True, nogil=True)(_positions) if njit is not None else None
 bearing_kernel = njit(cache=True, nogil=True)(_bearing) if njit is not None else None
+surfaces_kernel = njit(cache=True, nogil=True)(_surfaces) if njit is not None else None
 #: Whether the model uses the kernel.
 ENABLED = plant_kernel is not None

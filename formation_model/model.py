@@ -35,6 +35,8 @@ and has no slot. The callbacks follow the ``hybrid.System`` contract:
   and selected by mode masks;
 - ``plant_step(t, h, x, p, modes, u)``: one RK4 step of the plant with ``u``
   held (compiled; the engine's RK4 of ``plant`` bit for bit);
+- ``all_surfaces(t, x, p, modes)``: every follower's current-location
+  surfaces in one compiled call (``System(surfaces=...)``);
 - ``plant(t, x, p, modes, u) -> dx``: eq. 1 with the disturbances, and the
   differentiator of section 3.1 driven by the leader's pose;
 - atoms ``z1`` and ``clearance`` and the discontinuity surfaces of each
@@ -72,7 +74,7 @@ from .disturbance import Disturbance
 from .following import following_control
 from .geometry import Neighbours, participation_weights, leader_relative, wrap
 from .kernels import (LAW_CODES, LAW_PARAMS, bearing_kernel, laws_kernel, meeting_finish_kernel,
-                      meeting_weights_kernel, plant_kernel, positions_kernel, rk4_kernel)
+                      meeting_weights_kernel, plant_kernel, positions_kernel, rk4_kernel, surfaces_kernel)
 from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
@@ -429,12 +431,15 @@ class FormationModel:
         # per-run gains as the compiled plant reads them
         self._gains_b = tuple(np.ascontiguousarray(np.broadcast_to(np.ravel(g), B), dtype=float)
                               for g in (self.alpha_gain, self.beta_gain))
-        # the laws' parameters and readings as the compiled U1/U2 read them
+        # the laws' parameters and readings as the compiled U1-U3 read them
         self._law_prm = np.array([[float(r[k]) for k in LAW_PARAMS] for r in records])
         self._law_codes = np.array([[choices.index(r["variants"][key]) for key, choices in LAW_CODES]
                                     for r in records], dtype=np.int64)
-        # d_c when nobody avoids (the kernel reads it for followers in avoidance only)
+        # d_c and gamma when nobody avoids (the kernels read them for followers in avoidance only)
         self._no_meeting = np.full((B, n), np.inf)
+        self._no_gamma = np.zeros((B, n))
+        self._gates = np.array([[math.cos(r["kappa"] * math.pi / 2.0), math.cos(r["k"] * math.pi)]
+                                for r in records])
         # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
         self.rdv_sign = check_batch_variants([r["variants"] for r in records])
         # Public per-run views: shape (n,) for a single record.
@@ -683,6 +688,25 @@ class FormationModel:
         if self.batched and len(x) != self.B:
             return self.active(p).s_gate_ca(t, x, p)
         return self._out(x, np.cos(self._avoid(t, x)[0]) - self.cos_k)
+
+    def all_surfaces(self, t, x, p, modes):
+        """Every follower's current-location surfaces at once (``hybrid.System(surfaces=...)``).
+
+        Compiled (:data:`formation_model.kernels.surfaces_kernel`): the
+        values of :meth:`s_eps_f`, :meth:`s_C_alpha` (following),
+        :meth:`s_gate_rdv`, :meth:`s_eps_rdv` (rendezvous), :meth:`s_gamma`,
+        :meth:`s_gate_ca` (avoidance), bit for bit.
+
+        Returns
+        -------
+        ndarray, shape (n, 2) or (B, n, 2)
+        """
+        if self.batched and len(x) != self.B:
+            return self.active(p).all_surfaces(t, x, p, modes)
+        modes = np.asarray(modes).reshape(-1, self.n)
+        n_avoid = self._mode_split(modes)[1][AVOIDANCE]
+        gamma = self._avoid(t, x)[0] if n_avoid else self._no_gamma
+        return self._out(x, surfaces_kernel(self._rows(x), self._pose_rows(t), modes, gamma, self._gates, self.n))
 
     # -- callbacks -------------------------------------------------------------------------
 

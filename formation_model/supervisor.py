@@ -44,7 +44,7 @@ import hybrid
 import numpy as np
 
 from .model import AVOIDANCE, FOLLOWING, LOCATIONS, RENDEZVOUS
-from .kernels import rk4_kernel
+from .kernels import rk4_kernel, surfaces_kernel
 
 __all__ = ["build_automaton", "build_system", "initial_modes"]
 
@@ -100,6 +100,8 @@ def build_system(model):
     extra = {"batched": True} if model.batched else {}
     if rk4_kernel is not None:
         extra["plant_step"] = model.plant_step
+    if surfaces_kernel is not None:
+        extra["surfaces"] = model.all_surfaces
     return hybrid.System([build_automaton(model)], control=model.control, plant=model.plant, **extra)
 
 

@@ -282,6 +282,14 @@ class System:
         of four ``plant`` calls; it must equal :func:`hybrid.rk4_step`
         of ``plant`` bit for bit (the model's tests hold the two together).
         Needs ``control`` and ``plant``.
+    surfaces : callable, optional
+        ``surfaces(t, x, p, modes) -> (n_agents, n_slots)``: the values
+        of every agent's current-location surfaces in one call (batched
+        systems: ``(m, n_agents, n_slots)``); slots an agent's location does
+        not have are ignored. The engine uses it wherever it needs all
+        surfaces at one state (the sides of a sample, the surfaces after an
+        event); Filippov rates still probe the location's own surface
+        functions, which it must equal bit for bit.
     batched : bool, optional
         The callbacks (system flow or control/plant, atoms, surfaces,
         resets) take a batch of runs at once: ``x`` of shape
@@ -290,7 +298,8 @@ class System:
         semantics only; needs a system-level ``flow`` or ``control``+``plant``.
     """
 
-    def __init__(self, automata, flow=None, control=None, plant=None, batched=False, plant_step=None):
+    def __init__(self, automata, flow=None, control=None, plant=None, batched=False, plant_step=None,
+                 surfaces=None):
         if isinstance(automata, Automaton):
             automata = [automata]
         self.automata = list(automata)
@@ -305,10 +314,12 @@ class System:
                 raise DeclarationError(f"System automata: {a!r} is not an Automaton")
         if plant_step is not None and plant is None:
             raise DeclarationError("System plant_step: a step of the plant needs control and plant")
-        for what, fn in (("flow", flow), ("control", control), ("plant", plant), ("plant_step", plant_step)):
+        for what, fn in (("flow", flow), ("control", control), ("plant", plant), ("plant_step", plant_step),
+                         ("surfaces", surfaces)):
             if fn is not None and not callable(fn):
                 raise DeclarationError(f"System {what}: {fn!r} is not callable")
         self.flow, self.control, self.plant, self.plant_step = flow, control, plant, plant_step
+        self.surfaces = surfaces
         self.batched = bool(batched)
         self.agents = []
         base = 0
@@ -407,6 +418,8 @@ class System:
             between calls with the same modes: read only).
         """
         occupied = self.occupancy(modes)
+        if self.surfaces is not None:
+            return np.asarray(self.surfaces(t, x, p, modes), dtype=float), occupied.used
         values = np.zeros((self.n_agents, max(1, self.n_slots)))
         for occ in occupied.locations:
             for j, s in enumerate(occ.automaton.locations[occ.location].surfaces):

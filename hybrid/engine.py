@@ -892,8 +892,11 @@ class _BatchedCallbacks:
     def sigma(self, t, X, M, surface_tol):
         sys, P = self.sys, self.P
         m = X.shape[0]
-        values = np.zeros((m, sys.n_agents, max(1, sys.n_slots)))
-        used = np.zeros_like(values, dtype=bool)
+        shape = (m, sys.n_agents, max(1, sys.n_slots))
+        given = sys.surfaces is not None
+        values = np.asarray(sys.surfaces(t, X, P, M), dtype=float).reshape(shape) if given \
+            else np.zeros(shape)
+        used = np.zeros(shape, dtype=bool)
         base = 0
         for a in sys.automata:
             c = a.copies
@@ -905,8 +908,9 @@ class _BatchedCallbacks:
                 if not here.any():
                     continue
                 for j, s in enumerate(loc.surfaces):
-                    v = np.asarray(s(t, X, P), dtype=float).reshape(m, c)
-                    values[:, base:base + c, j] = np.where(here, v, values[:, base:base + c, j])
+                    if not given:
+                        v = np.asarray(s(t, X, P), dtype=float).reshape(m, c)
+                        values[:, base:base + c, j] = np.where(here, v, values[:, base:base + c, j])
                     used[:, base:base + c, j] |= here
             base += c
         on = np.abs(values) <= surface_tol

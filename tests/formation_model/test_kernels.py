@@ -218,3 +218,31 @@ def test_compiled_positions_and_bearing_equal_numpy(monkeypatch):
             assert got_P.tobytes() == want_P.tobytes()
             for g, w in zip(got_b, want_b):
                 assert np.asarray(g).tobytes() == np.asarray(w).tobytes()
+
+
+@pytest.mark.skipif(kernels.surfaces_kernel is None, reason="numba not installed or FORMATION_NUMBA=0")
+@pytest.mark.parametrize("omega", ["eq14", "eq16"])
+def test_all_surfaces_equal_the_surface_functions(omega):
+    """``FormationModel.all_surfaces`` (one compiled call) gives each
+    location's own surface functions bit for bit, one run and a batch."""
+    from formation_model import scenario
+    from formation_model.model import FormationModel
+    from formation_model.supervisor import build_automaton
+    recs = [scenario.load("paper", overrides={"seed": k, "rendezvous_omega": omega, "kappa": 0.3 + 0.1 * k}).record()
+            for k in range(3)]
+    rng = np.random.default_rng(5)
+    for model in (FormationModel(recs[0]), FormationModel(recs)):
+        locations = build_automaton(model).locations
+        n = model.n
+        for trial in range(20):
+            x = model.initial_state() + rng.normal(scale=1.0, size=model.initial_state().shape)
+            modes = rng.integers(0, 3, (model.B, n) if model.batched else n)
+            t = float(rng.uniform(0, 60))
+            got = model.all_surfaces(t, x, model.p, modes)
+            M = modes.reshape(-1, n)
+            G = got.reshape(-1, n, 2)
+            for b in range(len(M)):
+                for i in range(n):
+                    for j, s in enumerate(locations[M[b, i]].surfaces):
+                        want = np.asarray(s(t, x, model.p)).reshape(-1, n)[b, i]
+                        assert G[b, i, j].tobytes() == want.tobytes(), (b, i, j)

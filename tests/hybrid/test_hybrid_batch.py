@@ -234,3 +234,38 @@ def test_plant_step_needs_a_plant_and_must_be_callable():
         hybrid.System(aut, flow=lambda t, x, p, m, s: -x, plant_step=lambda *a: a[2])
     with pytest.raises(hybrid.DeclarationError, match="plant_step"):
         hybrid.System(aut, control=lambda *a: 0.0, plant=lambda *a: -a[1], plant_step=3)
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_system_surfaces_replace_the_per_location_evaluation(batched):
+    """A family of relays x_i' = -sign(x_i) + a_i sin t with the surfaces given
+    by one System-level callback: the same trace as with the locations' own
+    surface functions (sampled), and fewer surface calls."""
+    calls = {"own": 0, "all": 0}
+
+    def own(t, x, p):
+        calls["own"] += 1
+        return x[..., :]
+
+    aut = hybrid.Automaton("relay", [hybrid.Location("on", surfaces=[own], surface_names=["x"])], [], copies=3)
+    amp = np.array([0.5, 1.5, 0.0])
+
+    def flow(t, x, p, modes, sigma):
+        return -sigma[..., 0] + amp * np.sin(t)
+
+    def all_surfaces(t, x, p, modes):
+        calls["all"] += 1
+        return np.asarray(x, dtype=float)[..., None]
+
+    extra = {"batched": True} if batched else {}
+    plain = hybrid.System(aut, flow=flow, **extra)
+    given = hybrid.System(aut, flow=flow, surfaces=all_surfaces, **extra)
+    x0 = np.array([[0.3, -0.2, 0.05]])
+    sem = hybrid.Sampled(ts=TS, surface_tol=1e-3)
+    ref = hybrid.simulate_batch(plain, x0, "on", (0.0, 2.0), semantics=sem)[0]
+    own_calls = calls["own"]
+    got = hybrid.simulate_batch(given, x0, "on", (0.0, 2.0), semantics=sem)[0]
+    same_trace(got, ref)
+    assert calls["all"] == round(2.0 / TS) and calls["own"] == own_calls
+    # the relay with amplitude 1.5 > 1 leaves x = 0; the one with 0.5 chatters within one step of it
+    assert abs(got.x[-1, 0]) <= TS + 1e-12 and abs(got.x[-1, 1]) > TS
