@@ -7,7 +7,8 @@
    :func:`plain_loop`), one robot at a time with numpy on scalars, and how
    far its trajectory is from the toolkit's (so that the comparison is fair:
    same closed loop, same parameters);
-2. a single sampled ``paper`` run (60 s) against that loop (target <= 1.0x);
+2. a single sampled ``paper`` run (60 s) against that loop (target <= 1.0x),
+   the best of ``REPEATS`` alternate runs of each;
 3. runs per second of ``formation_model.simulate_batch`` for batches of 1,
    10, 100 and 1000 runs (60 s each, seeds 0.., initial poses jittered by
    +-0.1 m) on one core, and the ratio to the plain loop's runs per second
@@ -40,6 +41,8 @@ JITTER = 0.1
 #: the same closed loop with RK4 at t_s, so they differ by rounding only; after
 #: a switch taken one sample apart the trajectories may separate.
 AGREEMENT_TOL = 1e-9
+#: Alternate runs of the plain loop and the single toolkit run, best of each.
+REPEATS = 3
 
 
 # ----------------------------------------------------------------------------- plain loop
@@ -300,12 +303,16 @@ def main(argv=None):
     simulate_scenario(jittered(1, 0.1)[0], semantics="sampled")
     sc = jittered(1, duration)[0]
     rec = sc.record()
-    start = time.perf_counter()
-    t_p, X_p, m_p = plain_loop(rec)
-    plain_s = time.perf_counter() - start
-    start = time.perf_counter()
-    tr = simulate_scenario(sc, semantics="sampled")
-    single_s = time.perf_counter() - start
+    # the loop and the toolkit alternately, REPEATS times, the best of each:
+    # on a shared machine a slow phase then hits both, not one of them
+    plain_s = single_s = math.inf
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        t_p, X_p, m_p = plain_loop(rec)
+        plain_s = min(plain_s, time.perf_counter() - start)
+        start = time.perf_counter()
+        tr = simulate_scenario(sc, semantics="sampled")
+        single_s = min(single_s, time.perf_counter() - start)
     gap, until, same_modes = agreement(rec, tr, X_p, m_p)
     rows.append(("plain per-robot loop, 1 run", f"{plain_s:.3f} s", f"{1 / plain_s:.2f} runs/s"))
     rows.append(("toolkit single sampled run", f"{single_s:.3f} s",
