@@ -49,7 +49,7 @@ _FLOAT_MAX = float(np.finfo(float).max)
 
 __all__ = ["plant_kernel", "rk4_kernel", "laws_kernel", "meeting_weights_kernel", "meeting_finish_kernel",
            "distance_kernel", "positions_kernel", "bearing_kernel", "surfaces_kernel", "ENABLED", "LAW_PARAMS",
-           "LAW_CODES"]
+           "LAW_CODES", "FOLLOWING", "RENDEZVOUS", "AVOIDANCE"]
 
 try:  # pragma: no cover - depends on the installation
     if os.environ.get("FORMATION_NUMBA", "1") == "0":
@@ -141,6 +141,13 @@ LAW_PARAMS = ("K_f", "rho_f", "eta_bar", "d_min", "d_max", "rho_rdv", "K_rdv", "
 LAW_CODES = (("denominator", ("literal", "corrected")),
              ("rendezvous_omega", ("eq14", "corrected", "eq16")),
              ("eta_v", ("zero", "bound")))
+# the codes the kernels test, named from LAW_CODES
+_LITERAL = LAW_CODES[0][1].index("literal")
+_EQ14, _CORRECTED = LAW_CODES[1][1].index("eq14"), LAW_CODES[1][1].index("corrected")
+_ETA_BOUND = LAW_CODES[2][1].index("bound")
+#: Location indices in the order of formation_model.model.LOCATIONS, which
+#: imports them from here (this module cannot import the model, which imports it).
+FOLLOWING, RENDEZVOUS, AVOIDANCE = 0, 1, 2
 
 
 def _maximum(a, b):
@@ -151,6 +158,17 @@ def _maximum(a, b):
 def _minimum(a, b):
     # np.minimum: NaN propagates from either operand
     return a if (a <= b or a != a) else b
+
+
+def _wrap(a):
+    # formation_model.geometry.wrap, on one angle
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _leader_relative(x_L, y_L, xi, yi):
+    # formation_model.geometry.leader_relative, for one follower: z_1i, alpha_i
+    dx, dy = x_L - xi, y_L - yi
+    return math.hypot(dx, dy), math.atan2(dy, dx)
 
 
 def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, d_c, n):
@@ -196,29 +214,27 @@ def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, d_c, n):
     """
     B = X.shape[0]
     u = np.zeros((B, 2, n))
-    two_pi = 2.0 * math.pi
     for b in range(B):
         K_f, rho_f, eta_bar, d_min, d_max = prm[b, 0], prm[b, 1], prm[b, 2], prm[b, 3], prm[b, 4]
         rho_rdv, K_rdv, omega_max, v_max, rho_2 = prm[b, 5], prm[b, 6], prm[b, 7], prm[b, 8], prm[b, 9]
-        literal = codes[b, 0] == 0
+        literal = codes[b, 0] == _LITERAL
         den = 1.0 - d_min if literal else 1.0 + d_min
         spread = d_max - d_min
         x_L, y_L, th_L = pose[b, 0], pose[b, 1], pose[b, 2]
         for i in range(n):
             m = modes[b, i]
-            if m == 2:
+            if m == AVOIDANCE:
                 s_gamma, s_gate = sigma[b, i, 0], sigma[b, i, 1]
                 gain = _minimum((v_max * (1.0 + d_max) / d_c[b, i] + rho_2) / den, omega_max)
                 u[b, 0, i] = (0.5 * v_max) * (1.0 + s_gate)
                 u[b, 1, i] = -gain * s_gamma
                 continue
             th = X[b, 2 * n + i]
-            dx, dy = x_L - X[b, i], y_L - X[b, n + i]
-            z1, alpha = math.hypot(dx, dy), math.atan2(dy, dx)
+            z1, alpha = _leader_relative(x_L, y_L, X[b, i], X[b, n + i])
             v_hat, omega_hat = math.hypot(X[b, 6 * n + i], X[b, 7 * n + i]), X[b, 8 * n + i]
-            if m == 0:
+            if m == FOLLOWING:
                 s_eps, s_C = sigma[b, i, 0], sigma[b, i, 1]
-                eps_f = (th_L - th + math.pi) % two_pi - math.pi
+                eps_f = _wrap(th_L - th)
                 if literal:
                     rho0 = abs(omega_hat) ** (spread / (1.0 - d_min)) + eta_bar
                 else:
@@ -230,11 +246,11 @@ def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, d_c, n):
                 u[b, 0, i] = ramp * s_C * speed + v_hat if abs(s_eps) < 1.0 else 0.0
                 continue
             s_gate, s_eps = sigma[b, i, 0], sigma[b, i, 1]
-            eps = (th - alpha + math.pi) % two_pi - math.pi
+            eps = _wrap(th - alpha)
             rel = alpha - th_L
             C, S = math.cos(rel), math.sin(rel)
             lead = C * v_hat
-            if codes[b, 2] == 1:
+            if codes[b, 2] == _ETA_BOUND:
                 lead = lead + abs(C) * eta_bar
             v_open = math.cos(eps) * (lead + rho_rdv) / den
             head = S * v_hat + abs(S) * eta_bar
@@ -242,14 +258,14 @@ def _laws(X, pose, modes, sigma, prm, codes, delta, delta_tilde, d_c, n):
             v = (0.5 * (1.0 + s_gate)) * v_open
             comp = -(head + sin_gain * v) / z1
             reading = codes[b, 1]
-            if reading == 0:
+            if reading == _EQ14:
                 w = comp - rho_rdv * s_eps - (K_rdv + spread * abs(v) / z1) * eps
-            elif reading == 1:
+            elif reading == _CORRECTED:
                 abs_S = abs(S)
                 robust = (abs_S * eta_bar + abs_S * v_hat * spread / (1.0 + d_min)) / z1 + rho_rdv
                 w = -(S * v_hat / z1 + s_eps * robust + (1.0 + d_max) * v * math.sin(eps) / z1
                       + K_rdv * eps) / (1.0 + d_min)
-            else:
+            else:  # eq. 16
                 # IEEE division (error_model="numpy"): +-inf where v = 0, NaN at 0/0
                 q = z1 * eps / (spread * abs(v))
                 if q != q:
@@ -331,7 +347,7 @@ def _meeting_finish(num, M, P0, idx, theta, gamma, d_c):
         rx = num[a, 0] / M[a] - P0[i + 1, 0]
         ry = num[a, 1] / M[a] - P0[i + 1, 1]
         d_c[i] = math.hypot(rx, ry)
-        gamma[i] = (theta[i] - (math.atan2(ry, rx) + math.pi) + math.pi) % (2.0 * math.pi) - math.pi
+        gamma[i] = _wrap(theta[i] - (math.atan2(ry, rx) + math.pi))
 
 
 def _positions(X, pose, n):
@@ -363,9 +379,7 @@ def _bearing(X, pose, n):
     alpha = np.empty((B, n))
     for b in range(B):
         for i in range(n):
-            dx, dy = pose[b, 0] - X[b, i], pose[b, 1] - X[b, n + i]
-            z1[b, i] = math.hypot(dx, dy)
-            alpha[b, i] = math.atan2(dy, dx)
+            z1[b, i], alpha[b, i] = _leader_relative(pose[b, 0], pose[b, 1], X[b, i], X[b, n + i])
     return z1, alpha
 
 
@@ -394,17 +408,16 @@ def _surfaces(X, pose, modes, gamma, gates, n):
         x_L, y_L, th_L = pose[b, 0], pose[b, 1], pose[b, 2]
         for i in range(n):
             m = modes[b, i]
-            if m == 2:
+            if m == AVOIDANCE:
                 out[b, i, 0] = math.sin(gamma[b, i])
                 out[b, i, 1] = math.cos(gamma[b, i]) - gates[b, 1]
                 continue
             th = X[b, 2 * n + i]
-            if m == 0:
-                alpha = math.atan2(y_L - X[b, n + i], x_L - X[b, i])
+            alpha = math.atan2(y_L - X[b, n + i], x_L - X[b, i])
+            if m == FOLLOWING:
                 out[b, i, 0] = math.sin(th_L - th)
                 out[b, i, 1] = math.cos(alpha - th_L)
             else:
-                alpha = math.atan2(y_L - X[b, n + i], x_L - X[b, i])
                 out[b, i, 0] = math.cos(th - alpha) - gates[b, 0]
                 out[b, i, 1] = math.sin(th - alpha)
     return out
@@ -456,22 +469,27 @@ def _distances(P, obstacles):
     return sq, clear
 
 
-#: The compiled kernels, or None (numpy path). Compiled on first use and cached
-#: on disk by numba, so later processes load it.
-plant_kernel = njit(cache=True, nogil=True)(_plant) if njit is not None else None
+def _compiled(fn, **options):
+    """``fn`` compiled on first use and cached on disk by numba (later
+    processes load it), or None without numba (the model's numpy path)."""
+    return None if njit is None else njit(cache=True, nogil=True, **options)(fn)
+
+
+if njit is not None:
+    # the scalar helpers, compiled into the kernels that call them
+    _maximum, _minimum, _wrap, _leader_relative = (njit(f) for f in (_maximum, _minimum, _wrap, _leader_relative))
+#: The compiled kernels, or None (numpy path). ``error_model="numpy"``: IEEE
+#: division (inf, NaN) where numpy's laws divide by zero.
+plant_kernel = _compiled(_plant)
 # the name _rk4 calls: the compiled plant when compiling, the Python one otherwise
 _plant_compiled = plant_kernel if plant_kernel is not None else _plant
-rk4_kernel = njit(cache=True, nogil=True)(_rk4) if njit is not None else None
-if njit is not None:
-    _maximum, _minimum = njit(_maximum), njit(_minimum)
-laws_kernel = njit(cache=True, nogil=True, error_model="numpy")(_laws) if njit is not None else None
-meeting_weights_kernel = njit(cache=True, nogil=True, error_model="numpy")(_meeting_weights) \
-    if njit is not None else None
-meeting_finish_kernel = njit(cache=True, nogil=True, error_model="numpy")(_meeting_finish) \
-    if njit is not None else None
-distance_kernel = njit(cache=True, nogil=True)(_distances) if njit is not None else None
-positions_kernel = njit(cache=True, nogil=True)(_positions) if njit is not None else None
-bearing_kernel = njit(cache=True, nogil=True)(_bearing) if njit is not None else None
-surfaces_kernel = njit(cache=True, nogil=True)(_surfaces) if njit is not None else None
+rk4_kernel = _compiled(_rk4)
+laws_kernel = _compiled(_laws, error_model="numpy")
+meeting_weights_kernel = _compiled(_meeting_weights, error_model="numpy")
+meeting_finish_kernel = _compiled(_meeting_finish, error_model="numpy")
+distance_kernel = _compiled(_distances)
+positions_kernel = _compiled(_positions)
+bearing_kernel = _compiled(_bearing)
+surfaces_kernel = _compiled(_surfaces)
 #: Whether the model uses the kernel.
 ENABLED = plant_kernel is not None

@@ -55,9 +55,10 @@ disturbances are functions of time alone, and are remembered per instant
 for the plant. Memo hits return the very arrays computed before, so
 results do not depend on the memos.
 
-The plant, its RK4 step over a sample (:meth:`FormationModel.plant_step`),
-U1 and U2, and the dense distance block run compiled when numba is installed
-(:mod:`formation_model.kernels`), with the bits of the numpy path.
+The plant and its RK4 step over a sample (:meth:`FormationModel.plant_step`),
+the three laws, the surfaces, positions, bearings, the dense distance block
+and the elementwise parts of the meeting points run compiled when numba is
+installed (:mod:`formation_model.kernels`), with the bits of the numpy path.
 
 References
 ----------
@@ -73,8 +74,9 @@ from .differentiator import differentiator_rhs, leader_velocity_estimates
 from .disturbance import Disturbance
 from .following import following_control
 from .geometry import Neighbours, participation_weights, leader_relative, wrap
-from .kernels import (LAW_CODES, LAW_PARAMS, bearing_kernel, laws_kernel, meeting_finish_kernel,
-                      meeting_weights_kernel, plant_kernel, positions_kernel, rk4_kernel, surfaces_kernel)
+from .kernels import (AVOIDANCE, FOLLOWING, LAW_CODES, LAW_PARAMS, RENDEZVOUS, bearing_kernel, laws_kernel,
+                      meeting_finish_kernel, meeting_weights_kernel, plant_kernel, positions_kernel, rk4_kernel,
+                      surfaces_kernel)
 from .leader import LeaderPath
 from .rendezvous import rendezvous_control
 from .robots import unicycle_rhs
@@ -82,9 +84,9 @@ from .robots import unicycle_rhs
 __all__ = ["FormationModel", "avoidance_geometry", "check_batch_variants", "FOLLOWING", "RENDEZVOUS",
            "AVOIDANCE", "LOCATIONS"]
 
-#: Location names in automaton order; index ``p_i - 1`` of eq. 7.
+#: Location names in automaton order; index ``p_i - 1`` of eq. 7 (the indices
+#: FOLLOWING, RENDEZVOUS, AVOIDANCE are defined with the kernels, which test them).
 LOCATIONS = ("following", "rendezvous", "avoidance")
-FOLLOWING, RENDEZVOUS, AVOIDANCE = 0, 1, 2
 
 
 class _Memo:
@@ -305,18 +307,18 @@ def _single_avoidance_geometry(neighbours, P0, theta, radius, band, clear, sq, g
     operations of ``Neighbours.meeting_points`` (robots, then obstacles, each
     summed on its own; one (1 x N) @ (N x 2) product per participant) without
     the batch indexing. Fills ``gamma`` and ``d_c`` (shape (1, n)) in place."""
-    compiled = meeting_weights_kernel is not None
-    if compiled:
-        # the elementwise parts compiled (formation_model.kernels); the sums
-        # stay numpy's (matmul and sum: their summation order is numpy's own)
+    # the elementwise parts compiled when numba is there (formation_model.kernels);
+    # the sums stay numpy's (matmul and sum: their summation order is numpy's own)
+    if meeting_weights_kernel is not None:
         i_idx, w = meeting_weights_kernel(sq[0], clear[0], radius[0], float(band))
+        if not i_idx.size:
+            return
     else:
         i_idx = np.flatnonzero(clear[0] <= radius[0])
-    if not i_idx.size:
-        return
-    n_r = P0.shape[0]
-    if not compiled:
+        if not i_idx.size:
+            return
         w = participation_weights(np.sqrt(sq[0, i_idx]), radius[0, i_idx][:, None], band)
+    n_r = P0.shape[0]
     num = np.zeros((len(i_idx), 2))
     M = np.zeros(len(i_idx))
     num += np.matmul(w[:, None, :n_r], P0)[:, 0]
@@ -325,7 +327,7 @@ def _single_avoidance_geometry(neighbours, P0, theta, radius, band, clear, sq, g
         w_o = w[:, n_r:]
         num += np.matmul(w_o[:, None, :], neighbours.obstacles)[:, 0]
         M += w_o.sum(axis=1)
-    if compiled:
+    if meeting_finish_kernel is not None:
         meeting_finish_kernel(num, M, P0, i_idx, theta[0], gamma[0], d_c[0])
         return
     rel = num / M[:, None] - P0[i_idx + 1]
@@ -438,8 +440,7 @@ class FormationModel:
         # d_c and gamma when nobody avoids (the kernels read them for followers in avoidance only)
         self._no_meeting = np.full((B, n), np.inf)
         self._no_gamma = np.zeros((B, n))
-        self._gates = np.array([[math.cos(r["kappa"] * math.pi / 2.0), math.cos(r["k"] * math.pi)]
-                                for r in records])
+        self._gates = np.column_stack([np.broadcast_to(np.ravel(g), B) for g in (self.cos_kappa, self.cos_k)])
         # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
         self.rdv_sign = check_batch_variants([r["variants"] for r in records])
         # Public per-run views: shape (n,) for a single record.

@@ -419,13 +419,21 @@ class System:
         """
         occupied = self.occupancy(modes)
         if self.surfaces is not None:
-            return np.asarray(self.surfaces(t, x, p, modes), dtype=float), occupied.used
+            return self.checked_surfaces(t, x, p, modes, occupied.used.shape), occupied.used
         values = np.zeros((self.n_agents, max(1, self.n_slots)))
         for occ in occupied.locations:
             for j, s in enumerate(occ.automaton.locations[occ.location].surfaces):
                 v = np.ravel(s(t, x, p))
                 values[occ.agents, j] = v[occ.copies] if v.size > 1 else v[0]
         return values, occupied.used
+
+    def checked_surfaces(self, t, x, p, modes, shape):
+        """The values of the ``surfaces`` callback, refused by name when not of ``shape``."""
+        values = np.asarray(self.surfaces(t, x, p, modes), dtype=float)
+        if values.shape != shape:
+            raise DeclarationError(f"System surfaces: returned shape {values.shape}, the sides have shape "
+                                   f"{shape}; surfaces returns one value per agent and surface slot")
+        return values
 
     def occupancy(self, modes):
         """The occupied locations for a mode vector (an `Occupancy`), cached

@@ -385,19 +385,22 @@ class _Continuous:
         self.progress = _Progress(progress, run.t1 - run.t0, "s", run.t0, run.t1)
         budget = self.sem.max_nfev_per_second
         self._budget = None if budget is None else float(budget)
-        self._crawl = (run.t0, 0)             # (start time, nfev) of the current crawl window
         self._max_crawl = self.sem.max_crawl_evals
+        self._open_crawl(run.t0)
+
+    def _open_crawl(self, t):
+        # the crawl window: its start, its span in simulated time, the nfev at its start
+        self._crawl = (t, CRAWL_RTOL * max(1.0, abs(t)), self.r.nfev)
 
     def _check_crawl(self, t):
         """End the run when the solver's steps collapsed (module docstring, Crawl)."""
-        t0, n0 = self._crawl
-        if t - t0 > CRAWL_RTOL * max(1.0, abs(t0)):
-            self._crawl = (t, self.r.nfev)
+        t0, span, n0 = self._crawl
+        if t - t0 > span:
+            self._open_crawl(t)
         elif self._max_crawl is not None and self.r.nfev - n0 > self._max_crawl:
-            sliding = ", ".join(f"{self.sys.agents[a].label}:"
-                                f"{self.sys.location(a, self.r.modes[a]).surface_names[j]}" for a, j in self.sliding)
+            sliding = ", ".join(self._surface_label(a, j) for a, j in self.sliding)
             raise _Stop("stalled", f"the solver crawls: {self.r.nfev - n0} right-hand-side evaluations while "
-                        f"simulated time advanced by less than {CRAWL_RTOL * max(1.0, abs(t0)):.3g} s, at "
+                        f"simulated time advanced by less than {span:.3g} s, at "
                         f"t={float(t)!r} (sliding on: {sliding or 'nothing'}); the step size collapsed")
 
     def rhs_raw(self, t, x, modes, sigma):
@@ -609,13 +612,21 @@ class _Continuous:
         """What a stop may change: jump count, surface sides, sliding set."""
         return self.r.j, self.r.sigma.tobytes(), tuple(self.sliding)
 
+    def _surface_name(self, agent, slot):
+        """Name of surface ``slot`` of ``agent``'s current location."""
+        return self.sys.location(agent, self.r.modes[agent]).surface_names[slot]
+
+    def _surface_label(self, agent, slot):
+        """``label:surface`` of one surface of an agent's current location."""
+        return f"{self.sys.agents[agent].label}:{self._surface_name(agent, slot)}"
+
     def _names(self, hit):
         """``label:kind name`` of the watched functions of a stop, sorted."""
         out = set()
         for w in hit:
             name = w.atom_name
             if name is None and w.slot is not None:
-                name = self.sys.location(w.agent, self.r.modes[w.agent]).surface_names[w.slot]
+                name = self._surface_name(w.agent, w.slot)
             out.add(f"{self.sys.agents[w.agent].label}:{w.kind}" + (f" {name}" if name else ""))
         return sorted(out)
 
@@ -894,8 +905,7 @@ class _BatchedCallbacks:
         m = X.shape[0]
         shape = (m, sys.n_agents, max(1, sys.n_slots))
         given = sys.surfaces is not None
-        values = np.asarray(sys.surfaces(t, X, P, M), dtype=float).reshape(shape) if given \
-            else np.zeros(shape)
+        values = sys.checked_surfaces(t, X, P, M, shape) if given else np.zeros(shape)
         used = np.zeros(shape, dtype=bool)
         base = 0
         for a in sys.automata:
@@ -907,11 +917,12 @@ class _BatchedCallbacks:
                 here = Ma == li
                 if not here.any():
                     continue
+                used[:, base:base + c, :len(loc.surfaces)] |= here[:, :, None]
+                if given:
+                    continue
                 for j, s in enumerate(loc.surfaces):
-                    if not given:
-                        v = np.asarray(s(t, X, P), dtype=float).reshape(m, c)
-                        values[:, base:base + c, j] = np.where(here, v, values[:, base:base + c, j])
-                    used[:, base:base + c, j] |= here
+                    v = np.asarray(s(t, X, P), dtype=float).reshape(m, c)
+                    values[:, base:base + c, j] = np.where(here, v, values[:, base:base + c, j])
             base += c
         on = np.abs(values) <= surface_tol
         return np.where(used & ~on, np.sign(values), 0.0)
@@ -1167,7 +1178,8 @@ class _SampledBatch:
         for s in range(sem.substeps):
             x = step(t + s * h, h, x)
             if x.shape != X.shape:
-                raise ValueError(f"plant/flow: gave states of shape {x.shape}, the states have shape {X.shape}")
+                raise ValueError(f"System plant_step: returned shape {x.shape}, the states have shape {X.shape}; "
+                                 "a plant step returns the state at t + h")
         return x, {}
 
     def _step_adaptive(self, t, t_next, X, M, U, S, runs):

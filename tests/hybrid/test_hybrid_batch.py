@@ -269,3 +269,21 @@ def test_system_surfaces_replace_the_per_location_evaluation(batched):
     assert calls["all"] == round(2.0 / TS) and calls["own"] == own_calls
     # the relay with amplitude 1.5 > 1 leaves x = 0; the one with 0.5 chatters within one step of it
     assert abs(got.x[-1, 0]) <= TS + 1e-12 and abs(got.x[-1, 1]) > TS
+
+
+@pytest.mark.parametrize("batched", [False, True])
+def test_hooks_of_the_wrong_shape_are_refused_by_name(batched):
+    """A plant_step or surfaces callback returning the wrong shape is refused
+    at its first use, naming the callback and both shapes."""
+    aut = hybrid.Automaton("relay", [hybrid.Location("on", surfaces=[lambda t, x, p: x], surface_names=["x"])], [],
+                           copies=3)
+    extra = {"batched": True} if batched else {}
+    control = lambda t, x, p, modes, sigma: -np.asarray(sigma)[..., 0]  # noqa: E731
+    plant = lambda t, x, p, modes, u: u  # noqa: E731
+    bad_step = hybrid.System(aut, control=control, plant=plant, plant_step=lambda t, h, x, p, m, u: x[..., :2],
+                             **extra)
+    with pytest.raises(ValueError, match=r"System plant_step: returned shape .*the states have shape"):
+        hybrid.simulate_batch(bad_step, np.zeros((1, 3)), "on", (0.0, 1.0), semantics=hybrid.Sampled(ts=TS))
+    bad_surfaces = hybrid.System(aut, control=control, plant=plant, surfaces=lambda t, x, p, m: np.ravel(x), **extra)
+    with pytest.raises(hybrid.DeclarationError, match=r"System surfaces: returned shape \(3,\).*sides have shape"):
+        hybrid.simulate_batch(bad_surfaces, np.zeros((1, 3)), "on", (0.0, 1.0), semantics=hybrid.Sampled(ts=TS))
