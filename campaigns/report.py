@@ -1,8 +1,9 @@
 """Campaign reports: figures, a self-contained ``report.html`` and ``report.md``.
 
 The report opens with the verdict matrix of :mod:`reports.matrix` (bounds x
-followers, colour = the fraction of runs where the bound holds, its interval
-in the cell), then the
+followers, colour = the fraction of the runs where the bound applied in which
+it holds, ``holds/applicable (of runs)`` and its interval in the cell; grey
+``n/e`` where it applied in no run), then the
 figures (fractions with interval whiskers, margin histograms against the
 bound, switch counts, runs per second; sweep heatmaps), then the tables.
 Figures are PNG files in ``figures/``; the HTML inlines them (base64) so the
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.atomic import atomic_write_text
-from reports.matrix import verdict_matrix_data, verdict_matrix_plot
+from reports.matrix import count_text, verdict_matrix_data, verdict_matrix_plot
 
 __all__ = ["write_ensemble_report", "write_sweep_report"]
 
@@ -44,24 +45,29 @@ def _save(fig, folder, name):
 
 def _matrix_figure(verdicts, folder):
     """The verdict matrix of :mod:`reports.matrix` (the report opens with it)."""
-    fig = verdict_matrix_plot(verdict_matrix_data(verdicts), title="fraction of runs where the verdict holds")
+    fig = verdict_matrix_plot(verdict_matrix_data(verdicts),
+                              title="runs where the verdict holds / runs where it applied (of runs counted)")
     path = Path(folder) / "verdict_matrix.png"
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     return path
 
 
 def _fractions_figure(verdicts, folder):
-    labels = [f"{v['id']} {v['robot'] or ''}" for v in verdicts]
-    f = np.array([v["fraction"] for v in verdicts])
-    lo = np.array([v["ci"][0] for v in verdicts])
-    hi = np.array([v["ci"][1] for v in verdicts])
+    """Each fraction with its interval; a not-evaluable verdict is a grey ``n/e`` without a point."""
+    labels = [f"{v['id']} {v['robot'] or ''}  {count_text(v)}" for v in verdicts]
+    ev = np.array([v["fraction"] is not None for v in verdicts], bool)
+    f = np.array([np.nan if v["fraction"] is None else v["fraction"] for v in verdicts], float)
+    lo = np.array([np.nan if v["ci"] is None else v["ci"][0] for v in verdicts], float)
+    hi = np.array([np.nan if v["ci"] is None else v["ci"][1] for v in verdicts], float)
     fig, ax = _figure(figsize=(7, 0.22 * len(verdicts) + 1))
     y = np.arange(len(verdicts))
-    ax.errorbar(f, y, xerr=[f - lo, hi - f], fmt="o", ms=3, capsize=2)
+    ax.errorbar(f[ev], y[ev], xerr=[f[ev] - lo[ev], hi[ev] - f[ev]], fmt="o", ms=3, capsize=2)
+    for k in np.flatnonzero(~ev):
+        ax.text(0.5, k, "not evaluable (applied in no run)", ha="center", va="center", fontsize=6, color="0.45")
     ax.set_yticks(y, labels, fontsize=6)
     ax.invert_yaxis()
     ax.set_xlim(-0.02, 1.02)
-    ax.set_xlabel("fraction of runs (Clopper-Pearson interval)")
+    ax.set_xlabel("fraction of the runs where it applied (Clopper-Pearson interval)")
     return _save(fig, folder, "verdict_fractions")
 
 
@@ -175,61 +181,161 @@ def write_ensemble_report(out_dir, summary, rows, n_followers):
             _margin_figure(rows, n_followers, bound_ids, folder), _switches_figure(rows, n_followers, folder),
             _speed_figure(rows, summary, folder)]
     intro = [f"Scenario {summary['scenario']}, {summary['semantics']} semantics, {summary['runs']} runs "
-             f"perturbed by {', '.join(summary['perturb'])} (campaign seed {summary['seed']}). Each fraction "
-             f"comes with its {summary['interval']} interval at confidence {summary['interval_confidence']:.6g}.",
+             f"perturbed by {', '.join(summary['perturb'])} (campaign seed {summary['seed']}). A verdict is "
+             f"counted over the runs where it applied (a bound of the registry: decided at least once in the "
+             f"run); its fraction holds/applicable comes with its {summary['interval']} interval at "
+             f"confidence {summary['interval_confidence']:.6g}. A verdict that applied in no run is not "
+             f"evaluable (n/e): no fraction, no interval.",
              "Stopping: " + summary["stopping"]["text"],
              f"For comparison, the Chernoff-Hoeffding bound needs {summary['hoeffding_runs']} runs for a "
              f"half-width of {summary['hoeffding_half_width']:g} at {summary['confidence']:g}."]
-    header = ["id", "robot", "holds", "runs", "fraction", "interval", "applied", "worst margin", "worst run",
+    failed = summary.get("solution_failed") or []
+    if failed:
+        intro.append(f"{len(failed)} of the {summary['runs']} runs failed the solution check and are left out "
+                     f"of every verdict: runs {', '.join(map(str, failed))}.")
+    header = ["id", "robot", "holds/applicable (of runs)", "fraction", "interval", "worst margin", "worst run",
               "median margin"]
-    table = [[v["id"], v["robot"] or "", v["holds"], v["runs"], f"{v['fraction']:.3f}",
-              f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", v["applied"], _fmt(v["worst_margin"]),
+    table = [[v["id"], v["robot"] or "", count_text(v), "n/e" if v["fraction"] is None else f"{v['fraction']:.3f}",
+              "-" if v["ci"] is None else f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", _fmt(v["worst_margin"]),
               _fmt(v["worst_run"]), _fmt((v["quantiles"] or {}).get("0.5"))] for v in verdicts]
     _write(out_dir, f"Ensemble: {summary['scenario']}", intro, [f for f in figs if f is not None],
            [("Verdicts", header, table)])
 
 
+def _merged_ids(ids):
+    """``["a[0]", "a[1]"]`` -> ``"a[0,1]"``; other lists joined with `` = ``."""
+    heads = {i.rsplit("[", 1)[0] for i in ids}
+    if len(ids) > 1 and len(heads) == 1 and all(i.endswith("]") and i.rsplit("[", 1)[1][:-1].isdigit()
+                                                for i in ids):
+        return f"{heads.pop()}[{','.join(i.rsplit('[', 1)[1][:-1] for i in ids)}]"
+    return " = ".join(ids)
+
+
+def _distinct(margins, ids):
+    """Groups of ``ids`` with identical margins (followers with equal parameters): (label, margin)."""
+    groups = []
+    for cid in ids:
+        m = margins[cid]
+        for g in groups:
+            if np.array_equal(m, g[1], equal_nan=True):
+                g[0].append(cid)
+                break
+        else:
+            groups.append(([cid], m))
+    return [(_merged_ids(g), m) for g, m in groups]
+
+
+def _sweep_side_text(independent, dependent, margins, grid_names):
+    """The panel beside the map: the conditions the swept names do not reach, with their margins."""
+    fail = [c for c in independent if not c["holds"]]
+    lines = [f"independent of {', '.join(grid_names)}", f"({len(independent)} conditions, one margin each):", ""]
+    if fail:
+        lines.append(f"fail ({len(fail)}):")
+        lines += [f"  {c['id']:<24} {_fmt(c['margin']):>9}" for c in fail]
+    held = len(independent) - len(fail)
+    if held:
+        lines += ["", f"hold: {held} more (report table)"]
+    everywhere = [cid for cid in dependent if np.all(np.isfinite(margins[cid]))
+                  and not np.min(margins[cid]) < 0 < np.max(margins[cid])]
+    if everywhere:
+        lines += ["", "dependent, no sign change here:"]
+        lines += [f"  {cid:<24} {'holds' if np.min(margins[cid]) >= 0 else 'fails'}" for cid in everywhere]
+    return "\n".join(lines)
+
+
+def _sweep_figure(grid_names, axes, margins, dependent, independent, admissible):
+    """Map (2-D) or curves (1-D) of the dependent conditions, the independent ones listed beside it."""
+    from matplotlib.colors import TwoSlopeNorm
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 5))
+    ax, side = fig.subplots(1, 2, gridspec_kw={"width_ratios": [3, 1.35]})
+    side.axis("off")
+    side.text(0.0, 1.0, _sweep_side_text(independent, dependent, margins, grid_names), va="top", ha="left",
+              family="monospace", fontsize=7, transform=side.transAxes)
+    varying = [cid for cid in dependent if np.nanmin(margins[cid]) < 0 < np.nanmax(margins[cid])]
+    if len(grid_names) == 2:
+        x, y = axes[1], axes[0]
+        if dependent:
+            stack = np.array([np.where(np.isnan(margins[c]), -np.inf, margins[c]) for c in dependent])
+            low = np.ma.masked_invalid(stack.min(axis=0))
+            # Red below 0, green above, each side to its own extreme: a thin admissible wedge stays green.
+            scale = float(np.max(np.abs(low))) if low.count() else 1.0
+            scale = scale if scale > 0 else 1.0
+            lo = min(float(low.min()), -1e-3 * scale) if low.count() else -1.0
+            hi = max(float(low.max()), 1e-3 * scale) if low.count() else 1.0
+            im = ax.pcolormesh(x, y, low, cmap="RdYlGn", norm=TwoSlopeNorm(0.0, lo, hi), alpha=0.6,
+                               shading="nearest")
+            fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02, label="min margin of these conditions")
+            if low.count() and low.max() >= 0:
+                ax.contourf(x, y, low.filled(-np.inf), levels=[0.0, np.inf], colors="none", hatches=["//"])
+        for n, (label, m) in enumerate(_distinct(margins, varying)):
+            colour = f"C{n % 10}"
+            cs = ax.contour(x, y, m, levels=[0.0], linewidths=1.6, colors=[colour])
+            ax.clabel(cs, fmt={0.0: label}, fontsize=7, colors=[colour])
+        if admissible.any() and not admissible.all():
+            ax.contour(x, y, admissible.astype(float), levels=[0.5], colors=["k"], linewidths=2.2,
+                       linestyles="--")
+        ax.set_xlabel(grid_names[1])
+        ax.set_ylabel(grid_names[0])
+    else:
+        x = axes[0]
+        for label, m in _distinct(margins, [c for c in dependent if np.ptp(np.nan_to_num(margins[c])) > 0]):
+            ax.plot(x, m, label=label)
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xlabel(grid_names[0])
+        ax.set_ylabel(f"margin of the conditions depending on {grid_names[0]}")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6)
+    if len(grid_names) == 1 and admissible.any():
+        ax.fill_between(x, 0, 1, where=admissible, transform=ax.get_xaxis_transform(), color="green",
+                        alpha=0.15)
+    n_fail = sum(not c["holds"] for c in independent)
+    where = ("hatched: all of them hold; " if len(grid_names) == 2 and dependent else "") + (
+        f"no point is admissible: {n_fail} independent condition(s) fail everywhere (right)" if n_fail
+        else "all conditions hold inside the dashed line" if admissible.any() and len(grid_names) == 2
+        else "all conditions hold where shaded green" if admissible.any() else "no point is admissible")
+    ax.set_title(f"{'zero contour' if len(grid_names) == 2 else 'margin'} of each condition depending on "
+                 f"{', '.join(grid_names)}\n{where}", fontsize=9)
+    return fig
+
+
 def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed, fractions):
-    """Heatmaps (1-D: curves) of admissibility and verdict fractions of a sweep.
+    """Map (1-D: curves) of the conditions that depend on the swept names, and verdict fractions.
+
+    The 2-D map colours the smallest margin over the conditions that depend on
+    the swept names (``summary["dependent_conditions"]``, see
+    :func:`campaigns.sweep.condition_dependence`) and draws the zero contour of
+    each of them that changes sign, labelled with its id; the conditions that
+    do not depend on them (``summary["independent_conditions"]``, one margin
+    each) are listed beside the map, and in full in a table of the report.
 
     Parameters
     ----------
     out_dir : path-like
     summary : dict
-        The sweep's ``summary.json``.
+        The sweep's ``summary.json``; without ``dependent_conditions`` every
+        condition counts as dependent.
     grid_names : list of str
     axes : list of ndarray
         Grid values per name.
     margins : dict of str to ndarray
         Condition id -> margin over the grid.
     first_failed : ndarray of str
+        ``""`` where admissible.
     fractions : dict of str to ndarray or None
         Verdict column -> fraction over the grid (with ``--runs``).
     """
     folder = _fresh_figures(out_dir)
     figs = []
-    admissible = np.all([m >= 0 for m in margins.values()], axis=0) if margins else None
+    dependent = list(summary.get("dependent_conditions", margins))
+    independent = list(summary.get("independent_conditions", []))
+    admissible = np.asarray(first_failed) == ""
+    if len(grid_names) in (1, 2):
+        figs.append(_save(_sweep_figure(grid_names, axes, margins, dependent, independent, admissible), folder,
+                          "admissible"))
     if len(grid_names) == 2:
         x, y = axes[1], axes[0]
-        fig, ax = _figure(figsize=(7, 5))
-        from matplotlib.colors import ListedColormap
-
-        # Pale fills, so that the coloured boundaries stay readable on both sides.
-        ax.pcolormesh(x, y, admissible.astype(float), cmap=ListedColormap(["#f3d6d6", "#cfeccf"]), vmin=0, vmax=1,
-                      shading="nearest")
-        drawn = []
-        for cid, m in margins.items():
-            # Followers with equal parameters give identical margins: one boundary each.
-            if np.nanmin(m) < 0 < np.nanmax(m) and not any(np.array_equal(m, d, equal_nan=True) for d in drawn):
-                colour = f"C{len(drawn) % 10}"
-                cs = ax.contour(x, y, m, levels=[0.0], linewidths=1.5, colors=[colour])
-                ax.clabel(cs, fmt={0.0: cid}, fontsize=7, colors=[colour])
-                drawn.append(m)
-        ax.set_xlabel(grid_names[1])
-        ax.set_ylabel(grid_names[0])
-        ax.set_title("admissible (green) / not (red), with the boundary (margin 0) of each failing condition",
-                     fontsize=9)
-        figs.append(_save(fig, folder, "admissible"))
         # One panel per verdict whose fraction changes over the grid (the constant ones
         # are in grid.csv): a handful of panels instead of one page per verdict.
         varying = {col: f for col, f in (fractions or {}).items() if np.ptp(f) > 0}
@@ -246,34 +352,48 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
                 ax.axis("off")
             fig.colorbar(im, ax=axs, fraction=0.02, label="fraction of runs")
             figs.append(_save(fig, folder, "fractions"))
-    elif len(grid_names) == 1:
+    elif len(grid_names) == 1 and fractions:
         x = axes[0]
         fig, ax = _figure(figsize=(7, 4))
-        for cid, m in margins.items():
-            if np.any(m < 0):
-                ax.plot(x, m, label=cid)
-        ax.axhline(0, color="k", lw=0.8)
-        ax.fill_between(x, 0, 1, where=admissible, transform=ax.get_xaxis_transform(), color="green",
-                        alpha=0.15, label="admissible")
+        for col, f in fractions.items():
+            ax.plot(x, f, marker="o", ms=3, label=col)
+        ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel(grid_names[0])
-        ax.set_ylabel("margin of the failing conditions")
-        ax.legend(fontsize=6)
-        figs.append(_save(fig, folder, "admissible"))
-        if fractions:
-            fig, ax = _figure(figsize=(7, 4))
-            for col, f in fractions.items():
-                ax.plot(x, f, marker="o", ms=3, label=col)
-            ax.set_ylim(-0.02, 1.02)
-            ax.set_xlabel(grid_names[0])
-            ax.set_ylabel("fraction of runs")
-            ax.legend(fontsize=5)
-            figs.append(_save(fig, folder, "fractions"))
+        ax.set_ylabel("fraction of runs")
+        ax.legend(fontsize=5)
+        figs.append(_save(fig, folder, "fractions"))
     counts = {}
     for name in np.asarray(first_failed).ravel():
         counts[name or "(admissible)"] = counts.get(name or "(admissible)", 0) + 1
-    intro = [f"Sweep of {summary['scenario']} over {' x '.join(grid_names)}: {summary['points']} points, "
+    names = " x ".join(grid_names)
+    intro = [f"Sweep of {summary['scenario']} over {names}: {summary['points']} points, "
              f"{summary['admissible_points']} admissible (margins of proofs' numeric twins, no simulation)."]
+    fail = [c for c in independent if not c["holds"]]
+    if independent:
+        intro.append(f"{len(independent)} conditions do not depend on {', '.join(grid_names)} (one margin over "
+                     f"the whole grid, table below); "
+                     + (f"{len(fail)} of them fail everywhere: "
+                        + ", ".join(f"{c['id']} ({_fmt(c['margin'])})" for c in fail) + "." if fail
+                        else "all of them hold."))
+    intro.append(f"The map shows the {len(dependent)} conditions that do: " + ", ".join(dependent) + "."
+                 if dependent else f"No condition depends on {', '.join(grid_names)}.")
+    if summary.get("dependence_rule"):
+        intro.append("Dependence: " + summary["dependence_rule"] + ".")
     if summary.get("runs_per_point"):
         intro.append(f"{summary['runs_per_point']} runs per grid point (fractions in grid.csv).")
-    _write(out_dir, f"Sweep: {summary['scenario']}", intro, figs,
-           [("First failing condition", ["condition", "grid points"], sorted(counts.items()))])
+    tables = [("First failing condition", ["condition", "grid points"], sorted(counts.items()))]
+    if dependent:
+        rows = []
+        for cid in dependent:
+            m = np.asarray(margins[cid], float)
+            rows.append([cid, _fmt(float(np.nanmin(m))) if np.isfinite(m).any() else "nan",
+                         _fmt(float(np.nanmax(m))) if np.isfinite(m).any() else "nan",
+                         int(np.sum(~(m >= 0)))])
+        tables.append((f"Conditions depending on {', '.join(grid_names)}",
+                       ["condition", "min margin", "max margin", "points with margin < 0 or nan"], rows))
+    if independent:
+        tables.append((f"Conditions independent of {', '.join(grid_names)}",
+                       ["condition", "equation", "margin", "holds"],
+                       [[c["id"], c["equation"], _fmt(c["margin"]), "yes" if c["holds"] else "NO"]
+                        for c in independent]))
+    _write(out_dir, f"Sweep: {summary['scenario']}", intro, figs, tables)

@@ -9,8 +9,16 @@ fraction of runs where each verdict holds.
 
 ``grid.csv``: one column per grid name, then ``admissible``, ``n_failed``,
 ``first_failed`` (the first failing condition in ``proofs``' order, empty
-when admissible), ``min_margin``, then with runs one ``fraction_ID_ROBOT``
-column per verdict.
+when admissible), ``min_margin`` (over all conditions),
+``min_dependent_margin`` (over the conditions that depend on the swept names,
+:func:`condition_dependence`; empty when none does), one ``margin_ID`` column
+per condition id (``margin_lambda_gt_tca_vmax[0]``, ``margin_bracket_neg[M=4]``),
+then with runs one ``fraction_ID_ROBOT`` column per verdict.
+
+A condition that does not depend on the swept names has one margin over the
+whole grid; ``summary.json`` lists those under ``independent_conditions``
+(id, equation, margin, holds) and the others under ``dependent_conditions``,
+and the report draws only the dependent ones on the map.
 
 References
 ----------
@@ -27,9 +35,12 @@ import numpy as np
 from hybrid import jsonio
 from hybrid.atomic import atomic_write_text
 from hybrid.provenance import provenance
+from proofs import bounds as pbounds
 from proofs import conditions as pconditions
 from proofs.check import margins_grid
 from proofs.params import validate_variants
+from proofs.symbols import FOLLOWER as P_FOLLOWER
+from proofs.symbols import SCALAR as P_SCALAR
 from formation_model import scenario as scenario_mod
 from formation_model.scenario import FOLLOWER_PARAMS, SCALAR_PARAMS
 from reports import registry
@@ -41,7 +52,8 @@ from .jobs import CampaignSpec, chunk_size_for, row_columns
 from .space import SpaceError, check_parameter_value, parse_range
 from .store import Store
 
-__all__ = ["parse_grid", "admissibility_grid", "run_sweep", "MAX_POINTS", "MAX_RUNS"]
+__all__ = ["parse_grid", "admissibility_grid", "condition_dependence", "run_sweep", "MAX_POINTS",
+           "MAX_RUNS", "DEPENDENCE_RULE"]
 
 #: Grid points allowed without ``--yes``: the margins of 10**6 points take
 #: about a second, but grid.csv then reaches ~100 MB.
@@ -130,6 +142,80 @@ def admissibility_grid(base, grid):
     return margins, n_failed == 0, first, n_failed, min_margin
 
 
+#: How :func:`condition_dependence` decides (written into ``summary.json``).
+DEPENDENCE_RULE = ("a condition depends on the swept names when its sympy margin in proofs.conditions reads one "
+                   "of them (derived quantities expanded: t_ca = (1 - k) pi / rho_2 is substituted in the "
+                   "conditions, Delta_i stands for delta_i + v_L_max T_f_bar(K_f, rho_f) unless the scenario "
+                   "sets Delta) or when its margin is not the same number at every grid point")
+
+
+def _spec_of(base):
+    """Margin id (``ID[i]`` per follower) -> its :class:`proofs.conditions.ConditionSpec`."""
+    specs = pconditions.specs(validate_variants(base.variants), base.n_followers, len(base.obstacles))
+    out = {}
+    for spec in specs:
+        for cid in ([f"{spec.id}[{i}]" for i in range(base.n_followers)] if spec.per_follower else [spec.id]):
+            out[cid] = spec
+    return out
+
+
+def _parameters_read(spec, base):
+    """Parameter keys a condition's margin reads, with the derived ``Delta_i`` expanded."""
+    key_of = {sym: key for key, sym in {**P_SCALAR, **P_FOLLOWER}.items()}
+    keys = set()
+    for sym in spec.margin.free_symbols:
+        if sym not in key_of:
+            continue
+        keys.add(key_of[sym])
+        if key_of[sym] == "Delta" and "Delta" not in base.params:
+            # proofs.conditions.namespace fills Delta in as bounds.Delta (after eq. 12).
+            keys |= {key_of[s] for s in pbounds.Delta.expr.free_symbols if s in key_of}
+    return keys
+
+
+def condition_dependence(base, names, margins):
+    """Which conditions depend on the swept names.
+
+    Rule (:data:`DEPENDENCE_RULE`): a condition depends on the swept names
+    when the free symbols of its sympy margin (:mod:`proofs.conditions`,
+    where ``t_ca`` is already substituted; ``Delta_i`` expanded to
+    ``delta_i + v_L_max T_f_bar(K_f, rho_f)`` when the scenario does not set
+    ``Delta``) include one of them, **or** when its computed margin is not the
+    same number (``nan`` included) at every grid point. The numeric half
+    catches any path the symbols miss; a symbolic dependence whose margin
+    happens to be constant over this grid stays a dependence.
+
+    Parameters
+    ----------
+    base : formation_model.Scenario
+    names : sequence of str
+        The swept names (names ``proofs`` does not read reach no condition).
+    margins : dict of str to ndarray
+        Margin id -> margin over the grid (:func:`admissibility_grid`).
+
+    Returns
+    -------
+    dict of str to dict
+        Margin id -> ``{"parameters": sorted swept names its margin reads,
+        "symbolic": bool, "varies": bool, "dependent": bool}``, in the order
+        of ``margins``.
+    """
+    specs = _spec_of(base)
+    swept = set(names)
+    out = {}
+    for cid, m in margins.items():
+        reads = sorted(_parameters_read(specs[cid], base) & swept)
+        m = np.asarray(m, float).ravel()
+        varies = bool(m.size) and not np.array_equal(m, np.full_like(m, m[0]), equal_nan=True)
+        out[cid] = {"parameters": reads, "symbolic": bool(reads), "varies": varies,
+                    "dependent": bool(reads) or varies}
+    return out
+
+
+def _holds(spec, margin):
+    return bool(margin > 0) if spec.strict else bool(margin >= 0)
+
+
 def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=0, confidence=0.95,
               workers=None, scheduler=None, force=False, progress=True):
     """Sweep a scenario over a grid and write ``grid.csv``, ``summary.json`` and the report.
@@ -151,7 +237,10 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
     -------
     dict
         ``summary.json``: ``points``, ``admissible_points``, ``grid``,
-        ``runs_per_point``, ``wall_time_s``, ``provenance``.
+        ``runs_per_point``, ``dependence_rule``, ``dependent_conditions``
+        (margin ids, :func:`condition_dependence`), ``independent_conditions``
+        (``{"id", "equation", "meaning", "margin", "holds"}`` each, the margin
+        being the same at every point), ``wall_time_s``, ``provenance``.
     """
     grid = parse_grid(grid_texts, base)
     points = int(np.prod([len(v) for _, v in grid]))
@@ -167,11 +256,24 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
     margins, admissible, first, n_failed, min_margin = admissibility_grid(base, grid)
     t_margins = time.perf_counter() - t0
     names = [n for n, _ in grid]
+    dependence = condition_dependence(base, names, margins)
+    dependent = [cid for cid, d in dependence.items() if d["dependent"]]
+    specs = _spec_of(base)
+    independent = [{"id": cid, "equation": specs[cid].equation, "meaning": specs[cid].meaning,
+                    "margin": float(np.asarray(margins[cid], float).flat[0]),
+                    "holds": _holds(specs[cid], np.asarray(margins[cid], float).flat[0])}
+                   for cid, d in dependence.items() if not d["dependent"]]
+    flat = {cid: np.asarray(m, float).ravel() for cid, m in margins.items()}
+    if dependent:
+        min_dep = np.min([np.where(np.isnan(flat[c]), -np.inf, flat[c]) for c in dependent], axis=0)
     mesh = np.meshgrid(*(v for _, v in grid), indexing="ij")
     rows = [{**{n: float(m.flat[p]) for n, m in zip(names, mesh)}, "admissible": bool(admissible.flat[p]),
              "n_failed": int(n_failed.flat[p]), "first_failed": str(first.flat[p]),
-             "min_margin": float(min_margin.flat[p])} for p in range(points)]
-    columns = names + ["admissible", "n_failed", "first_failed", "min_margin"]
+             "min_margin": float(min_margin.flat[p]),
+             "min_dependent_margin": float(min_dep[p]) if dependent else None,
+             **{f"margin_{cid}": float(m[p]) for cid, m in flat.items()}} for p in range(points)]
+    columns = names + ["admissible", "n_failed", "first_failed", "min_margin", "min_dependent_margin"] \
+        + [f"margin_{cid}" for cid in flat]
     fractions = None
     sem = semantics or base.semantics
     spec = CampaignSpec("sweep", scenario_mod.to_raw(base), sem, ("seed",), int(seed), chunk_size_for(base, sem),
@@ -200,6 +302,8 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
     write_runs_csv(out / "grid.csv", columns, rows)
     summary = {"kind": "sweep", "scenario": base.name, "grid": [[n, v.tolist()] for n, v in grid],
                "points": points, "admissible_points": int(admissible.sum()), "runs_per_point": runs,
+               "dependence_rule": DEPENDENCE_RULE, "dependent_conditions": dependent,
+               "independent_conditions": independent,
                "margins_time_s": t_margins, "wall_time_s": time.perf_counter() - t0,
                "store_key": store.key, "provenance": provenance()}
     atomic_write_text(out / "campaign.json", jsonio.dumps({"kind": "sweep", "store_key": store.key,
