@@ -1,9 +1,8 @@
 """Campaign reports: figures, a self-contained ``report.html`` and ``report.md``.
 
 The report opens with the verdict matrix of :mod:`reports.matrix` (bounds x
-followers, colour = the fraction of the runs where the bound applied in which
-it holds, ``holds/applicable (of runs)`` and its interval in the cell; grey
-``n/e`` where it applied in no run), then the
+followers, colour = the fraction of runs where the bound holds, its interval
+in the cell), then the
 figures (fractions with interval whiskers, margin histograms against the
 bound, switch counts, runs per second; sweep heatmaps), then the tables.
 Figures are PNG files in ``figures/``; the HTML inlines them (base64) so the
@@ -21,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.atomic import atomic_write_text
-from reports.matrix import count_text, verdict_matrix_data, verdict_matrix_plot
+from reports.matrix import verdict_matrix_data, verdict_matrix_plot
 
 __all__ = ["write_ensemble_report", "write_sweep_report"]
 
@@ -45,29 +44,24 @@ def _save(fig, folder, name):
 
 def _matrix_figure(verdicts, folder):
     """The verdict matrix of :mod:`reports.matrix` (the report opens with it)."""
-    fig = verdict_matrix_plot(verdict_matrix_data(verdicts),
-                              title="runs where the verdict holds / runs where it applied (of runs counted)")
+    fig = verdict_matrix_plot(verdict_matrix_data(verdicts), title="fraction of runs where the verdict holds")
     path = Path(folder) / "verdict_matrix.png"
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     return path
 
 
 def _fractions_figure(verdicts, folder):
-    """Each fraction with its interval; a not-evaluable verdict is a grey ``n/e`` without a point."""
-    labels = [f"{v['id']} {v['robot'] or ''}  {count_text(v)}" for v in verdicts]
-    ev = np.array([v["fraction"] is not None for v in verdicts], bool)
-    f = np.array([np.nan if v["fraction"] is None else v["fraction"] for v in verdicts], float)
-    lo = np.array([np.nan if v["ci"] is None else v["ci"][0] for v in verdicts], float)
-    hi = np.array([np.nan if v["ci"] is None else v["ci"][1] for v in verdicts], float)
+    labels = [f"{v['id']} {v['robot'] or ''}" for v in verdicts]
+    f = np.array([v["fraction"] for v in verdicts])
+    lo = np.array([v["ci"][0] for v in verdicts])
+    hi = np.array([v["ci"][1] for v in verdicts])
     fig, ax = _figure(figsize=(7, 0.22 * len(verdicts) + 1))
     y = np.arange(len(verdicts))
-    ax.errorbar(f[ev], y[ev], xerr=[f[ev] - lo[ev], hi[ev] - f[ev]], fmt="o", ms=3, capsize=2)
-    for k in np.flatnonzero(~ev):
-        ax.text(0.5, k, "not evaluable (applied in no run)", ha="center", va="center", fontsize=6, color="0.45")
+    ax.errorbar(f, y, xerr=[f - lo, hi - f], fmt="o", ms=3, capsize=2)
     ax.set_yticks(y, labels, fontsize=6)
     ax.invert_yaxis()
     ax.set_xlim(-0.02, 1.02)
-    ax.set_xlabel("fraction of the runs where it applied (Clopper-Pearson interval)")
+    ax.set_xlabel("fraction of runs (Clopper-Pearson interval)")
     return _save(fig, folder, "verdict_fractions")
 
 
@@ -181,22 +175,15 @@ def write_ensemble_report(out_dir, summary, rows, n_followers):
             _margin_figure(rows, n_followers, bound_ids, folder), _switches_figure(rows, n_followers, folder),
             _speed_figure(rows, summary, folder)]
     intro = [f"Scenario {summary['scenario']}, {summary['semantics']} semantics, {summary['runs']} runs "
-             f"perturbed by {', '.join(summary['perturb'])} (campaign seed {summary['seed']}). A verdict is "
-             f"counted over the runs where it applied (a bound of the registry: decided at least once in the "
-             f"run); its fraction holds/applicable comes with its {summary['interval']} interval at "
-             f"confidence {summary['interval_confidence']:.6g}. A verdict that applied in no run is not "
-             f"evaluable (n/e): no fraction, no interval.",
+             f"perturbed by {', '.join(summary['perturb'])} (campaign seed {summary['seed']}). Each fraction "
+             f"comes with its {summary['interval']} interval at confidence {summary['interval_confidence']:.6g}.",
              "Stopping: " + summary["stopping"]["text"],
              f"For comparison, the Chernoff-Hoeffding bound needs {summary['hoeffding_runs']} runs for a "
              f"half-width of {summary['hoeffding_half_width']:g} at {summary['confidence']:g}."]
-    failed = summary.get("solution_failed") or []
-    if failed:
-        intro.append(f"{len(failed)} of the {summary['runs']} runs failed the solution check and are left out "
-                     f"of every verdict: runs {', '.join(map(str, failed))}.")
-    header = ["id", "robot", "holds/applicable (of runs)", "fraction", "interval", "worst margin", "worst run",
+    header = ["id", "robot", "holds", "runs", "fraction", "interval", "applied", "worst margin", "worst run",
               "median margin"]
-    table = [[v["id"], v["robot"] or "", count_text(v), "n/e" if v["fraction"] is None else f"{v['fraction']:.3f}",
-              "-" if v["ci"] is None else f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", _fmt(v["worst_margin"]),
+    table = [[v["id"], v["robot"] or "", v["holds"], v["runs"], f"{v['fraction']:.3f}",
+              f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", v["applied"], _fmt(v["worst_margin"]),
               _fmt(v["worst_run"]), _fmt((v["quantiles"] or {}).get("0.5"))] for v in verdicts]
     _write(out_dir, f"Ensemble: {summary['scenario']}", intro, [f for f in figs if f is not None],
            [("Verdicts", header, table)])
