@@ -5,7 +5,8 @@
 >>> base = scenario.load("paper", overrides={"duration": 5.0})
 >>> summary = run_ensemble(base, runs=8, perturb=["seed", "poses=0.1"], workers=1,
 ...                        out="out/ens", progress=False)          # doctest: +SKIP
->>> [(v["id"], v["robot"], v["fraction"], v["ci"]) for v in summary["verdicts"]]  # doctest: +SKIP
+>>> [(v["id"], v["robot"], v["holds"], v["applicable"], v["fraction"], v["ci"])
+...  for v in summary["verdicts"]]                                  # doctest: +SKIP
 
 Outputs in ``out``: ``campaign.json`` (spec, store key, provenance),
 ``runs.csv``, ``summary.json``, ``report.html`` / ``report.md`` /
@@ -32,7 +33,7 @@ from reports import registry
 
 from . import stats
 from .execute import chunks_of, execute
-from .jobs import CampaignSpec, chunk_size_for, row_columns
+from .jobs import CampaignSpec, chunk_size_for, row_columns, upgrade_rows
 from .space import SpaceError, parse_space
 from .store import Store
 
@@ -110,7 +111,8 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         Confidence of the two-sided Clopper-Pearson intervals.
     half_width : float, optional
         Sequential stop once every interval is narrower than ``2 half_width``
-        (rule in :mod:`campaigns.stats`).
+        (rule in :mod:`campaigns.stats`; not-evaluable verdicts do not hold
+        it back).
     workers, scheduler
         See :func:`campaigns.execute.execute`.
     force : bool
@@ -120,11 +122,16 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
     Returns
     -------
     dict
-        The ``summary.json`` document: ``runs``, ``confidence``,
-        ``verdicts`` (``id``, ``robot``, ``holds``, ``runs``, ``fraction``,
-        ``ci``, and ``applied``, ``worst_margin``, ``worst_run``,
-        ``quantiles``), ``stopping``, ``hoeffding_runs``, ``wall_time_s``,
-        ``runs_per_s``, ``provenance``.
+        The ``summary.json`` document: ``runs`` (in the ensemble),
+        ``runs_counted`` (those the verdicts count), ``solution_failed`` (run
+        indices left out: ``solution_ok`` false) and
+        ``solution_failed_count``, ``confidence``, ``verdicts`` (``id``,
+        ``robot``, ``holds``, ``applicable``, ``runs``, ``fraction`` =
+        holds / applicable, ``ci``, ``evaluable``, ``worst_margin``,
+        ``worst_run``, ``quantiles``; :class:`campaigns.stats.Verdict`:
+        ``fraction`` and ``ci`` null when not evaluable), ``stopping``,
+        ``hoeffding_runs``, ``wall_time_s``, ``runs_per_s``,
+        ``provenance``.
 
     Raises
     ------
@@ -150,12 +157,13 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         chunks = chunks_of(n, spec.chunk_size)
         computed += sum(b - a for a, b in chunks if not store.done(a, b))
         execute(spec, chunks, store, workers=workers, scheduler=scheduler, progress=progress)
-        rows = store.read(chunks)
+        rows = upgrade_rows(store.read(chunks))
         verdicts = stats.verdicts_of(rows, base.n_followers, bound_ids, level)
-        if half_width is not None and all(v.ci[1] - v.ci[0] <= 2 * half_width for v in verdicts):
+        if half_width is not None and stats.narrow_enough(verdicts, half_width):
             stopped_early = n < runs
             break
     wall = time.perf_counter() - t0
+    failed = stats.solution_failed(rows)
     if half_width is None:
         rule = {"rule": "fixed", "text": f"{runs} runs, no sequential stopping", "stopped_early": False,
                 "looks": [runs]}
@@ -164,15 +172,20 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
                 "text": (f"intervals examined only at the ensemble sizes {sizes}; at each look every "
                          f"Clopper-Pearson interval is computed at confidence 1 - alpha/{len(sizes)} = "
                          f"{level:.6g} (Bonferroni over the {len(sizes)} looks), and the campaign stops at "
-                         f"the first look where all are narrower than 2H = {2 * half_width:g}. The intervals "
+                         f"the first look where all are narrower than 2H = {2 * half_width:g} (verdicts "
+                         "not evaluable at that look, applying in none of its runs, have no interval and are "
+                         "not waited for). The intervals "
                          f"reported are those of the stopping look; by the union bound each covers its "
                          f"fraction with probability >= {confidence:g} despite the repeated looks (no "
                          "correction across the different verdicts)."),
                 "half_width": half_width, "looks": sizes, "look_confidence": level,
-                "stopped_early": stopped_early}
+                "stopped_early": stopped_early,
+                "not_evaluable": [[v.id, v.robot] for v in verdicts if not v.evaluable]}
     summary = {
         "kind": "ensemble", "scenario": base.name, "semantics": spec.semantics, "perturb": list(spec.perturb),
-        "seed": spec.seed, "runs": len(rows), "runs_requested": runs, "confidence": confidence,
+        "seed": spec.seed, "runs": len(rows), "runs_requested": runs,
+        "runs_counted": len(rows) - len(failed), "solution_failed": failed, "solution_failed_count": len(failed),
+        "confidence": confidence,
         "interval_confidence": level, "interval": "Clopper-Pearson (exact, two-sided)",
         "verdicts": [v.to_dict() for v in verdicts],
         "stopping": rule,

@@ -37,11 +37,14 @@ from reports import registry
 
 from .space import parse_space
 
-__all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns",
+__all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns", "upgrade_rows",
            "chunk_size_for", "SPEC_VERSION", "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
 
 #: Version of the spec and row layout; part of the store key, so a store
-#: written by an older layout is never mixed with new rows.
+#: written by an older layout is never mixed with new rows. The columns
+#: ``solution_ok`` and ``BOUND_i_applied`` came later without a new version:
+#: both are determined by the old columns under this code (``None``; ``holds
+#: is not None``), so :func:`upgrade_rows` completes old rows exactly.
 SPEC_VERSION = 1
 #: Disturbance seeds are drawn in ``[0, SEED_LIMIT)``: the scenario schema
 #: wants a non-negative integer, and 2**31 keeps it a TOML/JSON-safe int.
@@ -196,7 +199,7 @@ def row_columns(spec):
     base, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
     probe = _row_layout(base)
     grid = [name for name, _ in spec.grid]
-    return ["run", "seed", *grid, *space.names, "status", *probe, "min_separation", "wall_time_s"]
+    return ["run", "seed", *grid, *space.names, "status", "solution_ok", *probe, "min_separation", "wall_time_s"]
 
 
 def _row_layout(base):
@@ -204,7 +207,7 @@ def _row_layout(base):
     for i in range(base.n_followers):
         cols += [f"final_mode_{i}", f"switches_{i}", f"zeno_{i}"]
         for b in registry.BOUNDS:
-            cols += [f"{b.id}_{i}_holds", f"{b.id}_{i}_margin"]
+            cols += [f"{b.id}_{i}_applied", f"{b.id}_{i}_holds", f"{b.id}_{i}_margin"]
     return cols
 
 
@@ -219,19 +222,25 @@ def reduce_trace(trace):
     Returns
     -------
     dict
-        ``status``; per follower ``i``: ``final_mode_i``, ``switches_i``,
-        ``zeno_i`` (:func:`hybrid.analyze_switching` verdict),
-        ``BOUND_i_holds`` (bool, ``None`` if it never applied) and
-        ``BOUND_i_margin`` for each bound of :data:`reports.registry.BOUNDS`;
-        ``min_separation``: the smallest distance of a follower to the
-        nearest robot (leader included) or obstacle over the run [m].
+        ``status``; ``solution_ok``: whether the trace passed the solution
+        check (``None``: not checked; campaigns.stats leaves runs with
+        ``False`` out of every verdict); per follower ``i``:
+        ``final_mode_i``, ``switches_i``, ``zeno_i``
+        (:func:`hybrid.analyze_switching` verdict), and for each bound of
+        :data:`reports.registry.BOUNDS` ``BOUND_i_applied`` (bool: the
+        registry decided it at least once, i.e. its ``holds`` is not
+        ``None``), ``BOUND_i_holds`` (bool, ``None`` if it never applied) and
+        ``BOUND_i_margin``; ``min_separation``: the smallest distance of a
+        follower to the nearest robot (leader included) or obstacle over the
+        run [m].
     """
     sig = signals(trace)
     checks = registry.evaluate_trace(trace, signals=sig)
     zeno = hybrid.analyze_switching(trace)
     labels = list(trace.agents)
     index = {lab: i for i, lab in enumerate(labels)}
-    row = {"status": trace.status}
+    # solution_ok: not checked here yet (a solution check of the trace will set it).
+    row = {"status": trace.status, "solution_ok": None}
     modes = np.asarray(trace.modes)
     for i, lab in enumerate(labels):
         agent = zeno.agents[lab]
@@ -240,11 +249,31 @@ def reduce_trace(trace):
         row[f"zeno_{i}"] = agent.verdict
     for c in checks:
         i = index[c.robot]
+        row[f"{c.id}_{i}_applied"] = c.holds is not None
         row[f"{c.id}_{i}_holds"] = c.holds
         row[f"{c.id}_{i}_margin"] = None if c.margin is None else float(c.margin)
     clearance = np.asarray(sig["clearance"], float)
     row["min_separation"] = float(np.min(clearance)) if clearance.size else None
     return row
+
+
+def upgrade_rows(rows):
+    """Complete rows of a store written before ``solution_ok`` / ``BOUND_i_applied`` (in place).
+
+    ``BOUND_i_applied`` is ``BOUND_i_holds is not None`` (what
+    :func:`reduce_trace` writes) and ``solution_ok`` is ``None`` (not
+    checked); rows that have them are left as they are.
+
+    Returns
+    -------
+    list of dict
+        ``rows``.
+    """
+    for r in rows:
+        r.setdefault("solution_ok", None)
+        for key in [k for k in r if k.endswith("_holds")]:
+            r.setdefault(key[:-len("_holds")] + "_applied", r[key] is not None)
+    return rows
 
 
 def run_chunk(spec_dict, start, stop):

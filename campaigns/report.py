@@ -1,8 +1,9 @@
 """Campaign reports: figures, a self-contained ``report.html`` and ``report.md``.
 
 The report opens with the verdict matrix of :mod:`reports.matrix` (bounds x
-followers, colour = the fraction of runs where the bound holds, its interval
-in the cell), then the
+followers, colour = the fraction of the runs where the bound applied in which
+it holds, ``holds/applicable (of runs)`` and its interval in the cell; grey
+``n/e`` where it applied in no run), then the
 figures (fractions with interval whiskers, margin histograms against the
 bound, switch counts, runs per second; sweep heatmaps), then the tables.
 Figures are PNG files in ``figures/``; the HTML inlines them (base64) so the
@@ -20,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.atomic import atomic_write_text
-from reports.matrix import verdict_matrix_data, verdict_matrix_plot
+from reports.matrix import count_text, verdict_matrix_data, verdict_matrix_plot
 
 __all__ = ["write_ensemble_report", "write_sweep_report"]
 
@@ -44,24 +45,29 @@ def _save(fig, folder, name):
 
 def _matrix_figure(verdicts, folder):
     """The verdict matrix of :mod:`reports.matrix` (the report opens with it)."""
-    fig = verdict_matrix_plot(verdict_matrix_data(verdicts), title="fraction of runs where the verdict holds")
+    fig = verdict_matrix_plot(verdict_matrix_data(verdicts),
+                              title="runs where the verdict holds / runs where it applied (of runs counted)")
     path = Path(folder) / "verdict_matrix.png"
     fig.savefig(path, dpi=DPI, bbox_inches="tight")
     return path
 
 
 def _fractions_figure(verdicts, folder):
-    labels = [f"{v['id']} {v['robot'] or ''}" for v in verdicts]
-    f = np.array([v["fraction"] for v in verdicts])
-    lo = np.array([v["ci"][0] for v in verdicts])
-    hi = np.array([v["ci"][1] for v in verdicts])
+    """Each fraction with its interval; a not-evaluable verdict is a grey ``n/e`` without a point."""
+    labels = [f"{v['id']} {v['robot'] or ''}  {count_text(v)}" for v in verdicts]
+    ev = np.array([v["fraction"] is not None for v in verdicts], bool)
+    f = np.array([np.nan if v["fraction"] is None else v["fraction"] for v in verdicts], float)
+    lo = np.array([np.nan if v["ci"] is None else v["ci"][0] for v in verdicts], float)
+    hi = np.array([np.nan if v["ci"] is None else v["ci"][1] for v in verdicts], float)
     fig, ax = _figure(figsize=(7, 0.22 * len(verdicts) + 1))
     y = np.arange(len(verdicts))
-    ax.errorbar(f, y, xerr=[f - lo, hi - f], fmt="o", ms=3, capsize=2)
+    ax.errorbar(f[ev], y[ev], xerr=[f[ev] - lo[ev], hi[ev] - f[ev]], fmt="o", ms=3, capsize=2)
+    for k in np.flatnonzero(~ev):
+        ax.text(0.5, k, "not evaluable (applied in no run)", ha="center", va="center", fontsize=6, color="0.45")
     ax.set_yticks(y, labels, fontsize=6)
     ax.invert_yaxis()
     ax.set_xlim(-0.02, 1.02)
-    ax.set_xlabel("fraction of runs (Clopper-Pearson interval)")
+    ax.set_xlabel("fraction of the runs where it applied (Clopper-Pearson interval)")
     return _save(fig, folder, "verdict_fractions")
 
 
@@ -175,15 +181,22 @@ def write_ensemble_report(out_dir, summary, rows, n_followers):
             _margin_figure(rows, n_followers, bound_ids, folder), _switches_figure(rows, n_followers, folder),
             _speed_figure(rows, summary, folder)]
     intro = [f"Scenario {summary['scenario']}, {summary['semantics']} semantics, {summary['runs']} runs "
-             f"perturbed by {', '.join(summary['perturb'])} (campaign seed {summary['seed']}). Each fraction "
-             f"comes with its {summary['interval']} interval at confidence {summary['interval_confidence']:.6g}.",
+             f"perturbed by {', '.join(summary['perturb'])} (campaign seed {summary['seed']}). A verdict is "
+             f"counted over the runs where it applied (a bound of the registry: decided at least once in the "
+             f"run); its fraction holds/applicable comes with its {summary['interval']} interval at "
+             f"confidence {summary['interval_confidence']:.6g}. A verdict that applied in no run is not "
+             f"evaluable (n/e): no fraction, no interval.",
              "Stopping: " + summary["stopping"]["text"],
              f"For comparison, the Chernoff-Hoeffding bound needs {summary['hoeffding_runs']} runs for a "
              f"half-width of {summary['hoeffding_half_width']:g} at {summary['confidence']:g}."]
-    header = ["id", "robot", "holds", "runs", "fraction", "interval", "applied", "worst margin", "worst run",
+    failed = summary.get("solution_failed") or []
+    if failed:
+        intro.append(f"{len(failed)} of the {summary['runs']} runs failed the solution check and are left out "
+                     f"of every verdict: runs {', '.join(map(str, failed))}.")
+    header = ["id", "robot", "holds/applicable (of runs)", "fraction", "interval", "worst margin", "worst run",
               "median margin"]
-    table = [[v["id"], v["robot"] or "", v["holds"], v["runs"], f"{v['fraction']:.3f}",
-              f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", v["applied"], _fmt(v["worst_margin"]),
+    table = [[v["id"], v["robot"] or "", count_text(v), "n/e" if v["fraction"] is None else f"{v['fraction']:.3f}",
+              "-" if v["ci"] is None else f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", _fmt(v["worst_margin"]),
               _fmt(v["worst_run"]), _fmt((v["quantiles"] or {}).get("0.5"))] for v in verdicts]
     _write(out_dir, f"Ensemble: {summary['scenario']}", intro, [f for f in figs if f is not None],
            [("Verdicts", header, table)])
@@ -241,6 +254,7 @@ def _sweep_figure(grid_names, axes, margins, dependent, independent, admissible)
     side.text(0.0, 1.0, _sweep_side_text(independent, dependent, margins, grid_names), va="top", ha="left",
               family="monospace", fontsize=7, transform=side.transAxes)
     varying = [cid for cid in dependent if np.nanmin(margins[cid]) < 0 < np.nanmax(margins[cid])]
+    hatched = False
     if len(grid_names) == 2:
         x, y = axes[1], axes[0]
         if dependent:
@@ -254,7 +268,8 @@ def _sweep_figure(grid_names, axes, margins, dependent, independent, admissible)
             im = ax.pcolormesh(x, y, low, cmap="RdYlGn", norm=TwoSlopeNorm(0.0, lo, hi), alpha=0.6,
                                shading="nearest")
             fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02, label="min margin of these conditions")
-            if low.count() and low.max() >= 0:
+            hatched = bool(low.count()) and low.min() < 0 <= low.max()
+            if hatched:
                 ax.contourf(x, y, low.filled(-np.inf), levels=[0.0, np.inf], colors="none", hatches=["//"])
         for n, (label, m) in enumerate(_distinct(margins, varying)):
             colour = f"C{n % 10}"
@@ -274,11 +289,16 @@ def _sweep_figure(grid_names, axes, margins, dependent, independent, admissible)
         ax.set_ylabel(f"margin of the conditions depending on {grid_names[0]}")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6)
+    if not dependent:
+        ax.text(0.5, 0.5, f"no condition depends on {', '.join(grid_names)}", ha="center", va="center",
+                transform=ax.transAxes)
     if len(grid_names) == 1 and admissible.any():
         ax.fill_between(x, 0, 1, where=admissible, transform=ax.get_xaxis_transform(), color="green",
                         alpha=0.15)
     n_fail = sum(not c["holds"] for c in independent)
-    where = ("hatched: all of them hold; " if len(grid_names) == 2 and dependent else "") + (
+    held = [c for c in dependent if np.all(margins[c] >= 0)]
+    where = ("hatched: all of them hold; " if hatched
+             else "all of them hold everywhere; " if dependent and len(held) == len(dependent) else "") + (
         f"no point is admissible: {n_fail} independent condition(s) fail everywhere (right)" if n_fail
         else "all conditions hold inside the dashed line" if admissible.any() and len(grid_names) == 2
         else "all conditions hold where shaded green" if admissible.any() else "no point is admissible")

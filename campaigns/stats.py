@@ -1,18 +1,32 @@
 """Statistics of an ensemble, the way statistical model checkers state them.
 
-Every verdict is a Bernoulli variable over the runs; its fraction is given
-with the exact (Clopper-Pearson) two-sided interval at a stated confidence,
-as in UPPAAL SMC and PRISM. :func:`hoeffding_runs` gives the run count the
+Every verdict is a Bernoulli variable over the runs where it applies; its
+fraction ``holds / applicable`` is given with the exact (Clopper-Pearson)
+two-sided interval at a stated confidence, as in UPPAAL SMC and PRISM. A
+bound of :mod:`reports.registry` applies in a run when the registry decided
+it there at least once (its ``holds`` is not ``None``: the follower entered
+the bound's mode, ``Upsilon_i`` was defined, a deadline was reached...); the
+fraction then estimates the probability that the bound holds in a run, given
+that it applied. A verdict that applied in no run is *not evaluable*:
+fraction and interval ``None``, never counted as holding. The run-wide and
+mode verdicts (``zeno_none``, ``final_following``, ``finished``,
+``no_contact``) apply to every run. Runs whose solution check failed
+(``solution_ok`` false) are left out of every verdict and listed apart
+(:func:`solution_failed`). :func:`hoeffding_runs` gives the run count the
 Chernoff-Hoeffding bound needs for the same half-width, for comparison.
 
 Sequential stopping (``--half-width H``): the ensemble is evaluated only at
 the sizes of :func:`look_schedule` (doubling), at most ``L`` looks fixed in
 advance by ``--runs``; at each look every interval is computed at confidence
 ``1 - alpha / L`` (Bonferroni over the looks), and the campaign stops at the
-first look where every interval is narrower than ``2 H``. By the union bound
-the reported intervals then cover their fractions with probability at least
-``1 - alpha`` jointly over the looks (per verdict; across verdicts they are
-not corrected).
+first look where every interval is narrower than ``2 H``
+(:func:`narrow_enough`). Not-evaluable verdicts have no interval to narrow
+and do not hold the campaign back (they are reported as not evaluable); a
+verdict that applied in a few runs only has a wide interval and keeps the
+campaign going up to ``--runs``. By the union bound the reported intervals
+then cover their fractions with probability at least ``1 - alpha`` jointly
+over the looks (per verdict, conditionally on the runs where it applied;
+across verdicts they are not corrected).
 
 References
 ----------
@@ -29,8 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import binomtest
 
-__all__ = ["clopper_pearson", "hoeffding_runs", "look_schedule", "Verdict", "verdicts_of",
-           "QUANTILES", "FIRST_LOOK"]
+__all__ = ["clopper_pearson", "hoeffding_runs", "look_schedule", "Verdict", "verdicts_of", "narrow_enough",
+           "solution_failed", "QUANTILES", "FIRST_LOOK"]
 
 #: Margin quantiles reported per bound.
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
@@ -86,7 +100,7 @@ def look_schedule(max_runs, chunk_size):
 
 @dataclass(frozen=True)
 class Verdict:
-    """The frequency of one verdict over an ensemble.
+    """The frequency of one verdict over the runs of an ensemble where it applied.
 
     Attributes
     ----------
@@ -96,40 +110,53 @@ class Verdict:
     robot : str or None
         Follower label; ``None`` for run-wide verdicts.
     holds : int
-        Runs where it holds (a bound that never applied in a run holds there:
-        it was not violated).
+        Runs where it applied and held.
     runs : int
-    applied : int
-        Runs where it was actually evaluated.
-    fraction : float
-    ci : (float, float)
-        Clopper-Pearson interval at the ensemble's confidence.
+        Runs counted (those with ``solution_ok`` false left out).
+    applicable : int
+        Runs where it applied at least once (a bound: the registry's
+        ``holds`` not ``None``); ``runs`` for the verdicts that apply to
+        every run.
+    fraction : float or None
+        ``holds / applicable``; ``None`` when not evaluable.
+    ci : (float, float) or None
+        Clopper-Pearson interval of ``holds`` in ``applicable`` trials at the
+        ensemble's confidence; ``None`` when not evaluable.
     worst_margin, worst_run, quantiles
-        Smallest margin over the runs, the run it came from, and the margin
-        quantiles :data:`QUANTILES` (``None`` without margins).
+        Smallest margin over the counted runs, the run it came from, and the
+        margin quantiles :data:`QUANTILES` (``None`` without margins).
     """
 
     id: str
     robot: str | None
     holds: int
     runs: int
-    applied: int
-    fraction: float
-    ci: tuple
+    applicable: int
+    fraction: float | None
+    ci: tuple | None
     worst_margin: float | None = None
     worst_run: int | None = None
     quantiles: dict | None = None
 
+    @property
+    def evaluable(self):
+        """Whether it applied in at least one run (else: no fraction, no interval)."""
+        return self.applicable > 0
+
     def to_dict(self):
-        return {"id": self.id, "robot": self.robot, "holds": self.holds, "runs": self.runs,
-                "fraction": self.fraction, "ci": list(self.ci), "applied": self.applied,
-                "worst_margin": self.worst_margin, "worst_run": self.worst_run, "quantiles": self.quantiles}
+        """The ``summary.json`` verdict (``evaluable`` added)."""
+        return {"id": self.id, "robot": self.robot, "holds": self.holds, "applicable": self.applicable,
+                "runs": self.runs, "fraction": self.fraction, "ci": None if self.ci is None else list(self.ci),
+                "evaluable": self.evaluable, "worst_margin": self.worst_margin, "worst_run": self.worst_run,
+                "quantiles": self.quantiles}
 
 
 def _verdict(vid, robot, holds, applied, runs_idx, margins, confidence):
+    """``holds``, ``applied``: one bool per counted run (a run that holds has applied)."""
     holds = np.asarray(holds, bool)
-    n = len(holds)
-    k = int(holds.sum())
+    applied = np.asarray(applied, bool)
+    n, a = len(holds), int(applied.sum())
+    k = int((holds & applied).sum())
     worst = run = quant = None
     if margins is not None:
         m = np.array([np.nan if v is None else float(v) for v in margins])
@@ -138,16 +165,53 @@ def _verdict(vid, robot, holds, applied, runs_idx, margins, confidence):
             j = int(np.nanargmin(np.where(ok, m, np.nan)))
             worst, run = float(m[j]), int(runs_idx[j])
             quant = {str(q): float(v) for q, v in zip(QUANTILES, np.quantile(m[ok], QUANTILES))}
-    return Verdict(vid, robot, k, n, int(applied), k / n, clopper_pearson(k, n, confidence), worst, run, quant)
+    if a == 0:
+        return Verdict(vid, robot, 0, n, 0, None, None, worst, run, quant)
+    return Verdict(vid, robot, k, n, a, k / a, clopper_pearson(k, a, confidence), worst, run, quant)
+
+
+def _applied(row, bound, i):
+    """Whether bound ``bound`` applied to follower ``i`` in ``row``.
+
+    Rows written before the ``BOUND_i_applied`` column existed derive it as
+    ``holds is not None`` (what the column records); a row where the two
+    disagree is refused.
+    """
+    h = row.get(f"{bound}_{i}_holds")
+    a = row.get(f"{bound}_{i}_applied")
+    if a is None:
+        return h is not None
+    if bool(a) != (h is not None):
+        raise ValueError(f"run {row.get('run')}: {bound}_{i}_applied = {a!r} but {bound}_{i}_holds = {h!r} "
+                         "(a bound applied exactly when its holds is true or false)")
+    return bool(a)
+
+
+def solution_failed(rows):
+    """Run indices whose solution check failed (``solution_ok`` false), in row order."""
+    return [r["run"] for r in rows if r.get("solution_ok") is False]
+
+
+def narrow_enough(verdicts, half_width):
+    """Whether every evaluable verdict's interval is narrower than ``2 half_width``.
+
+    The stopping test of the sequential rule (module docstring):
+    not-evaluable verdicts (no interval) are skipped, so that a bound that
+    never applies cannot hold a campaign back.
+    """
+    return all(v.ci[1] - v.ci[0] <= 2 * half_width for v in verdicts if v.ci is not None)
 
 
 def verdicts_of(rows, n_followers, bound_ids, confidence):
-    """Every verdict of an ensemble with its frequency and interval.
+    """Every verdict of an ensemble with its frequency over the runs where it applied.
 
     Parameters
     ----------
     rows : list of dict
-        Rows of :func:`campaigns.jobs.run_chunk` (at least one).
+        Rows of :func:`campaigns.jobs.run_chunk`. Rows with ``solution_ok``
+        false are left out of every verdict (:func:`solution_failed` lists
+        them); rows without ``BOUND_i_applied`` (older stores) derive it
+        from ``BOUND_i_holds``.
     n_followers : int
     bound_ids : sequence of str
     confidence : float
@@ -155,26 +219,34 @@ def verdicts_of(rows, n_followers, bound_ids, confidence):
     Returns
     -------
     list of Verdict
-        Per follower: each bound, ``zeno_none`` (Zeno verdict ``none``),
-        ``final_following`` (final mode ``following``); then ``finished``
-        (status ``finished``) and ``no_contact`` (minimum separation > 0 m,
-        robots being points in the model).
+        Per follower: each bound (applicable where it applied),
+        ``zeno_none`` (Zeno verdict ``none``), ``final_following`` (final
+        mode ``following``); then ``finished`` (status ``finished``) and
+        ``no_contact`` (minimum separation > 0 m, robots being points in the
+        model); these four apply to every counted run.
+
+    Raises
+    ------
+    ValueError
+        A row whose ``BOUND_i_applied`` contradicts its ``BOUND_i_holds``.
     """
+    rows = [r for r in rows if r.get("solution_ok") is not False]
     runs_idx = [r["run"] for r in rows]
+    every = [True] * len(rows)
     out = []
     for i in range(n_followers):
         robot = f"follower[{i}]"
         for b in bound_ids:
-            h = [r.get(f"{b}_{i}_holds") for r in rows]
-            out.append(_verdict(b, robot, [v is not False for v in h], sum(v is not None for v in h),
+            applied = [_applied(r, b, i) for r in rows]
+            out.append(_verdict(b, robot, [r.get(f"{b}_{i}_holds") is True for r in rows], applied,
                                 runs_idx, [r.get(f"{b}_{i}_margin") for r in rows], confidence))
-        out.append(_verdict("zeno_none", robot, [r[f"zeno_{i}"] == "none" for r in rows], len(rows),
+        out.append(_verdict("zeno_none", robot, [r[f"zeno_{i}"] == "none" for r in rows], every,
                             runs_idx, None, confidence))
         out.append(_verdict("final_following", robot, [r[f"final_mode_{i}"] == "following" for r in rows],
-                            len(rows), runs_idx, None, confidence))
-    out.append(_verdict("finished", None, [r["status"] == "finished" for r in rows], len(rows), runs_idx,
+                            every, runs_idx, None, confidence))
+    out.append(_verdict("finished", None, [r["status"] == "finished" for r in rows], every, runs_idx,
                         None, confidence))
     sep = [r.get("min_separation") for r in rows]
-    out.append(_verdict("no_contact", None, [v is not None and v > 0 for v in sep], len(rows), runs_idx,
+    out.append(_verdict("no_contact", None, [v is not None and v > 0 for v in sep], every, runs_idx,
                         sep, confidence))
     return out

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from . import registry
+from .matrix import count_text
 
 __all__ = ["ReportFigure", "Table", "fmt", "verdict_lines", "tables", "evidence_table", "evidence_headlines",
            "trace_verdict", "LEAD_FIGURE"]
@@ -287,17 +288,18 @@ def evidence_table(doc: dict) -> Table | None:
     Returns
     -------
     Table or None
-        ``None`` without an ensemble.  One row per verdict: holds/runs,
-        fraction, the interval at the ensemble's confidence, and the value on
+        ``None`` without an ensemble.  One row per verdict:
+        holds/applicable (of runs), fraction, the interval at the ensemble's confidence, and the value on
         the trace of this report.
     """
     ens = doc.get("ensemble")
     if not ens:
         return None
     return _evidence(doc, ens["verdicts"], f"Evidence over {ens['runs']} runs, every verdict",
-                     f"Fraction of the ensemble's runs in which each verdict holds, with its interval at "
-                     f"confidence {fmt(ens['confidence'])}; the last column is the trace of this report, one "
-                     f"sample of that distribution.")
+                     f"Fraction of the ensemble's runs where each verdict applied in which it holds, with its "
+                     f"interval at confidence {fmt(ens['confidence'])} (n/e: it applied in no run, not "
+                     f"evaluable); the last column is the trace of this report, one sample of that "
+                     f"distribution.")
 
 
 def evidence_headlines(doc: dict) -> Table | None:
@@ -313,7 +315,7 @@ def evidence_headlines(doc: dict) -> Table | None:
     Table or None
         ``None`` without an ensemble.  One row per verdict id (order of
         appearance): the robot with the smallest fraction of holding runs
-        (never-applied verdicts last), its holds/runs, fraction, interval,
+        (not-evaluable verdicts last), its holds/applicable (of runs), fraction, interval,
         and this trace's value for that robot.
     """
     ens = doc.get("ensemble")
@@ -326,8 +328,9 @@ def evidence_headlines(doc: dict) -> Table | None:
             worst[v["id"]] = (key, v)
     stop = ens.get("stopping")
     return _evidence(doc, [w[1] for w in worst.values()], f"Evidence over {ens['runs']} runs",
-                     f"Each verdict for its worst follower: the fraction of the {ens['runs']} runs in which it "
-                     f"holds and its interval at confidence {fmt(ens['confidence'])}. 'this trace' is the run "
+                     f"Each verdict for its worst follower: the fraction of the runs where it applied (of "
+                     f"{ens['runs']}) in which it holds and its interval at confidence "
+                     f"{fmt(ens['confidence'])}; n/e: it applied in no run. 'this trace' is the run "
                      f"of this report, one sample of that distribution; the table 'every verdict' below has "
                      f"all followers." + (f" Stopping rule: {fmt(stop)}." if stop else ""))
 
@@ -337,10 +340,10 @@ def _evidence(doc: dict, verdicts, title: str, note: str) -> Table:
     rows, ok = [], []
     for v in verdicts:
         ci = v.get("ci")
-        rows.append([v["id"], v["robot"] or "run", f"{v['holds']}/{v['runs']}", fmt(v.get("fraction")),
+        f = v.get("fraction")
+        rows.append([v["id"], v["robot"] or "run", count_text(v), "n/e" if f is None else fmt(f),
                      "-" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]",
                      word[trace_verdict(doc, v["id"], v["robot"])]])
-        f = v.get("fraction")
         ok.append(None if f is None else (True if f == 1 else (False if f == 0 else None)))
-    return Table(title, ["verdict", "robot", "holds/runs", "fraction",
+    return Table(title, ["verdict", "robot", "holds/applicable (of runs)", "fraction",
                          f"{fmt(doc['ensemble']['confidence'])} interval", "this trace"], rows, note, ok)

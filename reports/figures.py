@@ -182,7 +182,7 @@ def verdict_matrix_figure(doc: dict) -> ReportFigure | None:
     ----------
     doc : dict
         The ``verdicts.json`` document.  With an ``ensemble``, its verdicts
-        (fraction of runs, interval in the cell); without, the bounds of the
+        (holds/applicable (of runs), interval in the cell); without, the bounds of the
         single trace (one run: holds or violated).
 
     Returns
@@ -193,11 +193,13 @@ def verdict_matrix_figure(doc: dict) -> ReportFigure | None:
     ens = doc.get("ensemble")
     if ens:
         verdicts = ens["verdicts"]
-        title = f"Verdict matrix over {ens['runs']} runs (cell: runs where it holds / runs, interval)"
+        title = (f"Verdict matrix over {ens['runs']} runs (cell: runs where it holds / runs where it applied "
+                 f"(of runs), interval)")
         caption = (f"Rows: verdicts (the bounds of reports.registry first); columns: followers, and 'run' for "
-                   f"run-wide verdicts. Colour: fraction of the {ens['runs']} runs in which the verdict holds "
-                   f"(red 0, green 1, grey: never applied); each cell gives holds/runs and the interval at "
-                   f"confidence {ens['confidence']}.")
+                   f"run-wide verdicts. Colour: fraction of the runs where the verdict applied in which it holds "
+                   f"(red 0, green 1, grey: not evaluable, n/e, it applied in none of the {ens['runs']} runs); "
+                   f"each cell gives holds/applicable (of runs) and the interval at confidence "
+                   f"{ens['confidence']}.")
     else:
         verdicts = matrix.single_run_verdicts(doc["bounds"], doc["status"] if doc["bounds"] else None)
         title = "Verdicts of this trace (one run)"

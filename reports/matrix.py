@@ -1,10 +1,14 @@
 """The verdict matrix: bounds x followers, coloured by the fraction of runs where each holds.
 
 Input is the list of verdicts of the campaign ``summary.json`` contract
-(issue 12): dicts ``{"id", "robot", "holds", "runs", "fraction", "ci":
-[low, high]}`` where ``holds`` counts the runs in which the verdict holds
-out of ``runs``, ``fraction = holds / runs`` and ``ci`` is its confidence
-interval; ``robot`` is ``null`` for run-wide verdicts (``finished``,
+(issue 12, :class:`campaigns.stats.Verdict`): dicts ``{"id", "robot",
+"holds", "applicable", "runs", "fraction", "ci": [low, high]}`` where
+``runs`` is the number of runs counted, ``applicable`` those in which the
+verdict applied, ``holds`` those in which it applied and held, ``fraction =
+holds / applicable`` and ``ci`` its confidence interval; a verdict with
+``applicable = 0`` is *not evaluable* (``fraction`` and ``ci`` null: a grey
+cell ``n/e (0 of runs)``). ``applicable`` may be left out, meaning
+``runs``. ``robot`` is ``null`` for run-wide verdicts (``finished``,
 ``no_contact``), shown in a column ``run``.  A single trace is the case
 ``runs = 1`` (:func:`single_run_verdicts`).
 
@@ -21,7 +25,7 @@ import numpy as np
 
 from . import registry
 
-__all__ = ["RUN_COLUMN", "verdict_matrix_data", "verdict_matrix_plot", "single_run_verdicts"]
+__all__ = ["RUN_COLUMN", "verdict_matrix_data", "verdict_matrix_plot", "single_run_verdicts", "count_text"]
 
 #: Column label of the run-wide verdicts (``robot`` null).
 RUN_COLUMN = "run"
@@ -47,23 +51,50 @@ def single_run_verdicts(bounds: Sequence[dict], status: str | None = None) -> li
     Returns
     -------
     list of dict
-        ``runs = 1``, ``holds`` 1 or 0, ``fraction`` 1.0 or 0.0, ``ci`` equal
-        to ``[fraction, fraction]`` (one run carries no interval: it is one
-        sample); a bound that never applied has ``runs = 0``, ``holds = 0``,
-        ``fraction = None`` and ``ci = None``.
+        ``runs = 1``, ``applicable = 1``, ``holds`` 1 or 0, ``fraction`` 1.0
+        or 0.0, ``ci`` equal to ``[fraction, fraction]`` (one run carries no
+        interval: it is one sample); a bound that never applied has
+        ``applicable = 0``, ``holds = 0``, ``fraction = None`` and
+        ``ci = None``.
     """
     out = []
     for b in bounds:
         if b["holds"] is None:
-            out.append({"id": b["id"], "robot": b["robot"], "holds": 0, "runs": 0, "fraction": None, "ci": None})
+            out.append({"id": b["id"], "robot": b["robot"], "holds": 0, "applicable": 0, "runs": 1,
+                        "fraction": None, "ci": None})
         else:
             f = 1.0 if b["holds"] else 0.0
-            out.append({"id": b["id"], "robot": b["robot"], "holds": int(b["holds"]), "runs": 1, "fraction": f,
-                        "ci": [f, f]})
+            out.append({"id": b["id"], "robot": b["robot"], "holds": int(b["holds"]), "applicable": 1, "runs": 1,
+                        "fraction": f, "ci": [f, f]})
     if status is not None:
         f = 1.0 if status == "finished" else 0.0
-        out.append({"id": "finished", "robot": None, "holds": int(f), "runs": 1, "fraction": f, "ci": [f, f]})
+        out.append({"id": "finished", "robot": None, "holds": int(f), "applicable": 1, "runs": 1, "fraction": f,
+                    "ci": [f, f]})
     return out
+
+
+def _applicable(v: dict) -> int:
+    return int(v["runs"] if v.get("applicable") is None else v["applicable"])
+
+
+def count_text(v: dict) -> str:
+    """``holds/applicable (of runs)``, or ``n/e (0 of runs)`` for a verdict that is not evaluable.
+
+    Parameters
+    ----------
+    v : dict
+        One verdict of the contract (module docstring).
+
+    Returns
+    -------
+    str
+        E.g. ``14/493 (of 500)``; ``n/e (0 of 500)`` when it applied in
+        none of the runs.
+    """
+    a = _applicable(v)
+    if a == 0:
+        return f"n/e (0 of {int(v['runs'])})"
+    return f"{int(v['holds'])}/{a} (of {int(v['runs'])})"
 
 
 def verdict_matrix_data(verdicts: Sequence[dict]) -> dict:
@@ -82,24 +113,32 @@ def verdict_matrix_data(verdicts: Sequence[dict]) -> dict:
         appearance; ``columns``: followers in order of appearance, then
         :data:`RUN_COLUMN` if any verdict is run-wide; ``fraction``,
         ``ci_low``, ``ci_high`` (rows, columns) float arrays, ``nan`` where
-        there is no verdict or it never applied; ``holds``, ``runs`` (rows,
-        columns) int arrays (0 where absent); ``present`` (rows, columns)
-        bool; ``equations``: per row the equation of a registered bound, else
-        ``""``.
+        there is no verdict or it is not evaluable; ``holds``,
+        ``applicable``, ``runs`` (rows, columns) int arrays (0 where absent);
+        ``present`` (rows, columns) bool; ``equations``: per row the equation
+        of a registered bound, else ``""``.
 
     Raises
     ------
     ValueError
-        A verdict lacks a key of the contract, or has ``holds`` outside
-        ``[0, runs]``; the message names the verdict and the key.
+        A verdict lacks a key of the contract, has ``applicable`` outside
+        ``[0, runs]`` or ``holds`` outside ``[0, applicable]``, or a
+        fraction or interval although it is not evaluable; the message
+        names the verdict and the key.
     """
     for k, v in enumerate(verdicts):
         missing = [key for key in _REQUIRED if key not in v]
         if missing:
             raise ValueError(f"verdicts[{k}] ({v.get('id')!r}): missing key(s) {', '.join(missing)}")
-        if not 0 <= int(v["holds"]) <= int(v["runs"]):
-            raise ValueError(f"verdicts[{k}] ({v['id']!r}, {v['robot']!r}): holds = {v['holds']} is not in "
-                             f"[0, runs = {v['runs']}]")
+        name = f"verdicts[{k}] ({v['id']!r}, {v['robot']!r})"
+        a = _applicable(v)
+        if not 0 <= a <= int(v["runs"]):
+            raise ValueError(f"{name}: applicable = {a} is not in [0, runs = {v['runs']}]")
+        if not 0 <= int(v["holds"]) <= a:
+            raise ValueError(f"{name}: holds = {v['holds']} is not in [0, " +
+                             (f"runs = {v['runs']}]" if v.get("applicable") is None else f"applicable = {a}]"))
+        if a == 0 and (v["fraction"] is not None or v["ci"] is not None):
+            raise ValueError(f"{name}: not evaluable (applicable = 0) but has a fraction or interval")
     known = [b.id for b in registry.BOUNDS]
     seen = list(dict.fromkeys(v["id"] for v in verdicts))
     rows = [i for i in known if i in seen] + [i for i in seen if i not in known]
@@ -107,38 +146,37 @@ def verdict_matrix_data(verdicts: Sequence[dict]) -> dict:
     columns = robots + ([RUN_COLUMN] if any(v["robot"] is None for v in verdicts) else [])
     shape = (len(rows), len(columns))
     frac, lo, hi = (np.full(shape, np.nan) for _ in range(3))
-    holds, runs = np.zeros(shape, int), np.zeros(shape, int)
+    holds, applicable, runs = (np.zeros(shape, int) for _ in range(3))
     present = np.zeros(shape, bool)
     for v in verdicts:
         r = rows.index(v["id"])
         c = columns.index(RUN_COLUMN if v["robot"] is None else v["robot"])
         present[r, c] = True
-        holds[r, c], runs[r, c] = int(v["holds"]), int(v["runs"])
+        holds[r, c], applicable[r, c], runs[r, c] = int(v["holds"]), _applicable(v), int(v["runs"])
         if v["fraction"] is not None:
             frac[r, c] = float(v["fraction"])
         if v["ci"] is not None:
             lo[r, c], hi[r, c] = (float(x) for x in v["ci"])
     eqs = [registry.get(i).equation if i in known else "" for i in rows]
     return {"rows": rows, "columns": columns, "fraction": frac, "ci_low": lo, "ci_high": hi, "holds": holds,
-            "runs": runs, "present": present, "equations": eqs}
+            "applicable": applicable, "runs": runs, "present": present, "equations": eqs}
 
 
 def _cell_text(d: dict, r: int, c: int) -> str:
+    """``holds/applicable (of runs)`` and the interval; ``n/e (0 of runs)``; one run: holds / VIOLATED / n/a."""
     if not d["present"][r, c]:
         return ""
-    if not np.isfinite(d["fraction"][r, c]):
-        return "n/a"
-    n = d["runs"][r, c]
+    n, a = d["runs"][r, c], d["applicable"][r, c]
     if n == 1:
-        return "holds" if d["holds"][r, c] else "VIOLATED"
-    text = f"{d['holds'][r, c]}/{n}"
-    if np.isfinite(d["ci_low"][r, c]):
+        return "n/a" if a == 0 else ("holds" if d["holds"][r, c] else "VIOLATED")
+    text = count_text({"holds": d["holds"][r, c], "applicable": a, "runs": n})
+    if a and np.isfinite(d["ci_low"][r, c]):
         text += f"\n[{d['ci_low'][r, c]:.2f}, {d['ci_high'][r, c]:.2f}]"
     return text
 
 
 def verdict_matrix_plot(data: dict, title: str = "Verdict matrix"):
-    """Draw the verdict matrix (red = never holds, green = always, grey = not applicable).
+    """Draw the verdict matrix (red = never holds, green = always, grey = not evaluable).
 
     Parameters
     ----------
@@ -149,8 +187,10 @@ def verdict_matrix_plot(data: dict, title: str = "Verdict matrix"):
     Returns
     -------
     matplotlib.figure.Figure
-        Each cell shows ``holds/runs`` and the interval (``holds`` or
-        ``VIOLATED`` for a single run).
+        Each cell shows ``holds/applicable (of runs)`` and the interval
+        (colour: ``holds / applicable``); a verdict that applied in no run is
+        grey, ``n/e (0 of runs)``, without interval; a single run shows
+        ``holds``, ``VIOLATED`` or ``n/a``.
     """
     from matplotlib import colormaps
     from matplotlib.figure import Figure
@@ -178,7 +218,7 @@ def verdict_matrix_plot(data: dict, title: str = "Verdict matrix"):
     ax.set_yticks(range(nr))
     ax.set_yticklabels([f"{i} ({e})" if e else i for i, e in zip(data["rows"], data["equations"])], fontsize=8)
     cb = fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02)
-    cb.set_label("fraction of runs where it holds", fontsize=8)
+    cb.set_label("fraction of the runs where it applied in which it holds", fontsize=8)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
     return fig

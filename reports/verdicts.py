@@ -44,7 +44,9 @@ key                    type and meaning
 ``ensemble``           object or null, the campaign evidence the report
                        was given: ``{"runs"*: int, "confidence"*: number,
                        "verdicts"*: array of ``{"id", "robot", "holds",
-                       "runs", "fraction", "ci"}``, "stopping"}``
+                       "runs", "fraction", "ci"}`` (and ``applicable``:
+                       ``fraction = holds / applicable``, null with
+                       ``ci`` when ``applicable`` is 0), "stopping"}``
 =====================  ===============================================
 
 A bound's ``holds`` is ``null`` exactly when it never applied; then its
@@ -170,6 +172,8 @@ def validate_verdicts(doc: Any) -> None:
                 if key not in v:
                     raise VerdictsSchemaError(f"{p}.{key}: missing")
                 _check_type(f"{p}.{key}", v[key], types)
+            if "applicable" in v:
+                _check_type(f"{p}.applicable", v["applicable"], (int,))
     z = doc["zeno"]
     for key, types in {"accumulation_time": _NUM, "agents": (dict,)}.items():
         if key not in z:

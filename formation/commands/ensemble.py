@@ -43,7 +43,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(NAME, help="verdict frequencies with Clopper-Pearson intervals over perturbed runs",
                               description="Run N perturbed runs of SCENARIO and report, for every bound x "
                                           "follower, Zeno verdict, final mode, 'finished' and 'no_contact', "
-                                          "the fraction of runs where it holds with its exact interval. "
+                                          "the fraction of the runs where it applied in which it holds, "
+                                          "with its exact interval (not evaluable if it applied in none). "
                                           "Resumable: the same command continues an interrupted campaign.")
     common.add_scenario_argument(p)
     common.add_scenario_options(p, seed=False)
@@ -68,10 +69,16 @@ def run(args: argparse.Namespace) -> int:
                                force=args.force, progress=common.campaign_progress(args))
     except KeyboardInterrupt:
         return interrupted(NAME, args.out)
-    low = [v for v in summary["verdicts"] if v["fraction"] < 1]
-    print(f"{summary['runs']} runs, {len(summary['verdicts'])} verdicts, {len(low)} not holding in every run; "
+    low = [v for v in summary["verdicts"] if v["fraction"] is not None and v["fraction"] < 1]
+    ne = [v for v in summary["verdicts"] if v["fraction"] is None]
+    failed = summary.get("solution_failed") or []
+    print(f"{summary['runs']} runs, {len(summary['verdicts'])} verdicts, {len(low)} not holding in every run "
+          f"where they applied, {len(ne)} not evaluable (applied in no run); "
           f"wrote {args.out}/summary.json, runs.csv, report.html")
+    if failed:
+        print(f"  {len(failed)} runs failed the solution check, left out of every verdict: "
+              f"{', '.join(map(str, failed))}")
     for v in low:
-        print(f"  {v['id']} {v['robot'] or ''}: {v['holds']}/{v['runs']} = {v['fraction']:.3f} "
-              f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]")
+        print(f"  {v['id']} {v['robot'] or ''}: {v['holds']}/{v['applicable']} (of {v['runs']}) = "
+              f"{v['fraction']:.3f} [{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]")
     return 0

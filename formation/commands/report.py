@@ -127,7 +127,9 @@ def run(args: argparse.Namespace) -> int:
         verdicts = ensemble["verdicts"]
         every = sum(v["fraction"] == 1 for v in verdicts)
         never = sum(v["fraction"] == 0 for v in verdicts)
+        ne = sum(v["fraction"] is None for v in verdicts)
         print(f"  evidence over {ensemble['runs']} perturbed runs ({', '.join(perturb)}): of {len(verdicts)} "
-              f"verdicts, {every} hold in every run, {never} in none, {len(verdicts) - every - never} in some "
+              f"verdicts, {every} hold in every run where they applied, {never} in none, "
+              f"{len(verdicts) - every - never - ne} in some, {ne} not evaluable (applied in no run) "
               f"(fractions and {ensemble['confidence']:g} intervals in the report; {args.out}/ensemble/)")
     return 0

@@ -55,8 +55,83 @@ def test_verdicts_count_rows():
              "min_separation": 1.0, "switches_0": 1} for k in range(9)]
     vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, 1, ["b"], 0.95)}
     b = vs[("b", "follower[0]")]
-    # 3 violations out of 9; the 3 runs where it never applied count as holding.
-    assert (b.holds, b.runs, b.applied) == (6, 9, 6)
+    # Applied in 6 of 9 runs (the 3 others are not counted), held in 3 of them.
+    assert (b.holds, b.runs, b.applicable) == (3, 9, 6)
     assert b.worst_margin == -0.25 and b.worst_run == 1
-    assert b.ci == pytest.approx(stats.clopper_pearson(6, 9, 0.95))
+    assert b.ci == pytest.approx(stats.clopper_pearson(3, 6, 0.95))
     assert vs[("finished", None)].holds == 6
+
+
+def _rows(n, holds, applied=None, **extra):
+    """``n`` hand-made rows of one follower and one bound ``b``."""
+    out = []
+    for k in range(n):
+        r = {"run": k, "status": "finished", "zeno_0": "none", "final_mode_0": "following",
+             "b_0_holds": holds[k], "b_0_margin": None if holds[k] is None else (0.5 if holds[k] else -0.5),
+             "min_separation": 1.0, "switches_0": 1, "solution_ok": None}
+        if applied is not None:
+            r["b_0_applied"] = applied[k]
+        r.update({key: v[k] for key, v in extra.items()})
+        out.append(r)
+    return out
+
+
+def test_a_bound_applied_in_no_run_is_not_evaluable():
+    rows = _rows(10, [None] * 10, [False] * 10)
+    vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, 1, ["b"], 0.95)}
+    b = vs[("b", "follower[0]")]
+    assert (b.holds, b.applicable, b.runs) == (0, 0, 10)
+    assert b.fraction is None and b.ci is None and not b.evaluable
+    d = b.to_dict()
+    assert d["fraction"] is None and d["ci"] is None and d["applicable"] == 0 and d["evaluable"] is False
+    # Run-wide and per-follower verdicts that apply to every run: applicable = runs.
+    for key in [("zeno_none", "follower[0]"), ("final_following", "follower[0]"), ("finished", None),
+                ("no_contact", None)]:
+        assert vs[key].applicable == vs[key].runs == 10 and vs[key].evaluable
+
+
+def test_applied_in_7_held_in_5_is_5_of_7_with_the_exact_interval():
+    from scipy.stats import binomtest
+
+    holds = [True] * 5 + [False] * 2 + [None] * 3
+    rows = _rows(10, holds, [h is not None for h in holds])
+    (b,) = [v for v in stats.verdicts_of(rows, 1, ["b"], 0.95) if v.id == "b"]
+    assert (b.holds, b.applicable, b.runs) == (5, 7, 10)
+    assert b.fraction == 5 / 7
+    ci = binomtest(5, 7).proportion_ci(confidence_level=0.95, method="exact")
+    assert b.ci == (ci.low, ci.high)
+    # An old row without the _applied column: applied is derived from holds (not None).
+    assert stats.verdicts_of(_rows(10, holds), 1, ["b"], 0.95)[0] == b
+
+
+def test_applied_and_holds_must_agree():
+    rows = _rows(2, [True, None], [True, True])
+    with pytest.raises(ValueError, match=r"run 1: b_0_applied"):
+        stats.verdicts_of(rows, 1, ["b"], 0.95)
+
+
+def test_runs_whose_solution_failed_are_excluded_and_listed():
+    holds = [True, False, True, False, None, True]
+    rows = _rows(6, holds, [h is not None for h in holds],
+                 solution_ok=[True, False, None, False, True, True],
+                 status=["finished", "zeno", "finished", "finished", "finished", "finished"])
+    assert stats.solution_failed(rows) == [1, 3]
+    vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, 1, ["b"], 0.95)}
+    b = vs[("b", "follower[0]")]
+    # Runs 0, 2, 4, 5 are counted; b applied in 0, 2, 5 and held in all three.
+    assert (b.holds, b.applicable, b.runs) == (3, 3, 4)
+    assert b.worst_margin == 0.5
+    assert vs[("finished", None)].holds == vs[("finished", None)].runs == 4  # run 1 (zeno) not counted
+
+
+def test_all_runs_failed_leaves_every_verdict_not_evaluable():
+    rows = _rows(3, [True] * 3, [True] * 3, solution_ok=[False] * 3)
+    vs = stats.verdicts_of(rows, 1, ["b"], 0.95)
+    assert all(v.runs == 0 and v.applicable == 0 and v.fraction is None and v.ci is None for v in vs)
+
+
+def test_sequential_stop_ignores_not_evaluable_verdicts():
+    rows = _rows(40, [None] * 40, [False] * 40)
+    vs = stats.verdicts_of(rows, 1, ["b"], 0.95)
+    assert stats.narrow_enough(vs, 0.1)
+    assert not stats.narrow_enough(vs, 0.01)

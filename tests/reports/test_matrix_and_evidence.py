@@ -28,8 +28,8 @@ def _ensemble():
                 {"id": "eq11_eps_f_envelope", "robot": "f2", "holds": 20, "runs": 20, "fraction": 1.0,
                  "ci": [0.8316, 1.0]},
                 {"id": "zeno_none", "robot": "f1", "holds": 18, "runs": 20, "fraction": 0.9, "ci": [0.683, 0.988]},
-                {"id": "following_z1_le_Delta", "robot": "f1", "holds": 0, "runs": 0, "fraction": None,
-                 "ci": None},
+                {"id": "following_z1_le_Delta", "robot": "f1", "holds": 0, "applicable": 0, "runs": 20,
+                 "fraction": None, "ci": None},
             ]}
 
 
@@ -49,11 +49,38 @@ def test_matrix_rows_registry_first_columns_followers_then_run():
     assert d["fraction"][0].tolist() == [0.35, 1.0, pytest.approx(np.nan, nan_ok=True)]
     assert d["holds"][0, 0] == 7 and d["runs"][0, 0] == 20
     assert (d["ci_low"][0, 0], d["ci_high"][0, 0]) == tuple(CI_7_20)
-    assert math.isnan(d["fraction"][1, 0]) and d["present"][1, 0]  # never applied
+    assert math.isnan(d["fraction"][1, 0]) and d["present"][1, 0]  # applied in no run
+    assert d["applicable"][1, 0] == 0 and d["runs"][1, 0] == 20
+    assert d["applicable"][0, 0] == 20  # no "applicable" key: all the runs
     assert not d["present"][0, 2] and d["present"][2, 2]
     assert d["equations"][:2] == ["eq. 11", "after eq. 12"] and d["equations"][3] == ""
-    assert matrix._cell_text(d, 0, 0) == "7/20\n[0.15, 0.59]"
-    assert matrix._cell_text(d, 1, 0) == "n/a"
+    assert matrix._cell_text(d, 0, 0) == "7/20 (of 20)\n[0.15, 0.59]"
+    assert matrix._cell_text(d, 1, 0) == "n/e (0 of 20)"
+
+
+def test_cell_reads_holds_of_applicable_of_runs_and_not_evaluable_has_no_interval():
+    from campaigns.stats import clopper_pearson
+
+    ci = list(clopper_pearson(14, 493, 0.95))
+    d = matrix.verdict_matrix_data([
+        {"id": "eq11_eps_f_envelope", "robot": "follower[1]", "holds": 14, "applicable": 493, "runs": 500,
+         "fraction": 14 / 493, "ci": ci},
+        {"id": "conj5_z2", "robot": "follower[1]", "holds": 0, "applicable": 0, "runs": 500, "fraction": None,
+         "ci": None}])
+    assert matrix._cell_text(d, 0, 0) == f"14/493 (of 500)\n[{ci[0]:.2f}, {ci[1]:.2f}]"
+    assert matrix._cell_text(d, 1, 0) == "n/e (0 of 500)"
+    assert math.isnan(d["fraction"][1, 0]) and math.isnan(d["ci_low"][1, 0])  # grey, no interval
+    assert matrix.count_text({"holds": 5, "applicable": 7, "runs": 10}) == "5/7 (of 10)"
+
+
+def test_matrix_refuses_counts_that_do_not_nest():
+    v = {"id": "b", "robot": "f1", "holds": 5, "applicable": 7, "runs": 10, "fraction": 5 / 7, "ci": [0.3, 0.9]}
+    with pytest.raises(ValueError, match=r"applicable = 11 is not in \[0, runs = 10\]"):
+        matrix.verdict_matrix_data([dict(v, applicable=11)])
+    with pytest.raises(ValueError, match=r"holds = 8 is not in \[0, applicable = 7\]"):
+        matrix.verdict_matrix_data([dict(v, holds=8)])
+    with pytest.raises(ValueError, match="not evaluable"):
+        matrix.verdict_matrix_data([dict(v, holds=0, applicable=0)])
 
 
 def test_matrix_refuses_a_broken_contract():
@@ -68,7 +95,10 @@ def test_single_run_verdicts(doc):
     s = matrix.single_run_verdicts(doc["bounds"], "finished")
     assert [(x["id"], x["holds"], x["runs"], x["fraction"]) for x in s] == [
         ("eq11_eps_f_envelope", 0, 1, 0.0), ("following_z1_le_Delta", 1, 1, 1.0),
-        ("eq20_gamma_envelope", 0, 0, None), ("finished", 1, 1, 1.0)]
+        ("eq20_gamma_envelope", 0, 1, None), ("finished", 1, 1, 1.0)]
+    assert [x["applicable"] for x in s] == [1, 1, 0, 1]
+    d = matrix.verdict_matrix_data(s)
+    assert [matrix._cell_text(d, r, 0) for r in range(3)] == ["VIOLATED", "holds", "n/a"]
 
 
 @pytest.mark.parametrize("mutate, message", [
@@ -110,7 +140,8 @@ def test_this_trace_is_one_sample(doc):
     head = evidence_headlines(doc)
     # one row per id, its worst follower: eq11 -> f1 (0.35 < 1.0); never-applied last within an id
     rows = {r[0]: r for r in head.rows}
-    assert rows["eq11_eps_f_envelope"][1:] == ["f1", "7/20", "0.35", "[0.15391, 0.59219]", "VIOLATED"]
+    assert rows["eq11_eps_f_envelope"][1:] == ["f1", "7/20 (of 20)", "0.35", "[0.15391, 0.59219]", "VIOLATED"]
+    assert rows["following_z1_le_Delta"][2:5] == ["n/e (0 of 20)", "n/e", "-"]
     assert rows["finished"][1] == "run" and rows["finished"][5] == "holds"
     assert rows["zeno_none"][5] == "holds"
     assert head.ok[list(rows).index("eq11_eps_f_envelope")] is None  # neither always nor never
