@@ -37,6 +37,19 @@ both:
   it leaves ``[-1, 1]`` (itself an event); after such an exit the motion
   continues on the side it left on and does not re-enter sliding at the same
   instant. A surface function that jumps across zero is crossed.
+- **Sides** (``sliding='filippov'``). A side is a fact, not an assumption:
+  after every stop (crossing, sliding exit, failed sliding attempt, reset)
+  the side of every surface farther than ``event_tol`` from zero that is not
+  slid on is the sign of the surface; at zero it is decided by the side
+  rates (where the motion goes), as at a crossing. While integrating, each
+  such surface is also watched by its side function ``sigma_j s_j +
+  SIDE_BAND event_tol``: should a side decided at the surface carry the state
+  to the other side (an equivalent value outside ``[-1, 1]``, a tangent
+  exit), the side becomes the sign of the surface where the state leaves the
+  band. More than `MAX_SIDE_FLIPS` such corrections of one surface in a row,
+  each within the Zeno dwell of the previous, end the run as ``'stalled'``
+  naming the surface: its side cannot be decided there. The trace counts
+  the corrections (``stats['side_corrections']``).
 - **Crawl** (continuous). More than ``max_crawl_evals`` right-hand-side
   evaluations while simulated time advances by less than ``CRAWL_RTOL *
   max(1, |t|)`` end the run as ``'stalled'``, naming the sliding set: the
@@ -67,7 +80,7 @@ from .trace import Event, SlidingInterval, Trace
 from .zeno import tail_estimate
 
 __all__ = ["run_continuous", "run_sampled", "rk4_step", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "MAX_IDLE_STOPS",
-           "SURFACE_JUMP", "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S", "CRAWL_RTOL"]
+           "SURFACE_JUMP", "SIDE_BAND", "MAX_SIDE_FLIPS", "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S", "CRAWL_RTOL"]
 
 #: Relative step ``h = LOOKAHEAD * max(1, |t0|)`` of the first-order look-ahead
 #: ``g(t0 + h, x0 + h f0)`` that tells the side an event function takes just
@@ -89,6 +102,16 @@ MAX_IDLE_STOPS = 100
 #: event jumped across zero (a discontinuous surface function) instead of
 #: crossing it: the root finder leaves a continuous crossing within ~event_tol.
 SURFACE_JUMP = 1e3
+#: Half-width of the band around a surface, in ``event_tol``, that the state
+#: may cross on the side opposite to its flow's before the side invariant
+#: fires: twice the band in which a surface counts as at zero, so that the
+#: corrected side is the sign of a surface clearly away from zero.
+SIDE_BAND = 2.0
+#: Side corrections of one surface in a row, each within the Zeno dwell of
+#: the previous one, after which the run ends as ``'stalled'`` naming the
+#: surface: the flow of each side carries the state to the other side and
+#: the surface admits no sliding motion (its side cannot be decided).
+MAX_SIDE_FLIPS = 50
 #: Default ``zeno_dwell`` as a fraction of the time span: a geometric tail of
 #: intervals shorter than this is an accumulation, not fast switching.
 ZENO_DWELL_FRACTION = 1e-4
@@ -211,6 +234,7 @@ class _Run:
         self.sliding = []
         self.slide_start = {}                 # (agent, slot) -> (start time, surface name)
         self.sigma = np.zeros((system.n_agents, max(1, system.n_slots)))
+        self.side_corrections = 0             # sides set to the sign of their surface after a decision
         self.agent_times = [[] for _ in range(system.n_agents)]
         self.agent_edges = [[] for _ in range(system.n_agents)]
         self.zeno = None
@@ -322,7 +346,8 @@ class _Run:
                      agents=sys.labels, location_names=[ag.automaton.location_names for ag in sys.agents],
                      events=self.events, sliding=self.sliding,
                      stats={"nfev": self.nfev, "nstep": self.nstep, "nevents": self.nevents,
-                            "njumps": self.j, "wall_time_s": wall},
+                            "njumps": self.j, "side_corrections": self.side_corrections,
+                            "wall_time_s": wall},
                      params=to_jsonable(self.p), semantics=self.sem.to_dict(), status=self.status,
                      message=self.message, zeno_detected=self.zeno)
 
@@ -379,6 +404,7 @@ class _Continuous:
         self._exited = {}                     # (agent, slot) -> time of the last sliding exit
         self._stalled = set()                 # event keys that stopped again without progress
         self._kept = set()                    # (agent, slot) of this stop's surfaces that kept their side
+        self._flips = {}                      # (agent, slot) -> (time, count) of side corrections in a row
         self._dwell = self.sem.zeno_dwell or ZENO_DWELL_FRACTION * (run.t1 - run.t0)
         self._memo = None
         self._plan = (None, None)             # (modes bytes, sliding set) -> probe plan
@@ -516,6 +542,14 @@ class _Continuous:
         ahead = g(t0 + h, x0 + h * f0)
         if abs(g0) > self.sem.event_tol and np.sign(g0) == np.sign(ahead):
             return g
+        if abs(g0) > self.sem.event_tol:
+            # off the surface, and the look-ahead lands beyond it: a crossing
+            # nearer than the look-ahead (a side just corrected, say) keeps
+            # its sign at half the interpolated distance and is watched as it
+            # is; a function that jumps at t0 has changed sign already there
+            h_near = h * abs(g0) / (abs(g0) + abs(ahead)) / 2.0
+            if np.sign(g(t0 + h_near, x0 + h_near * f0)) == np.sign(g0):
+                return g
         sentinel = ahead if ahead != 0 else 1.0
         if key in self._stalled:
             band = self.sem.event_tol if sentinel > 0 else -self.sem.event_tol
@@ -545,20 +579,28 @@ class _Continuous:
                     watched.append(_Watched("atom", i, atom_name=str(atom), stall_key=key))
             if self.sem.sliding == "filippov":
                 loc = ag.automaton.locations[r.modes[i]]
+                band = SIDE_BAND * self.sem.event_tol
                 for jj, s in enumerate(loc.surfaces):
                     if (i, jj) in self.sliding:
                         continue
                     g = _member(s, r.p, ag.copy, memos, id(s))
                     fns.append(self._disarmed(g, t0, x0, f0, (i, jj)))
                     watched.append(_Watched("surface", i, slot=jj, stall_key=(i, jj)))
+                    # the side invariant (module docstring, Sides): positive
+                    # while the state is on side sigma or within the band of
+                    # the surface, so it is armed at every segment start
+                    side = float(r.sigma[i, jj])
+                    fns.append(_side_function(g, side, band))
+                    watched.append(_Watched("side", i, slot=jj, stall_key=("side", i, jj)))
         for n, key in enumerate(self.sliding):
             def exit_fn(t, y, n=n):
                 return 1.0 - abs(self._slide(t, y)[0][n])
             fns.append(exit_fn)
             watched.append(_Watched("exit", key[0], slot=key[1]))
-        for fn in fns:
+        for fn, w in zip(fns, watched):
             fn.terminal = True
-            fn.direction = 0
+            # a side function fires only when the state leaves the band on the wrong side
+            fn.direction = -1 if w.kind == "side" else 0
         return fns, watched
 
     # -- main loop ----------------------------------------------------------------------
@@ -596,6 +638,7 @@ class _Continuous:
                 t_prev, t, x = t, t_new, x_new
                 self._on_events(t, x, hit, watched)
                 x = self._fire_edges(t, x, hit)
+                self.assert_sides(t, x)
                 is_idle = self._discrete_state() == before and t - t_prev < self._dwell
                 idle = self._count_idle(idle, is_idle, t, hit)
                 # the same surface kept its side at two idle stops in a row:
@@ -667,6 +710,8 @@ class _Continuous:
                 self._on_surface(t, x, w.agent, w.slot)
             elif w.kind == "exit":
                 self._on_exit(t, x, w.agent, w.slot)
+            elif w.kind == "side":
+                self._on_side(t, x, w.agent, w.slot)
         if not any(w.kind == "surface" for w in hit):
             return
         r = self.r
@@ -695,6 +740,41 @@ class _Continuous:
             # no crossing where a root was located: a graze, or the solver's
             # interpolant did not resolve this surface (module docstring)
             self._kept.add((i, jj))
+
+    def _on_side(self, t, x, i, jj):
+        """The state left the band of a surface on the side opposite to the
+        one its flow uses (a side decided at the surface was not where the
+        motion went): the side becomes the sign of the surface, a fact."""
+        r = self.r
+        v = self.sys.surface_values(t, x, r.p, i, r.modes[i])[jj]
+        r.sigma[i, jj] = 1.0 if v > 0 else -1.0
+        r.side_corrections += 1
+        key = (i, jj)
+        last = self._flips.get(key)
+        count = last[1] + 1 if last is not None and t - last[0] < self._dwell else 1
+        self._flips[key] = (t, count)
+        if count > MAX_SIDE_FLIPS:
+            raise _Stop("stalled", f"the side of surface {self._surface_label(i, jj)} cannot be decided at "
+                        f"t={float(t)!r}: {MAX_SIDE_FLIPS} times in a row the flow of each side carried "
+                        "the state to the other side, and the equivalent value of sliding is not in "
+                        "[-1, 1] (the flow inside the sliding region differs from its limits on the sides)")
+
+    def assert_sides(self, t, x):
+        """Set the side of every surface away from zero (``|s| > event_tol``)
+        that is not slid on to the sign of the surface (the side invariant,
+        module docstring): after exits, failed sliding attempts, resets and
+        every other stop, a side is a fact, not an assumption."""
+        if self.sem.sliding != "filippov" or not self.sys.n_slots:
+            return
+        r = self.r
+        values, used = self.sys.surface_matrix(t, x, r.p, r.modes)
+        away = used & (np.abs(values) > self.sem.event_tol)
+        for i, jj in self.sliding:
+            away[i, jj] = False
+        wrong = away & (np.sign(values) != r.sigma)
+        if wrong.any():
+            r.side_corrections += int(wrong.sum())
+            r.sigma[wrong] = np.sign(values[wrong])
 
     def _on_exit(self, t, x, i, jj):
         r = self.r
@@ -726,6 +806,14 @@ class _Continuous:
         for tt in inside:
             r.record(float(tt), sol.sol(tt))
         r.record(t_end, sol.y[:, -1])
+
+
+def _side_function(g, side, band):
+    """``side * s(t, y) + band``: negative once surface ``s`` is farther than
+    ``band`` from zero on the side opposite to ``side`` (the side invariant)."""
+    def fn(t, y):
+        return side * g(t, y) + band
+    return fn
 
 
 def _member(fn, p, k, memos, key):

@@ -1,0 +1,34 @@
+"""Run 13 of the committed continuous evidence: no robot frozen with its gate open.
+
+Exported with ``formation export docs/evidence/continuous --run 13`` (before
+the side invariant of hybrid/engine.py): from about t = 21.6 s followers 0
+and 2 stood still for 3.3 s in ``avoidance`` with the gate of eq. 19 open,
+the engine using the side of the closed gate (``v_i = 0``) while the gate
+surface was positive, and the run ended ``stalled`` at 24.88 s.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from formation_model import FormationModel, scenario, simulate_scenario
+from formation_model.model import AVOIDANCE
+
+RUN13 = Path(__file__).resolve().parents[1] / "data" / "continuous_run13.toml"
+
+
+def test_run13_no_follower_stands_still_with_its_gate_open():
+    sc = scenario.load(str(RUN13), overrides={"duration": 27.0})
+    tr = simulate_scenario(sc, semantics="continuous")
+    assert tr.status == "finished", tr.message
+    model = FormationModel(tr.params)
+    n = model.n
+    gate = np.array([model.s_gate_ca(t, x, tr.params) for t, x in zip(tr.t, tr.x)])
+    open_avoiding = (tr.modes == AVOIDANCE) & (gate > 1e-6)
+    for i in range(n):
+        pose = tr.x[:, [i, n + i, 2 * n + i]]
+        still = np.all(pose[1:] == pose[:-1], axis=1) & open_avoiding[1:, i] & (np.diff(tr.t) > 0)
+        # eq. 19 with the gate open gives v_i = v_max > 0: a follower moves
+        # between any two samples there
+        assert not still.any(), (i, tr.t[1:][still][:5])
+    assert int(np.sum(open_avoiding)) > 0        # the stretch in question is exercised
