@@ -73,20 +73,28 @@ def test_contract_and_fractions_recounted_from_runs_csv(reference):
     header = list(rows[0])
     assert header[:2] == ["run", "seed"] and "dx_0" in header and "dtheta_2" in header
     assert header.index("status") > header.index("dtheta_2")
+    assert header[header.index("status") + 1] == "solution_ok"
     assert header[-1] == "min_separation"
+    assert summary["solution_failed"] == [] and summary["runs_counted"] == RUNS
     for v in summary["verdicts"]:
-        assert set(v) >= {"id", "robot", "holds", "runs", "fraction", "ci"}
+        assert set(v) >= {"id", "robot", "holds", "applicable", "runs", "fraction", "ci"}
+        assert v["runs"] == RUNS
         if v["robot"] is None:
+            assert v["applicable"] == RUNS
             continue
         i = int(v["robot"].split("[")[1].rstrip("]"))
         if v["id"] == "zeno_none":
-            k = sum(r[f"zeno_{i}"] == "none" for r in rows)
+            k, n = sum(r[f"zeno_{i}"] == "none" for r in rows), RUNS
         elif v["id"] == "final_following":
-            k = sum(r[f"final_mode_{i}"] == "following" for r in rows)
+            k, n = sum(r[f"final_mode_{i}"] == "following" for r in rows), RUNS
         else:
-            k = sum(r[f"{v['id']}_{i}_holds"] != "false" for r in rows)
-        assert v["holds"] == k and v["fraction"] == k / RUNS
-        assert v["ci"][0] <= v["fraction"] <= v["ci"][1]
+            k = sum(r[f"{v['id']}_{i}_holds"] == "true" for r in rows)
+            n = sum(r[f"{v['id']}_{i}_applied"] == "true" for r in rows)
+        assert (v["holds"], v["applicable"]) == (k, n)
+        if n == 0:
+            assert v["fraction"] is None and v["ci"] is None and v["evaluable"] is False
+        else:
+            assert v["fraction"] == k / n and v["ci"][0] <= v["fraction"] <= v["ci"][1]
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(list((out / "figures").glob("*.png")))
     assert html.index("verdict_matrix") < html.index("<table")
@@ -232,13 +240,16 @@ def test_sequential_stop_at_the_first_look_with_bonferroni_confidence(tmp_path):
     assert s["stopping"]["looks"] == [32, 64]
     assert s["interval_confidence"] == pytest.approx(1 - 0.05 / 2)
     for v in s["verdicts"]:
+        if not v["evaluable"]:  # applied in none of the 32 runs: no interval, not waited for
+            assert v["ci"] is None and [v["id"], v["robot"]] in s["stopping"]["not_evaluable"]
+            continue
         lo, hi = v["ci"]
-        k = v["holds"]
+        k, n = v["holds"], v["applicable"]
         # Exact tails at alpha/2 = 0.0125 each (hi = 1 when k = n, lo = 0 when k = 0).
-        if k < 32:
-            assert binom.cdf(k, 32, hi) == pytest.approx(0.0125, rel=1e-5)
+        if k < n:
+            assert binom.cdf(k, n, hi) == pytest.approx(0.0125, rel=1e-5)
         if k > 0:
-            assert binom.sf(k - 1, 32, lo) == pytest.approx(0.0125, rel=1e-5)
+            assert binom.sf(k - 1, n, lo) == pytest.approx(0.0125, rel=1e-5)
         assert hi - lo <= 0.8
     assert len(_rows(tmp_path / "seq")) == 32
 
@@ -251,3 +262,54 @@ def test_export_command_line(reference, tmp_path):
     assert scenario.load(tmp_path / "r2.toml").seed == int(_rows(out)[2]["seed"])
     assert main(["export", str(out), "--run", "99", "--out", str(tmp_path / "r99.toml")]) == 2
     assert main(["export", str(tmp_path), "--run", "0", "--out", str(tmp_path / "r0.toml")]) == 2
+
+
+def test_runs_csv_says_where_each_bound_applied(tmp_path):
+    """A small real ensemble through the command line: BOUND_i_applied beside _holds and _margin."""
+    from formation.cli import main
+    from reports import registry
+
+    out = tmp_path / "small"
+    assert main(["ensemble", "paper", "--semantics", "sampled", "--runs", "4", "--duration", "5",
+                 "--workers", "1", "--no-progress", "--out", str(out)]) == 0
+    rows = _rows(out)
+    header = list(rows[0])
+    summary = json.loads((out / "summary.json").read_text())
+    verdicts = {(v["id"], v["robot"]): v for v in summary["verdicts"]}
+    n_followers = 3
+    for b in registry.BOUNDS:
+        for i in range(n_followers):
+            k = header.index(f"{b.id}_{i}_applied")
+            assert header[k + 1:k + 3] == [f"{b.id}_{i}_holds", f"{b.id}_{i}_margin"]
+            applied = [r[f"{b.id}_{i}_applied"] for r in rows]
+            assert set(applied) <= {"true", "false"}
+            # Applied exactly where holds is decided (true/false); empty where it never applied.
+            assert [a == "true" for a in applied] == [r[f"{b.id}_{i}_holds"] != "" for r in rows]
+            v = verdicts[(b.id, f"follower[{i}]")]
+            assert v["applicable"] == applied.count("true") and v["runs"] == 4
+    # 5 s of the paper scenario: nobody reaches following, so eq. 11 is not evaluable, and said so.
+    assert verdicts[("eq11_eps_f_envelope", "follower[0]")]["fraction"] is None
+    assert "n/e (0 of 4)" in (out / "report.md").read_text()
+    assert all(r["solution_ok"] == "" for r in rows)  # not checked yet
+
+
+def test_runs_whose_solution_failed_are_listed_apart(tmp_path, monkeypatch):
+    """Rows marked solution_ok false (by hand, in the stored rows) are left out and listed."""
+    from campaigns.store import Store
+
+    read = Store.read
+
+    def marked(self, chunks):
+        rows = read(self, chunks)
+        for r in rows:
+            r["solution_ok"] = r["run"] not in (1, 3)
+        return rows
+
+    monkeypatch.setattr(Store, "read", marked)
+    out = tmp_path / "failed"
+    s = run_ensemble(_base(), runs=5, out=out, workers=1, progress=False)
+    assert s["solution_failed"] == [1, 3] and s["solution_failed_count"] == 2
+    assert s["runs"] == 5 and s["runs_counted"] == 3
+    assert all(v["runs"] == 3 for v in s["verdicts"])
+    assert [r["solution_ok"] for r in _rows(out)] == ["true", "false", "true", "false", "true"]
+    assert "runs 1, 3" in (out / "report.md").read_text()
