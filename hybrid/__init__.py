@@ -5,7 +5,8 @@ from atomic predicates (`below`, `above`), and `simulate` them under
 `Continuous` (event-detecting ``solve_ivp`` with exact Filippov sliding) or
 `Sampled` (zero-order hold) semantics; `simulate_batch` runs a batch of
 sampled-data runs in one vectorized pass. The result is a `Trace`; its switching
-is judged by `analyze_switching`, and `zeno_candidates` inspects the graph.
+is judged by `analyze_switching`, `zeno_candidates` inspects the graph, and
+`check_solution` checks independently of the engine that a trace solves its declaration.
 
 This package knows nothing about robots.
 """
@@ -17,6 +18,7 @@ from .guards import Atom, Guard, above, below
 from .semantics import Continuous, Sampled
 from .simulate import simulate, simulate_batch
 from .trace import STATUSES, Event, SlidingInterval, Trace, TraceFormatError
+from .verify import SegmentCheck, SolutionCheck, Violation, check_solution
 from .zeno import (AgentSwitching, SwitchingReport, analyze_switching, geometric_tail,
                    tail_estimate, zeno_candidates)
 
@@ -26,4 +28,5 @@ __all__ = [
     "Continuous", "Sampled", "simulate", "simulate_batch", "BatchParams", "chunks", "rk4_step",
     "Trace", "Event", "SlidingInterval", "TraceFormatError", "STATUSES",
     "analyze_switching", "zeno_candidates", "geometric_tail", "tail_estimate", "SwitchingReport", "AgentSwitching",
+    "check_solution", "SolutionCheck", "SegmentCheck", "Violation",
 ]

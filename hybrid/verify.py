@@ -1,0 +1,770 @@
+"""An independent check that a `Trace` is a solution of its declaration.
+
+`check_solution` re-derives every stored sample of a trace from the
+declaration (the `System` callbacks, guards and resets) with code of its
+own: it does not call the engine (``hybrid/engine.py``) that produced the
+trace, only the declaration's callbacks, :func:`hybrid.rk4_step` (the
+*definition* of the sampled plant step), the Filippov combination of
+:mod:`hybrid.filippov` and ``scipy.integrate.solve_ivp``. A run counted as
+evidence should pass it.
+
+Rules (numbered as the docstring of `check_solution` refers to them):
+
+1. **Segments** (continuous time). The samples are cut into maximal runs
+   with one jump count ``j`` and one sliding set (``trace.sliding``), and
+   further at *crossing nodes*: a sample where a watched surface sits in
+   the zero band (``|s| <= side_band * event_tol``) and after which its
+   sign differs. On each segment the modes, the side of every surface off
+   sliding (``sign(s)`` of its samples outside the zero band) and the
+   sliding set are held; the sliding surfaces get the Filippov equivalent
+   value (:func:`hybrid.filippov.equivalent_sigma`). A surface that never
+   leaves the zero band on a segment (just after a sliding exit, say) has
+   no side to read: both sides are tried and the better one is kept.
+   The dynamics are re-integrated with ``solve_ivp`` (``DOP853``, a tenth
+   of the trace's ``rtol``/``atol``) from the segment's first sample
+   through its samples, restarted from the trace's own sample every
+   ``window`` samples (the windows overlap by one sample, so every sample
+   but a segment's first is predicted from an earlier one). The residual
+   of a sample is ``max_i |x_i - x_ref_i| / (atol + rtol |x_ref_i|)`` with
+   the trace's own tolerances; a sample passes when it is at most
+   ``factor``. Under ``sliding='none'`` / ``'boundary_layer'`` the sides
+   are ``sign(s)`` / ``clip(s / boundary_width, -1, 1)`` evaluated along
+   the reference, as the semantics define them.
+2. **Sides** (continuous, ``sliding='filippov'``). Within one jump count
+   and sliding set, a surface of an agent's current location whose sign
+   changes between two samples outside the zero band with no sample in the
+   band between them crossed without an integration stop: a ``'side'``
+   violation (agent, surface, time).
+3. **Events.** For every ``trace.events`` entry the pre-jump sample (the one
+   before the first sample with the event's ``j``, same time) and the
+   post-jump sample exist; the agent's modes before/after are the edge's
+   source/target and no other agent's mode changes; the edge's guard holds
+   at the pre-jump state with the semantics' tolerance (``event_tol``
+   continuous, 0 sampled), else ``'guard'``; the post-jump state equals
+   ``edge.reset(pre)`` (the pre state without a reset) within the
+   round-off tolerance of rule 4, else ``'reset'``. The mode vector must not
+   change without a jump (``'reset'``).
+4. **Zero-order hold** (sampled). The sample times are ``min(t0 + k ts,
+   t1)``; each regular sample equals the hold step from the previous stored
+   state (after that instant's jumps): ``S = sign(s)`` where ``|s| >
+   surface_tol`` else 0 (the locations' own surface functions), ``U =
+   control(t_k, x, p, modes, S)``, then ``substeps`` steps of
+   :func:`hybrid.rk4_step` of ``plant`` (never ``plant_step``: a compiled
+   kernel is checked against the plain plant), or of the flow with ``S``
+   held; an adaptive ``plant_method`` is integrated by ``solve_ivp`` with
+   the trace's method and tolerances. The residual is ``max_i |dx_i| /
+   (zoh_tol (1 + |x_ref_i|))``; a sample passes when it is at most 1
+   (``zoh_tol = 1e-12``: the step is deterministic arithmetic, the honest
+   residual is 0 or a few ulps). After the jumps of a sample no outgoing
+   guard of the new modes may hold (urgency): ``'guard'``.
+5. A trace whose status is not ``'finished'`` is checked up to its last
+   sample (rule 4's urgency is not asked of its last instant).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .automaton import Automaton, DeclarationError, System, pick
+from .batch import BatchParams
+from .engine import rk4_step
+from .filippov import equivalent_sigma
+from .trace import Trace
+
+__all__ = ["check_solution", "SolutionCheck", "SegmentCheck", "Violation", "VIOLATION_KINDS",
+           "DEFAULT_FACTOR", "DEFAULT_WINDOW", "ZOH_TOL", "SIDE_BAND"]
+
+#: Kinds of `Violation`.
+VIOLATION_KINDS = ("residual", "side", "guard", "reset", "zoh")
+#: A continuous sample passes when its residual (in units of the trace's own
+#: ``atol + rtol |x|``) is at most this (measured in docs/interfaces.md).
+DEFAULT_FACTOR = 100.0
+#: Samples per re-integration window of a continuous segment (rule 1).
+DEFAULT_WINDOW = 10
+#: Relative round-off tolerance of the deterministic comparisons (rules 3, 4).
+ZOH_TOL = 1e-12
+#: Zero band of the side rule, in units of ``event_tol`` (rules 1, 2).
+SIDE_BAND = 1e3
+#: Violations kept per kind (the counts are kept in full).
+MAX_LISTED = 50
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One way in which a trace is not a solution.
+
+    Attributes
+    ----------
+    kind : {'residual', 'side', 'guard', 'reset', 'zoh'}
+    t : float
+        Time of the offending sample or event, s.
+    agent : str or None
+        Agent label, when one agent is concerned.
+    detail : str
+    """
+
+    kind: str
+    t: float
+    agent: str | None
+    detail: str
+
+
+@dataclass(frozen=True)
+class SegmentCheck:
+    """The re-integration of one segment (rule 1) or one hold step (rule 4).
+
+    Attributes
+    ----------
+    start, end : float
+        Times of its first and last samples, s.
+    j : int
+        Jump count.
+    n_samples : int
+    worst_residual : float
+        Largest residual of its samples (0 for a single sample).
+    worst_t : float
+        Time of that sample.
+    component : int or None
+        State component of the worst residual.
+    agent : str or None
+        Agent owning that component (``owners`` of `check_solution`).
+    cause : str
+        What opened the segment: ``'start'``, ``'jump agent:edge'``,
+        ``'crossing agent:surface'``, ``'sliding'``, ``'hold'`` (sampled).
+    sliding : tuple of str
+        ``agent:surface`` slid on.
+    """
+
+    start: float
+    end: float
+    j: int
+    n_samples: int
+    worst_residual: float
+    worst_t: float
+    component: int | None
+    agent: str | None
+    cause: str
+    sliding: tuple = ()
+
+
+@dataclass(frozen=True)
+class SolutionCheck:
+    """Result of `check_solution`.
+
+    Attributes
+    ----------
+    ok : bool
+        No violation.
+    worst_residual : float
+        Largest residual over all samples (continuous: units of the trace's
+        tolerances, passes at ``factor``; sampled: units of ``zoh_tol (1 +
+        |x|)``, passes at 1).
+    segments : tuple of SegmentCheck
+        Continuous: one per segment; sampled: one per maximal run of hold
+        steps with one jump count.
+    violations : tuple of Violation
+        At most `MAX_LISTED` per kind; ``counts`` has them all.
+    counts : dict
+        Violations per kind.
+    message : str
+    semantics : str
+    n_segments, n_samples : int
+        Segments and samples checked.
+    factor : float
+        The residual bound (1 for sampled traces, in their units).
+    tolerances : dict
+        The tolerances used (reference ``rtol``/``atol``, ``window``,
+        ``side_band``, ``zoh_tol``, ...).
+    status : str
+        The trace's status.
+    """
+
+    ok: bool
+    worst_residual: float
+    segments: tuple
+    violations: tuple
+    counts: dict
+    message: str
+    semantics: str
+    n_segments: int
+    n_samples: int
+    factor: float
+    tolerances: dict = field(default_factory=dict)
+    status: str = "finished"
+
+    def to_dict(self):
+        """JSON-able document (segments and violations as dicts)."""
+        d = asdict(self)
+        d["segments"] = [asdict(s) for s in self.segments]
+        d["violations"] = [asdict(v) for v in self.violations]
+        return d
+
+    def worst_segments(self, k=5):
+        """The ``k`` segments with the largest residuals, worst first."""
+        return sorted(self.segments, key=lambda s: -s.worst_residual)[:k]
+
+
+class _Violations:
+    def __init__(self):
+        self.items, self.counts = [], {k: 0 for k in VIOLATION_KINDS}
+
+    def add(self, kind, t, agent, detail):
+        self.counts[kind] += 1
+        if self.counts[kind] <= MAX_LISTED:
+            self.items.append(Violation(kind, float(t), agent, detail))
+
+
+# ============================================================================ evaluation
+
+
+class _Callbacks:
+    """The declaration's callbacks at one state, for single-run or batched systems."""
+
+    def __init__(self, system, params):
+        self.sys = system
+        self.batched = system.batched
+        self.p = BatchParams([params]) if system.batched else dict(params)
+
+    def _x(self, x):
+        return x[None, :] if self.batched else x
+
+    def surfaces(self, t, x, modes):
+        """``(n_agents, n_slots)`` values from the locations' surface functions
+        and the used mask."""
+        sys = self.sys
+        values = np.zeros((sys.n_agents, max(1, sys.n_slots)))
+        used = np.zeros_like(values, dtype=bool)
+        xx = self._x(x)
+        memo = {}
+        for i, ag in enumerate(sys.agents):
+            loc = ag.automaton.locations[modes[i]]
+            for jj, s in enumerate(loc.surfaces):
+                v = memo.get(id(s))
+                if v is None:
+                    v = memo[id(s)] = np.ravel(np.asarray(s(t, xx, self.p), dtype=float))
+                values[i, jj] = pick(v, ag.copy) if v.size > 1 else float(v[0])
+                used[i, jj] = True
+        return values, used
+
+    def guard(self, edge, agent, t, x, tol):
+        h = edge.guard.holds(t, self._x(x), self.p, tol)
+        h = np.ravel(np.asarray(h))
+        return bool(h[agent.copy] if h.size > 1 else h[0])
+
+    def reset(self, edge, agent, t, x):
+        if edge.reset is None:
+            return np.array(x)
+        xx = self._x(x)
+        out = edge.reset(t, xx, self.p, agent.copy) if agent.automaton.copies > 1 else edge.reset(t, xx, self.p)
+        out = np.asarray(out, dtype=float)
+        return out[0] if self.batched else out
+
+    def rhs(self, t, x, modes, sigma):
+        """Continuous-time right-hand side (single-run systems)."""
+        return self.sys.rhs(t, x, self.p, modes, sigma)
+
+    def hold_step(self, t, h, x, modes, S, sem):
+        """The zero-order-hold step of rule 4 from ``(t, x)`` over ``h``."""
+        sys = self.sys
+        if self.batched:
+            X, M, S1 = x[None, :], np.asarray(modes)[None, :], S[None]
+            U = sys.control(t, X, self.p, M, S1) if sys.control is not None else None
+            if sys.control is not None:
+                def f(tt, xx):
+                    return np.asarray(sys.plant(tt, xx, self.p, M, U), dtype=float)
+            else:
+                def f(tt, xx):
+                    return np.asarray(sys.flow(tt, xx, self.p, M, S1), dtype=float)
+            x0 = X
+        else:
+            U = sys.compute_control(t, x, self.p, modes, S) if sys.has_control() else None
+
+            def f(tt, xx):
+                return sys.compute_plant(tt, xx, self.p, modes, U, S)
+            x0 = x
+        if sem["plant_method"] == "rk4":
+            n = int(sem["substeps"])
+            hh = h / n
+            xx = x0
+            for s in range(n):
+                xx = rk4_step(f, t + s * hh, hh, xx)
+            return xx[0] if self.batched else xx
+        fun = f if not self.batched else (lambda tt, y: f(tt, y[None, :])[0])
+        sol = solve_ivp(fun, (t, t + h), x, method=sem["plant_method"], rtol=sem["rtol"], atol=sem["atol"])
+        return sol.y[:, -1]
+
+
+def _residual(x, ref, scale, rtol, atol):
+    """``max |x - ref| / (atol + rtol scale)`` and the component where it is largest."""
+    r = np.abs(np.asarray(x) - ref) / (atol + rtol * scale)
+    if not np.all(np.isfinite(r)):
+        return math.inf, int(np.flatnonzero(~np.isfinite(r))[0])
+    k = int(np.argmax(r))
+    return float(r[k]), k
+
+
+# ============================================================================ the check
+
+
+def check_solution(system, trace, *, factor=DEFAULT_FACTOR, window=DEFAULT_WINDOW, side_band=SIDE_BAND,
+                   zoh_tol=ZOH_TOL, ref_rtol=None, ref_atol=None, owners=None):
+    """Check that ``trace`` is a solution of ``system`` (rules 1-5 of :mod:`hybrid.verify`).
+
+    Parameters
+    ----------
+    system : System or Automaton
+        The declaration the trace was simulated from (same parameters: the
+        trace's ``params`` are passed to every callback).
+    trace : Trace
+    factor : float
+        Rule 1: a continuous sample passes when its residual, in units of
+        the trace's ``atol + rtol |x|``, is at most ``factor``.
+    window : int or None
+        Rule 1: stored samples per re-integration before restarting from
+        the trace's own sample (None: the whole segment from its first
+        sample, the global error).
+    side_band : float
+        Rules 1-2: the zero band ``|s| <= side_band * event_tol``.
+    zoh_tol : float
+        Rules 3-4: relative round-off tolerance of deterministic steps.
+    ref_rtol, ref_atol : float, optional
+        Tolerances of the reference integration (default: a tenth of the
+        trace's, ``rtol`` at least ``1e-13``).
+    owners : array_like of int, optional
+        Agent index of every state component, to name the agent of a
+        segment's worst residual.
+
+    Returns
+    -------
+    SolutionCheck
+
+    Raises
+    ------
+    DeclarationError
+        A system that does not match the trace (agents), or a batched
+        system with a continuous-time trace.
+    ValueError
+        A trace without a known semantics.
+    """
+    if isinstance(system, Automaton):
+        system = System([system])
+    if not isinstance(system, System):
+        raise TypeError(f"check_solution system: expected an Automaton or System, got {type(system).__name__}")
+    if not isinstance(trace, Trace):
+        raise TypeError(f"check_solution trace: expected a hybrid.Trace, got {type(trace).__name__}")
+    if system.labels != list(trace.agents):
+        raise DeclarationError(f"check_solution: the system's agents {system.labels} are not the trace's "
+                               f"{list(trace.agents)}")
+    for i, ag in enumerate(system.agents):
+        if list(ag.automaton.location_names) != list(trace.location_names[i]):
+            raise DeclarationError(f"check_solution: agent {ag.label!r} has locations "
+                                   f"{ag.automaton.location_names}, the trace {trace.location_names[i]}")
+    sem = dict(trace.semantics or {})
+    name = sem.get("name")
+    if name not in ("continuous", "sampled"):
+        raise ValueError(f"check_solution: trace semantics {name!r} is not 'continuous' or 'sampled'")
+    if name == "continuous" and system.batched:
+        raise DeclarationError("check_solution: a System(batched=True) has no continuous-time trace")
+    if trace.x.ndim != 2 or trace.x.shape[0] != trace.t.size:
+        raise ValueError("check_solution: trace arrays of inconsistent shapes")
+    cb = _Callbacks(system, trace.params)
+    viol = _Violations()
+    owners = None if owners is None else np.asarray(owners, dtype=int)
+    tol = float(sem["event_tol"]) if name == "continuous" else 0.0
+    _check_events(system, trace, cb, tol, zoh_tol, viol)
+    if name == "continuous":
+        rtol, atol = float(sem["rtol"]), float(sem["atol"])
+        r_rtol = max(rtol / 10.0, 1e-13) if ref_rtol is None else float(ref_rtol)
+        r_atol = atol / 10.0 if ref_atol is None else float(ref_atol)
+        segs = _Continuous(system, trace, cb, sem, viol, factor, window, side_band * float(sem["event_tol"]),
+                           r_rtol, r_atol, owners).run()
+        tolerances = {"rtol": rtol, "atol": atol, "ref_rtol": r_rtol, "ref_atol": r_atol, "ref_method": "DOP853",
+                      "window": window, "side_band": side_band * float(sem["event_tol"]), "zoh_tol": zoh_tol,
+                      "event_tol": float(sem["event_tol"])}
+        bound = float(factor)
+    else:
+        segs = _check_sampled(system, trace, cb, sem, viol, zoh_tol, owners)
+        tolerances = {"zoh_tol": zoh_tol, "surface_tol": float(sem["surface_tol"]), "ts": float(sem["ts"]),
+                      "plant_method": sem["plant_method"], "substeps": int(sem["substeps"])}
+        bound = 1.0
+    worst = max((s.worst_residual for s in segs), default=0.0)
+    n_bad = sum(viol.counts.values())
+    ok = n_bad == 0
+    unit = "(atol + rtol |x|)" if name == "continuous" else "zoh_tol (1 + |x|)"
+    if ok:
+        message = (f"solution: {trace.t.size} samples in {len(segs)} segments, {len(trace.events)} events; "
+                   f"worst residual {worst:.3g} {unit} <= {bound:g}")
+    else:
+        kinds = ", ".join(f"{v} {k}" for k, v in viol.counts.items() if v)
+        first = viol.items[0] if viol.items else None
+        message = (f"not a solution: {n_bad} violations ({kinds}); worst residual {worst:.3g} {unit} "
+                   f"(bound {bound:g})" + (f"; first: {first.kind} at t={first.t!r}"
+                                           + (f" ({first.agent})" if first.agent else "") + f": {first.detail}"
+                                           if first else ""))
+    if trace.status != "finished":
+        message += f"; the run ended '{trace.status}', checked up to t={float(trace.t[-1])!r}"
+    return SolutionCheck(ok=ok, worst_residual=worst, segments=tuple(segs),
+                         violations=tuple(sorted(viol.items, key=lambda v: (v.t, v.kind))),
+                         counts=dict(viol.counts), message=message, semantics=name, n_segments=len(segs),
+                         n_samples=int(trace.t.size), factor=bound, tolerances=tolerances, status=trace.status)
+
+
+def _close(a, b, rel):
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return a.shape == b.shape and bool(np.all(np.abs(a - b) <= rel * (1.0 + np.abs(b))))
+
+
+def _check_events(system, trace, cb, tol, rel, viol):
+    """Rule 3."""
+    t, j, x, modes = trace.t, trace.j, trace.x, trace.modes
+    first_of_j = {}
+    for k in range(j.size):
+        first_of_j.setdefault(int(j[k]), k)
+    labels = system.labels
+    for ev in trace.events:
+        post = first_of_j.get(int(ev.j))
+        if ev.agent not in labels:
+            viol.add("guard", ev.t, ev.agent, f"event {ev.edge!r}: unknown agent")
+            continue
+        i = labels.index(ev.agent)
+        ag = system.agents[i]
+        edges = {e.name: e for e in ag.automaton.edges}
+        edge = edges.get(ev.edge)
+        if edge is None or edge.source != ev.source or edge.target != ev.target:
+            viol.add("guard", ev.t, ev.agent, f"event {ev.edge!r} {ev.source}->{ev.target}: no such edge")
+            continue
+        if post is None or post == 0 or t[post] != ev.t or t[post - 1] != ev.t or j[post - 1] != ev.j - 1:
+            viol.add("reset", ev.t, ev.agent, f"event {ev.edge!r} (j={ev.j}): no pre-/post-jump samples at "
+                                              "its time")
+            continue
+        pre = post - 1
+        src, dst = ag.automaton.index(edge.source), ag.automaton.index(edge.target)
+        if modes[pre, i] != src or modes[post, i] != dst:
+            viol.add("reset", ev.t, ev.agent, f"event {ev.edge!r}: modes {trace.location_names[i][modes[pre, i]]}"
+                                              f" -> {trace.location_names[i][modes[post, i]]}, the edge says "
+                                              f"{edge.source} -> {edge.target}")
+        others = np.ones(len(labels), dtype=bool)
+        others[i] = False
+        if not np.array_equal(modes[pre, others], modes[post, others]):
+            viol.add("reset", ev.t, ev.agent, f"event {ev.edge!r}: another agent's mode changed with it")
+        xpre = np.array(x[pre])
+        if not cb.guard(edge, ag, ev.t, xpre, tol):
+            viol.add("guard", ev.t, ev.agent, f"event {ev.edge!r}: guard {edge.guard} does not hold at the "
+                                              f"pre-jump state (tolerance {tol:g})")
+        want = cb.reset(edge, ag, ev.t, xpre)
+        if not _close(x[post], want, rel):
+            d = float(np.max(np.abs(np.asarray(x[post]) - want))) if want.shape == x[post].shape else math.inf
+            viol.add("reset", ev.t, ev.agent, f"event {ev.edge!r}: post-jump state differs from "
+                                              f"{'the reset' if edge.reset else 'the pre-jump state'} "
+                                              f"by {d:.3g}")
+    # the modes change only at jumps
+    same_j = j[1:] == j[:-1]
+    changed = np.any(modes[1:] != modes[:-1], axis=1)
+    for k in np.flatnonzero(same_j & changed)[:MAX_LISTED]:
+        viol.add("reset", t[k + 1], None, f"modes change at sample {k + 1} without a jump")
+
+
+# ---------------------------------------------------------------------------- sampled
+
+
+def _check_sampled(system, trace, cb, sem, viol, rel, owners):
+    """Rule 4; one `SegmentCheck` per run of hold steps with one jump count."""
+    t, j, x, modes = trace.t, trace.j, trace.x, trace.modes
+    n = t.size
+    ts, stol = float(sem["ts"]), float(sem["surface_tol"])
+    t0 = float(t[0])
+    # groups of samples at one instant: the regular sample, then the post-jump ones
+    starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
+    ends = np.r_[starts[1:], n] - 1
+    t_end = float(t[-1])
+    finished = trace.status == "finished"
+    segs, cur = [], None
+    for g, (a, b) in enumerate(zip(starts, ends)):
+        k_t = min(t0 + g * ts, t_end) if g else t0
+        if t[a] != k_t and not (abs(t[a] - k_t) <= 1e-9 * ts):
+            viol.add("zoh", t[a], None, f"sample {a} at t={t[a]!r} is not on the grid t0 + {g} ts = {k_t!r}")
+        if g:
+            p = ends[g - 1]
+            xp = np.array(x[p])
+            mp = np.array(modes[p])
+            S = _sides(cb, t[p], xp, mp, stol)
+            ref = cb.hold_step(float(t[p]), float(t[a] - t[p]), xp, mp, S, sem)
+            res = np.abs(np.asarray(x[a]) - ref) / (rel * (1.0 + np.abs(ref)))
+            comp = int(np.argmax(res)) if np.all(np.isfinite(res)) else int(np.flatnonzero(~np.isfinite(res))[0])
+            r = float(res[comp]) if np.isfinite(res[comp]) else math.inf
+            if j[a] != j[p] or not np.array_equal(modes[a], modes[p]):
+                viol.add("zoh", t[a], None, f"regular sample {a}: jump count or modes differ from the held ones")
+            if r > 1.0:
+                agent = _owner(system, owners, comp)
+                viol.add("zoh", t[a], agent, f"regular sample {a}: differs from the hold step from t={t[p]!r} by "
+                                             f"{abs(float(x[a][comp]) - float(ref[comp])):.3g} at x[{comp}] "
+                                             f"(residual {r:.3g} zoh_tol (1 + |x|))")
+            if cur is None or cur["j"] != int(j[a]):
+                if cur is not None:
+                    segs.append(_seg(cur))
+                cur = {"start": float(t[p]), "j": int(j[a]), "n": 1, "worst": 0.0, "wt": float(t[p]),
+                       "comp": None, "agent": None, "cause": "hold"}
+            cur["n"] += 1
+            cur["end"] = float(t[a])
+            if r > cur["worst"]:
+                cur.update(worst=r, wt=float(t[a]), comp=comp, agent=_owner(system, owners, comp))
+        # urgency: after the jumps of this instant no guard holds
+        if b < n - 1 or finished:
+            _urgent(system, cb, trace, b, viol)
+    if cur is not None:
+        segs.append(_seg(cur))
+    return segs
+
+
+def _seg(c):
+    return SegmentCheck(start=c["start"], end=c.get("end", c["start"]), j=c["j"], n_samples=c["n"],
+                        worst_residual=c["worst"], worst_t=c["wt"], component=c["comp"], agent=c["agent"],
+                        cause=c["cause"])
+
+
+def _owner(system, owners, comp):
+    if owners is None or comp is None or comp >= owners.size:
+        return None
+    return system.labels[int(owners[comp])]
+
+
+def _sides(cb, t, x, modes, stol):
+    values, used = cb.surfaces(float(t), x, modes)
+    return np.where(used & (np.abs(values) > stol), np.sign(values), 0.0)
+
+
+def _urgent(system, cb, trace, k, viol):
+    """After the last jump at sample ``k``'s instant, no outgoing guard holds (tolerance 0)."""
+    x = np.array(trace.x[k])
+    for i, ag in enumerate(system.agents):
+        for e in ag.automaton.outgoing[trace.modes[k, i]]:
+            if cb.guard(e, ag, float(trace.t[k]), x, 0.0):
+                viol.add("guard", trace.t[k], ag.label, f"edge {e.name!r} enabled at sample {k} but not taken "
+                                                        "(urgent edges fire at the sample)")
+                break
+
+
+# ---------------------------------------------------------------------------- continuous
+
+
+class _Continuous:
+    """Rules 1-2 over a continuous-time trace."""
+
+    def __init__(self, system, trace, cb, sem, viol, factor, window, band, r_rtol, r_atol, owners):
+        self.sys, self.tr, self.cb, self.sem, self.viol = system, trace, cb, sem, viol
+        self.factor, self.window, self.band = float(factor), window, band
+        self.r_rtol, self.r_atol = r_rtol, r_atol
+        self.rtol, self.atol = float(sem["rtol"]), float(sem["atol"])
+        self.owners = owners
+        self.mode = sem.get("sliding", "filippov")
+        self.width = float(sem.get("boundary_width") or 1e-3)
+
+    def _sliding_keys(self, modes, ta, tb):
+        """(agent, slot) slid on over ``[ta, tb]`` by ``trace.sliding``."""
+        keys = []
+        for iv in self.tr.sliding:
+            if iv.start <= ta and iv.end >= tb and tb > ta:
+                i = self.sys.labels.index(iv.agent)
+                names = self.sys.location(i, modes[i]).surface_names
+                if iv.surface in names:
+                    keys.append((i, names.index(iv.surface)))
+                else:
+                    self.viol.add("side", ta, iv.agent, f"sliding interval on {iv.surface!r}, not a surface of "
+                                                        f"location {self.tr.location_names[i][modes[i]]!r}")
+        return sorted(set(keys))
+
+    def run(self):
+        tr = self.tr
+        t, j = tr.t, tr.j
+        n = t.size
+        slide_times = sorted({iv.start for iv in tr.sliding} | {iv.end for iv in tr.sliding})
+        segs = []
+        blocks = np.flatnonzero(np.r_[True, j[1:] != j[:-1]])
+        bends = np.r_[blocks[1:], n] - 1
+        ev_at = {}
+        for ev in tr.events:
+            ev_at.setdefault(int(ev.j), f"jump {ev.agent}:{ev.edge}")
+        for a, b in zip(blocks, bends):
+            cause = "start" if a == 0 else ev_at.get(int(j[a]), "jump")
+            # cut at the sliding starts and ends inside the block
+            cuts = [a]
+            for k in range(a + 1, b):
+                if _in_sorted(slide_times, t[k]):
+                    cuts.append(k)
+            cuts.append(b)
+            for c0, c1 in zip(cuts[:-1], cuts[1:]):
+                segs.extend(self._piece(c0, c1, cause))
+                cause = "sliding"
+            if a == b:
+                segs.append(SegmentCheck(float(t[a]), float(t[a]), int(j[a]), 1, 0.0, float(t[a]), None, None,
+                                         cause, ()))
+        return segs
+
+    def _piece(self, a, b, cause):
+        """Samples ``a..b`` with one jump count and sliding set: cut at the
+        crossing nodes (rule 2), then re-integrate each part (rule 1)."""
+        tr, sys, cb = self.tr, self.sys, self.cb
+        if b <= a:
+            return []
+        modes = np.array(tr.modes[a])
+        sliding = self._sliding_keys(modes, float(tr.t[a]), float(tr.t[b]))
+        slide_names = tuple(f"{sys.labels[i]}:{sys.location(i, modes[i]).surface_names[jj]}" for i, jj in sliding)
+        if self.mode != "filippov":
+            return [self._integrate(a, b, modes, {}, [], cause, slide_names)]
+        vals = []
+        used = None
+        for k in range(a, b + 1):
+            v, used = cb.surfaces(float(tr.t[k]), np.array(tr.x[k]), modes)
+            vals.append(v)
+        vals = np.array(vals)
+        keys = [(i, jj) for i, jj in zip(*np.nonzero(used)) if (i, jj) not in sliding]
+        sign = np.where(np.abs(vals) > self.band, np.sign(vals), 0.0)
+        parts, start = [], a          # parts: (first, last, cause of the next part)
+        side, last_zero = {}, {}
+
+        def read(k, report):
+            """Update the held sides with sample ``k``; the earliest cut it asks for."""
+            cut, why = None, None
+            for key in keys:
+                sg = sign[k - a][key]
+                if sg == 0.0:
+                    last_zero[key] = k
+                    continue
+                if side.get(key, 0.0) in (0.0, sg):
+                    # a crossing node lies after the last sample on the held side
+                    side[key] = sg
+                    last_zero.pop(key, None)
+                    continue
+                label = f"{sys.labels[key[0]]}:{sys.location(key[0], modes[key[0]]).surface_names[key[1]]}"
+                c = last_zero.get(key)
+                if c is None:
+                    c = k - 1
+                    if report:
+                        self.viol.add("side", tr.t[k], sys.labels[key[0]],
+                                      f"surface {label.split(':', 1)[1]!r} changed sign between "
+                                      f"t={tr.t[k - 1]!r} (s={vals[k - 1 - a][key]:.3g}) and t={tr.t[k]!r} "
+                                      f"(s={vals[k - a][key]:.3g}) without an integration stop on it")
+                if cut is None or c < cut:
+                    cut, why = c, f"crossing {label}"
+            return cut, why
+
+        for k in range(a, b + 1):
+            cut, why = read(k, True)
+            if cut is None:
+                continue
+            if cut > start:
+                parts.append((start, cut, why))
+                start = cut
+            # the new part's sides from its samples after its first (the
+            # crossing node, or the last sample on the old side)
+            side.clear()
+            last_zero.clear()
+            for kk in range(start + 1, k + 1):
+                read(kk, False)
+        parts.append((start, b, None))
+        out = []
+        part_cause = cause
+        for s0, s1, next_cause in parts:
+            first = s0 if s0 == a else s0 + 1
+            sides = {}
+            for key in keys:
+                col = sign[first - a:s1 - a + 1, key[0], key[1]]
+                nz = col[col != 0.0]
+                sides[key] = float(nz[0]) if nz.size else 0.0
+            out.append(self._integrate(s0, s1, modes, sides, sliding, part_cause, slide_names))
+            part_cause = next_cause or "crossing"
+        return out
+
+    def _integrate(self, a, b, modes, sides, sliding, cause, slide_names):
+        """Rule 1 over samples ``a..b``; unknown sides (0) are tried both ways."""
+        tr = self.tr
+        unknown = [key for key, v in sides.items() if v == 0.0]
+        trials = [{}]
+        if 0 < len(unknown) <= 3:
+            trials = []
+            for bits in range(2 ** len(unknown)):
+                trials.append({key: (1.0 if bits >> n & 1 else -1.0) for n, key in enumerate(unknown)})
+        elif unknown:
+            trials = [{key: 1.0 for key in unknown}]
+        best = None
+        for trial in trials:
+            sg = dict(sides)
+            sg.update(trial)
+            result = self._residuals(a, b, modes, sg, sliding)
+            if best is None or result[0] < best[0]:
+                best = result
+        worst, wt, comp, bad = best
+        agent = _owner(self.sys, self.owners, comp)
+        for k, r, c in bad[:MAX_LISTED]:
+            self.viol.add("residual", tr.t[k], _owner(self.sys, self.owners, c),
+                          f"sample {k} (segment from t={tr.t[a]!r}, j={int(tr.j[a])}): residual {r:.3g} "
+                          f"(atol + rtol |x|) > {self.factor:g} at x[{c}]")
+        return SegmentCheck(float(tr.t[a]), float(tr.t[b]), int(tr.j[a]), b - a + 1, worst, wt, comp, agent,
+                            cause, slide_names)
+
+    def _rhs(self, modes, sigma, sliding):
+        cb, sys = self.cb, self.sys
+        if self.mode == "none" or self.mode == "boundary_layer":
+            def f(t, x):
+                values, used = cb.surfaces(t, x, modes)
+                s = np.sign(values) if self.mode == "none" else np.clip(values / self.width, -1.0, 1.0)
+                return cb.rhs(t, x, modes, np.where(used, s, 0.0))
+            return f
+        if not sliding:
+            return lambda t, x: cb.rhs(t, x, modes, sigma)
+
+        def raw(t, x, m, s):
+            return cb.rhs(t, x, m, s)
+
+        def f(t, x):
+            return equivalent_sigma(sys, cb.p, raw, t, x, modes, sigma, sliding)[1]
+        return f
+
+    def _residuals(self, a, b, modes, sides, sliding):
+        tr = self.tr
+        sigma = np.zeros((self.sys.n_agents, max(1, self.sys.n_slots)))
+        for (i, jj), v in sides.items():
+            sigma[i, jj] = v
+        f = self._rhs(modes, sigma, sliding)
+        step = (b - a) if not self.window else int(self.window)
+        worst, wt, comp, bad = 0.0, float(tr.t[a]), None, []
+        w0 = a
+        while w0 < b:
+            w1 = min(b, w0 + step)
+            ts = tr.t[w0:w1 + 1]
+            if ts[-1] == ts[0]:
+                w0 = w1
+                continue
+            # equal times in a window (none expected with one j): keep the first
+            sol = None
+            try:
+                sol = solve_ivp(f, (float(ts[0]), float(ts[-1])), np.array(tr.x[w0]), method="DOP853",
+                                rtol=self.r_rtol, atol=self.r_atol, t_eval=np.unique(ts), dense_output=False)
+            except (ValueError, ArithmeticError) as exc:
+                bad.append((w0, math.inf, 0))
+                self.viol.add("residual", tr.t[w0], None, f"reference integration failed: {exc}")
+            if sol is not None and sol.status == 0:
+                ref_t = sol.t
+                scale = np.abs(tr.x[w0])
+                for k in range(w0 + 1, w1 + 1):
+                    n = int(np.searchsorted(ref_t, tr.t[k]))
+                    scale = np.maximum(scale, np.abs(sol.y[:, n]))
+                    r, c = _residual(tr.x[k], sol.y[:, n], scale, self.rtol, self.atol)
+                    if r > worst:
+                        worst, wt, comp = r, float(tr.t[k]), c
+                    if r > self.factor:
+                        bad.append((k, r, c))
+            elif sol is not None:
+                worst = math.inf
+                bad.append((w1, math.inf, 0))
+            w0 = w1
+        return worst, wt, comp, bad
+
+
+def _in_sorted(values, v):
+    k = np.searchsorted(values, v)
+    return k < len(values) and values[k] == v
