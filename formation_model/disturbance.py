@@ -19,6 +19,20 @@ Each point is the held value itself (in units of ``d``, not a multiple of
 ``d`` in ``[d_min, d_max]`` for every ``t``. Without points the seeded model
 is used unchanged.
 
+Held values and sampled data. Hold boundaries ``m * hold`` are snapped:
+a time within ``HOLD_SNAP`` (relative) below a boundary belongs to the
+interval that starts there, so that a sample ``t_k = k t_s`` that is a
+boundary in exact arithmetic (``0.3 = 30 * 0.01`` with ``rand_hold = 0.1``,
+although ``0.3 // 0.1 == 2.0`` in floating point) starts the new interval.
+The plant never reads the held part at its own stage times: the model's
+control hands it over with the control (:meth:`Disturbance.held_at` at the
+sample ``t_k``), so in sampled time every RK4 stage of ``[t_k, t_{k+1})``
+integrates the value held on that interval, and in continuous time (control
+and plant at one instant) the value at ``t``. Sampled data are exact when
+every hold boundary is a sample (``hold`` a multiple of ``t_s``, as
+section 4's ``0.1 = 10 t_s``); otherwise the plant sees the held part
+sampled at ``t_k``.
+
 Nothing is clipped: eq. 1 requires ``-1 < d_min <= d_{k,i} <= d_max``, and a
 disturbance model whose range ``[-|chi|, |chi| + rand_amp]`` leaves
 ``[d_min, d_max]`` is refused (:func:`disturbance_range`, used by the scenario
@@ -34,7 +48,43 @@ import math
 
 import numpy as np
 
-__all__ = ["Disturbance", "disturbance_range", "points_range"]
+__all__ = ["Disturbance", "disturbance_range", "points_range", "hold_index", "HOLD_SNAP"]
+
+#: Relative distance below a hold boundary within which a time counts as on
+#: it (module docstring): far above the rounding of ``k t_s / hold`` (a few
+#: ulps), far below any sampling time of interest.
+HOLD_SNAP = 1e-9
+
+
+def hold_index(t, hold, count):
+    """Index of the hold interval ``[m hold, (m+1) hold)`` that contains ``t``.
+
+    A time within `HOLD_SNAP` (relative) below a boundary is on it.
+
+    Parameters
+    ----------
+    t : float or ndarray
+        Time(s) [s].
+    hold : float
+        Length of a hold interval [s], ``> 0``.
+    count : int
+        Number of intervals in the table: indices are clipped to
+        ``[0, count - 1]`` (later times reuse the last value).
+
+    Returns
+    -------
+    int or ndarray of int
+    """
+    if np.ndim(t) == 0:
+        # one instant (every control evaluation): the same rule without arrays
+        q = float(t) / hold
+        up = math.ceil(q)
+        m = up if up - q <= HOLD_SNAP * max(1.0, up) else math.floor(q)
+        return min(max(int(m), 0), count - 1)
+    q = np.asarray(t, dtype=float) / hold
+    up = np.ceil(q)
+    m = np.where(up - q <= HOLD_SNAP * np.maximum(1.0, up), up, np.floor(q))
+    return np.clip(m, 0, count - 1).astype(int)
 
 
 def disturbance_range(chi, rand_amp):
@@ -168,8 +218,22 @@ class Disturbance:
         ndarray, shape (2, n_followers)
             Row 0 ``d_{1,i}(t)``, row 1 ``d_{2,i}(t)``.
         """
-        m = min(max(int(t // self.hold), 0), len(self._scaled) - 1)
-        return self._scaled[m] + self.chi * math.sin(t)
+        return self.held_at(t) + self.chi * math.sin(t)
+
+    def held_at(self, t):
+        """Held part of the disturbances on the hold interval that contains ``t``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        ndarray, shape (2, n_followers)
+            ``d(t) - chi sin(t)`` (a view of :attr:`held`).
+        """
+        return self._scaled[hold_index(t, self.hold, len(self._scaled))]
 
     def at(self, t):
         """Disturbances at many instants.
@@ -184,5 +248,5 @@ class Disturbance:
         ndarray, shape (n, 2, n_followers)
         """
         t = np.asarray(t, dtype=float)
-        m = np.clip(np.floor_divide(t, self.hold).astype(int), 0, len(self._scaled) - 1)
+        m = hold_index(t, self.hold, len(self._scaled))
         return self._scaled[m] + self.chi * np.sin(t)[:, None, None]

@@ -28,8 +28,9 @@ State vector (``n`` followers, ``9 n`` entries)::
 The leader is a closed-form function of time (:mod:`formation_model.leader`)
 and has no slot. The callbacks follow the ``hybrid.System`` contract:
 
-- ``control(t, x, p, modes, sigma) -> u``, ``u`` of shape ``(2, n)``
-  (rows ``v_i``, ``omega_i``): each follower's law by its mode (U1, U2, U3;
+- ``control(t, x, p, modes, sigma) -> u``, ``u`` of shape ``(4, n)``
+  (rows ``v_i``, ``omega_i`` and the held parts of ``d_{1,i}``, ``d_{2,i}``
+  at ``t``, so that the engine holds them over a sample with the control): each follower's law by its mode (U1, U2, U3;
   the meeting points of U3 only for the followers in ``avoidance``, since
   they need neighbour queries), compiled or with numpy over the followers
   and selected by mode masks;
@@ -50,9 +51,8 @@ plant at one state with several side vectors and controls, and probe the
 surfaces at perturbed states. Hence the memos (:class:`_Memo`): the
 bearing of the leader, the geometry of the laws, the clearance with its
 distance block, the meeting points, the side-independent terms of the
-laws, and the differentiator's derivative. The leader's pose and the
-disturbances are functions of time alone, and are remembered per instant
-for the plant. Memo hits return the very arrays computed before, so
+laws, and the differentiator's derivative. The leader's pose is a function
+of time alone, and is remembered per instant for the plant. Memo hits return the very arrays computed before, so
 results do not depend on the memos.
 
 The plant and its RK4 step over a sample (:meth:`FormationModel.plant_step`),
@@ -71,7 +71,7 @@ import numpy as np
 
 from .avoidance import avoidance_control
 from .differentiator import differentiator_rhs, leader_velocity_estimates
-from .disturbance import Disturbance
+from .disturbance import Disturbance, hold_index
 from .following import following_control
 from .geometry import Neighbours, participation_weights, leader_relative, wrap
 from .kernels import (AVOIDANCE, FOLLOWING, LAW_CODES, LAW_PARAMS, RENDEZVOUS, bearing_kernel, laws_kernel,
@@ -155,15 +155,6 @@ def _per_run_subset(value, rows):
     return value[rows, 0] if isinstance(value, np.ndarray) else value
 
 
-def _disturbance_of(record):
-    """The disturbance of one run record."""
-    if hasattr(Disturbance, "from_record"):
-        return Disturbance.from_record(record)
-    n = len(record["robots"])
-    return Disturbance(n, record["chi"], record["rand_amp"], record["rand_hold"], record["duration"],
-                       record["seed"])
-
-
 def check_batch_variants(variants):
     """Check that runs with these variants can share a batch.
 
@@ -223,7 +214,8 @@ class _Leaders:
 
 
 class _Disturbances:
-    """The disturbances of a batch at one instant, shape ``(B, 2, n)``.
+    """The disturbances of a batch: held parts ``(B, 2, n)`` per instant and
+    ``d = held + chi sin(t)``.
 
     The held tables of the runs are stacked once; a run alone is evaluated
     by its own :class:`Disturbance`, whose arithmetic (held value plus
@@ -232,8 +224,8 @@ class _Disturbances:
 
     def __init__(self, dists):
         self.dists = dists
-        holds = [float(getattr(d, "hold", d.rand_hold)) for d in dists]
-        tables = [d._scaled for d in dists]
+        holds = [d.hold for d in dists]
+        tables = [d.held for d in dists]
         self.lengths = np.array([len(tb) for tb in tables])
         self.holds = holds
         self.shared_index = len(set(holds)) == 1 and len(set(self.lengths.tolist())) == 1
@@ -245,15 +237,20 @@ class _Disturbances:
         self.chi = chi if not isinstance(chi, np.ndarray) else chi[:, :, None]
         self._rows = np.arange(len(dists))
 
-    def __call__(self, t):
+    def held(self, t):
+        """Held parts on the hold interval that contains ``t``, shape ``(B, 2, n)``."""
         if len(self.dists) == 1:
-            return self.dists[0](t)[None]
-        s = math.sin(t)
+            return self.dists[0].held_at(t)[None]
         if self.shared_index:
-            m = min(max(int(t // self.holds[0]), 0), int(self.lengths[0]) - 1)
-            return self.table[:, m] + self.chi * s
-        m = [min(max(int(t // h), 0), int(L) - 1) for h, L in zip(self.holds, self.lengths)]
-        return self.table[self._rows, m] + self.chi * s
+            return self.table[:, hold_index(t, self.holds[0], int(self.lengths[0]))]
+        m = [hold_index(t, h, int(L)) for h, L in zip(self.holds, self.lengths)]
+        return self.table[self._rows, m]
+
+    def value(self, held, t):
+        """``d_{k,i}(t) = held + chi sin(t)`` (eq. 1), shape ``(B, 2, n)``."""
+        if len(self.dists) == 1:
+            return held + self.dists[0].chi * math.sin(t)
+        return held + self.chi * math.sin(t)
 
 
 def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None):
@@ -400,7 +397,7 @@ class FormationModel:
                                      f"{records[0][key]!r}; the runs of a batch share one time grid")
         self._robots = np.stack(robots)
         self._leaders = _Leaders([r["leader"] for r in records])
-        self._disturbances = _Disturbances([_disturbance_of(r) for r in records])
+        self._disturbances = _Disturbances([Disturbance.from_record(r) for r in records])
         shared_obstacles = all(np.array_equal(o, obstacles[0]) for o in obstacles)
         self.neighbours = Neighbours(obstacles[0] if shared_obstacles else np.stack(obstacles), n + 1)
 
@@ -554,7 +551,7 @@ class FormationModel:
     # -- time-only inputs ----------------------------------------------------------------
 
     def _inputs(self, t):
-        """Disturbances and the leader's pose as the differentiator measures it.
+        """The leader's pose as the differentiator measures it.
 
         Remembered for the last two instants: RK4 evaluates the plant twice
         at the mid-point of a sample, and its last stage falls on the next
@@ -562,9 +559,7 @@ class FormationModel:
 
         Returns
         -------
-        d : ndarray, shape (B, 2, n)
-            ``d_{1,i}(t)``, ``d_{2,i}(t)`` (eq. 1).
-        f : ndarray, shape (3 n,) or (B, 3 n)
+        ndarray, shape (3 n,) or (B, 3 n)
             ``(x_L, y_L, theta_L)`` [m, m, rad], each repeated for the ``n``
             followers: the layout of ``xi_1`` in the state.
         """
@@ -580,10 +575,9 @@ class FormationModel:
         else:
             # a list is cheaper to build than np.repeat of a tuple, same values
             f = np.array([pose[0]] * n + [pose[1]] * n + [pose[2]] * n)
-        value = (self._disturbances(t), f)
         c[1] = c[0]
-        c[0] = (t, value)
-        return value
+        c[0] = (t, f)
+        return f
 
     # -- geometry (cached per point) -------------------------------------------------
 
@@ -734,8 +728,13 @@ class FormationModel:
 
         Returns
         -------
-        ndarray, shape (2, n) or (B, 2, n)
-            ``v_i`` [m/s] and ``omega_i`` [rad/s].
+        ndarray, shape (4, n) or (B, 4, n)
+            ``v_i`` [m/s] and ``omega_i`` [rad/s]; rows 2 and 3 are the held
+            parts of ``d_{1,i}``, ``d_{2,i}`` on the hold interval that
+            contains ``t`` (:meth:`Disturbance.held_at`), handed to the plant
+            with the control so that sampled data hold them over
+            ``[t_k, t_{k+1})`` like the control (every RK4 stage integrates
+            the value of that interval).
         """
         if self.batched and len(x) != self.B:
             return self.active(p).control(t, x, p, modes, sigma)
@@ -746,11 +745,13 @@ class FormationModel:
         if laws_kernel is not None:
             # the three laws in one compiled call, with the numpy path's bits
             d_c = self._avoid(t, x)[1] if n_avoid else self._no_meeting
-            return self._out(x, laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm,
-                                            self._law_codes, self._delta, self._delta_tilde, d_c, n))
+            laws = laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm,
+                               self._law_codes, self._delta, self._delta_tilde, d_c, n)
+            return self._out(x, np.concatenate((laws, self._disturbances.held(t)), axis=1))
         terms = self._terms(t, x)
         s0, s1 = sigma[..., 0], sigma[..., 1]
-        u = np.empty((len(modes), 2, n))
+        u = np.empty((len(modes), 4, n))
+        u[:, 2:] = self._disturbances.held(t)
         g = self._geom(t, x)
         if n_foll:
             v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"],
@@ -817,7 +818,7 @@ class FormationModel:
         """``xi_1'`` and ``xi_2'`` of section 3.1, each of shape (B, 3 n) in the state layout."""
         n = self.n
         X = self._rows(x)
-        return differentiator_rhs(X[:, 3 * n:6 * n], X[:, 6 * n:], self._inputs(t)[1], self.alpha_gain,
+        return differentiator_rhs(X[:, 3 * n:6 * n], X[:, 6 * n:], self._inputs(t), self.alpha_gain,
                                   self.beta_gain)
 
     def plant(self, t, x, p, modes, u):
@@ -829,8 +830,10 @@ class FormationModel:
         x : ndarray, shape (9 n,) or (B, 9 n)
         p : dict
         modes : ndarray of int, shape (n,) or (B, n)
-        u : ndarray, shape (2, n) or (B, 2, n)
-            Held control (sampled) or the control at ``(t, x)`` (continuous).
+        u : ndarray, shape (4, n) or (B, 4, n)
+            Held input (sampled) or the input at ``(t, x)`` (continuous) of
+            :meth:`control`: ``v_i``, ``omega_i`` and the held parts of the
+            disturbances, so ``d = u[2:] + chi sin(t)``.
 
         Returns
         -------
@@ -839,8 +842,8 @@ class FormationModel:
         if self.batched and len(x) != self.B:
             return self.active(p).plant(t, x, p, modes, u)
         n = self.n
-        U = u.reshape(-1, 2, n)
-        d, f = self._inputs(t)
+        U = u.reshape(-1, 4, n)
+        d, f = self._disturbances.value(U[:, 2:], t), self._inputs(t)
         if plant_kernel is not None:
             # the same arithmetic in one compiled loop (formation_model.kernels)
             return self._out(x, plant_kernel(self._rows(x), U, d, f.reshape(-1, 3 * n), *self._gains_b, n))
@@ -871,6 +874,9 @@ class FormationModel:
         if self.batched and len(x) != self.B:
             return self.active(p).plant_step(t, h, x, p, modes, u)
         n = self.n
-        (d0, f0), (dm, fm), (d1, f1) = (self._inputs(t), self._inputs(t + h / 2), self._inputs(t + h))
-        return self._out(x, rk4_kernel(self._rows(x), u.reshape(-1, 2, n), d0, dm, d1, f0.reshape(-1, 3 * n),
+        U = u.reshape(-1, 4, n)
+        held, dist = U[:, 2:], self._disturbances.value
+        d0, dm, d1 = dist(held, t), dist(held, t + h / 2), dist(held, t + h)
+        f0, fm, f1 = self._inputs(t), self._inputs(t + h / 2), self._inputs(t + h)
+        return self._out(x, rk4_kernel(self._rows(x), U, d0, dm, d1, f0.reshape(-1, 3 * n),
                                        fm.reshape(-1, 3 * n), f1.reshape(-1, 3 * n), *self._gains_b, n, h))

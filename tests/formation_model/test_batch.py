@@ -63,7 +63,7 @@ def test_every_callback_of_a_batch_equals_the_runs_alone():
         X = _states(batch, rng, k)
         modes = rng.choice([FOLLOWING, RENDEZVOUS, AVOIDANCE], size=(B, n))
         sigma = rng.choice([-1.0, 0.0, 0.5, 1.0], size=(B, n, 2))
-        U = rng.normal(size=(B, 2, n))
+        U = rng.normal(size=(B, 4, n))
         t = 0.37 * k
         got = {f: getattr(batch, f)(t, X, records) for f in SURFACES}
         got["control"] = batch.control(t, X, records, modes, sigma)

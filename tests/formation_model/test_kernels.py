@@ -90,7 +90,7 @@ def test_compiled_laws_equal_numpy_bit_for_bit(monkeypatch, reading):
         modes = rng.integers(0, 3, n)
         sigma = rng.choice([-1.0, 0.0, 1.0], size=(n, 2))
         got, want = _control_both_paths(monkeypatch, model, t, x, modes, sigma)
-        assert got.shape == want.shape == (2, n)
+        assert got.shape == want.shape == (4, n)
         assert got.tobytes() == want.tobytes(), (trial, got, want)
 
 
@@ -164,7 +164,7 @@ def test_plant_step_is_the_engines_rk4_of_the_plant(batched):
     n = model.n
     rng = np.random.default_rng(3)
     x = model.initial_state() + rng.normal(scale=0.5, size=model.initial_state().shape)
-    u = rng.normal(size=(3, 2, n) if batched else (2, n))
+    u = rng.normal(size=(3, 4, n) if batched else (4, n))
     modes = np.zeros((3, n) if batched else n, dtype=np.int64)
     for t, h in ((0.0, 0.01), (17.97, 0.01), (29.995, 0.005)):
         got = model.plant_step(t, h, x, model.p, modes, u)

@@ -42,7 +42,7 @@ def test_callbacks_do_not_depend_on_what_the_memos_have_seen():
         x[:n] = m.obstacles[0, 0] + rng.normal(scale=0.4, size=n)
         x[n:2 * n] = m.obstacles[0, 1] + rng.normal(scale=0.4, size=n)
         sigma = rng.choice([-1.0, 0.0, 0.5, 1.0], size=(n, 2))
-        u = rng.normal(size=(2, n))
+        u = rng.normal(size=(4, n))
         # the same array at two instants; a copy with equal bytes; the control
         # and the plant asked first with other sides and inputs
         for t in (0.37 * k, 0.37 * k + 0.01):

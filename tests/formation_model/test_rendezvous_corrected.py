@@ -45,7 +45,7 @@ def _lyapunov_rate(m, t, z, bearing, eps, eta, d1, d2):
     # sides of the rendezvous surfaces (gate, eps_rdv), by hand
     gate = np.sign(np.cos(eps) - math.cos(m.p["kappa"] * math.pi / 2))
     sigma = np.column_stack((gate, np.sign(np.sin(eps))))
-    v, w = m.control(t, x, m.p, np.full(n, RENDEZVOUS), sigma)
+    v, w = m.control(t, x, m.p, np.full(n, RENDEZVOUS), sigma)[:2]
     rx, ry = x_L - X, y_L - Y
     drx = v_L * math.cos(th_L) - (1 + d1) * v * np.cos(TH)
     dry = v_L * math.sin(th_L) - (1 + d1) * v * np.sin(TH)
