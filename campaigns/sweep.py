@@ -27,6 +27,8 @@ Guerra et al. 2015, sections 2-3 (conditions, via :mod:`proofs`).
 
 from __future__ import annotations
 
+import csv
+import io
 import time
 from pathlib import Path
 
@@ -46,7 +48,7 @@ from formation_model.scenario import FOLLOWER_PARAMS, SCALAR_PARAMS
 from reports import registry
 
 from . import stats
-from .ensemble import write_runs_csv
+from .ensemble import csv_value, write_runs_csv
 from .execute import chunks_of, execute
 from .jobs import CampaignSpec, chunk_size_for, row_columns
 from .space import SpaceError, check_parameter_value, parse_range
@@ -56,7 +58,8 @@ __all__ = ["parse_grid", "admissibility_grid", "condition_dependence", "run_swee
            "MAX_RUNS", "DEPENDENCE_RULE"]
 
 #: Grid points allowed without ``--yes``: the margins of 10**6 points take
-#: about a second, but grid.csv then reaches ~100 MB.
+#: about a second, but with one margin column per condition grid.csv reaches
+#: ~80 MB at 10**5 points already.
 MAX_POINTS = 100_000
 #: Simulated runs (points x runs) allowed without ``--yes``: about ten
 #: minutes of sampled ``paper`` runs on two cores.
@@ -212,6 +215,25 @@ def condition_dependence(base, names, margins):
     return out
 
 
+def _write_grid_csv(path, columns, values, points, block=10_000):
+    """``grid.csv`` from column arrays, formatted like ``runs.csv`` (:func:`campaigns.ensemble.csv_value`)."""
+    def cells(v):
+        if isinstance(v, np.ndarray) and v.dtype.kind == "f":
+            # csv_value's text of a float (repr; inf, -inf, nan), without a call per cell.
+            out = list(map(repr, v.tolist()))
+            for i in np.flatnonzero(~np.isfinite(v)):
+                out[i] = "nan" if np.isnan(v[i]) else "inf" if v[i] > 0 else "-inf"
+            return out
+        return [csv_value(x) for x in (v.tolist() if isinstance(v, np.ndarray) else v)]
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for start in range(0, points, block):
+        w.writerows(zip(*(cells(values[c][start:start + block]) for c in columns)))
+    atomic_write_text(path, buf.getvalue())
+
+
 def _holds(spec, margin):
     return bool(margin > 0) if spec.strict else bool(margin >= 0)
 
@@ -267,13 +289,13 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
     if dependent:
         min_dep = np.min([np.where(np.isnan(flat[c]), -np.inf, flat[c]) for c in dependent], axis=0)
     mesh = np.meshgrid(*(v for _, v in grid), indexing="ij")
-    rows = [{**{n: float(m.flat[p]) for n, m in zip(names, mesh)}, "admissible": bool(admissible.flat[p]),
-             "n_failed": int(n_failed.flat[p]), "first_failed": str(first.flat[p]),
-             "min_margin": float(min_margin.flat[p]),
-             "min_dependent_margin": float(min_dep[p]) if dependent else None,
-             **{f"margin_{cid}": float(m[p]) for cid, m in flat.items()}} for p in range(points)]
-    columns = names + ["admissible", "n_failed", "first_failed", "min_margin", "min_dependent_margin"] \
-        + [f"margin_{cid}" for cid in flat]
+    # Column arrays, written by blocks (:func:`_write_grid_csv`): ~60 columns x 10**5 points as row
+    # dicts took over a gigabyte.
+    values = {**{n: m.ravel() for n, m in zip(names, mesh)}, "admissible": admissible.ravel(),
+              "n_failed": n_failed.ravel(), "first_failed": first.ravel(), "min_margin": min_margin.ravel(),
+              "min_dependent_margin": min_dep if dependent else [None] * points,
+              **{f"margin_{cid}": m for cid, m in flat.items()}}
+    columns = list(values)
     fractions = None
     sem = semantics or base.semantics
     spec = CampaignSpec("sweep", scenario_mod.to_raw(base), sem, ("seed",), int(seed), chunk_size_for(base, sem),
@@ -294,12 +316,13 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
             vs = stats.verdicts_of(run_rows[p * runs:(p + 1) * runs], base.n_followers, bound_ids, confidence)
             for v in vs:
                 col = f"fraction_{v.id}" + (f"_{v.robot}" if v.robot else "")
-                rows[p][col] = v.fraction
-                fractions.setdefault(col, np.empty(points))[p] = v.fraction
+                # A verdict that applied in none of the point's runs has no fraction: empty cell, nan on the map.
+                values.setdefault(col, [None] * points)[p] = v.fraction
+                fractions.setdefault(col, np.full(points, np.nan))[p] = np.nan if v.fraction is None else v.fraction
         columns += list(fractions)
         shape = admissible.shape
         fractions = {k: f.reshape(shape) for k, f in fractions.items()}
-    write_runs_csv(out / "grid.csv", columns, rows)
+    _write_grid_csv(out / "grid.csv", columns, values, points)
     summary = {"kind": "sweep", "scenario": base.name, "grid": [[n, v.tolist()] for n, v in grid],
                "points": points, "admissible_points": int(admissible.sum()), "runs_per_point": runs,
                "dependence_rule": DEPENDENCE_RULE, "dependent_conditions": dependent,
