@@ -486,7 +486,7 @@ def _check_sampled(system, trace, cb, sem, viol, rel, owners):
     for g, (a, b) in enumerate(zip(starts, ends)):
         k_t = min(t0 + g * ts, t_end) if g else t0
         if t[a] != k_t and not (abs(t[a] - k_t) <= 1e-9 * ts):
-            viol.add("zoh", t[a], None, f"sample {a} at t={t[a]!r} is not on the grid t0 + {g} ts = {k_t!r}")
+            viol.add("zoh", t[a], None, f"sample {a} at t={float(t[a])!r} is not on the grid t0 + {g} ts = {k_t!r}")
         if g:
             p = ends[g - 1]
             xp = np.array(x[p])
@@ -500,7 +500,7 @@ def _check_sampled(system, trace, cb, sem, viol, rel, owners):
                 viol.add("zoh", t[a], None, f"regular sample {a}: jump count or modes differ from the held ones")
             if r > 1.0:
                 agent = _owner(system, owners, comp)
-                viol.add("zoh", t[a], agent, f"regular sample {a}: differs from the hold step from t={t[p]!r} by "
+                viol.add("zoh", t[a], agent, f"regular sample {a}: differs from the hold step from t={float(t[p])!r} by "
                                              f"{abs(float(x[a][comp]) - float(ref[comp])):.3g} at x[{comp}] "
                                              f"(residual {r:.3g} zoh_tol (1 + |x|))")
             if cur is None or cur["j"] != int(j[a]):
@@ -521,7 +521,7 @@ def _check_sampled(system, trace, cb, sem, viol, rel, owners):
 
 
 def _seg(c):
-    return SegmentCheck(start=c["start"], end=c.get("end", c["start"]), j=c["j"], n_samples=c["n"],
+    return SegmentCheck(start=c["start"], end=c.get("end", c["start"]), j=c["j"], n_samples=int(c["n"]),
                         worst_residual=c["worst"], worst_t=c["wt"], component=c["comp"], agent=c["agent"],
                         cause=c["cause"])
 
@@ -646,7 +646,7 @@ class _Continuous:
                     if report:
                         self.viol.add("side", tr.t[k], sys.labels[key[0]],
                                       f"surface {label.split(':', 1)[1]!r} changed sign between "
-                                      f"t={tr.t[k - 1]!r} (s={vals[k - 1 - a][key]:.3g}) and t={tr.t[k]!r} "
+                                      f"t={float(tr.t[k - 1])!r} (s={vals[k - 1 - a][key]:.3g}) and t={float(tr.t[k])!r} "
                                       f"(s={vals[k - a][key]:.3g}) without an integration stop on it")
                 if cut is None or c < cut:
                     cut, why = c, f"crossing {label}"
@@ -701,9 +701,9 @@ class _Continuous:
         agent = _owner(self.sys, self.owners, comp)
         for k, r, c in bad[:MAX_LISTED]:
             self.viol.add("residual", tr.t[k], _owner(self.sys, self.owners, c),
-                          f"sample {k} (segment from t={tr.t[a]!r}, j={int(tr.j[a])}): residual {r:.3g} "
+                          f"sample {k} (segment from t={float(tr.t[a])!r}, j={int(tr.j[a])}): residual {r:.3g} "
                           f"(atol + rtol |x|) > {self.factor:g} at x[{c}]")
-        return SegmentCheck(float(tr.t[a]), float(tr.t[b]), int(tr.j[a]), b - a + 1, worst, wt, comp, agent,
+        return SegmentCheck(float(tr.t[a]), float(tr.t[b]), int(tr.j[a]), int(b - a + 1), worst, wt, comp, agent,
                             cause, slide_names)
 
     def _rhs(self, modes, sigma, sliding):

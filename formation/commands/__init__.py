@@ -18,7 +18,7 @@ Contract of a command module (add it to `COMMANDS`, one line):
    paths): never pass them the ``argparse.Namespace``.
 """
 
-from . import check, ensemble, export, falsify, report, simulate, sweep, zeno
+from . import check, ensemble, export, falsify, report, simulate, sweep, verify, zeno
 
 __all__ = ["COMMANDS"]
 
@@ -32,4 +32,5 @@ COMMANDS = [
     ensemble,
     sweep,
     export,
+    verify,
 ]
