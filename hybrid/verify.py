@@ -230,7 +230,7 @@ class _Callbacks:
         self.p = BatchParams([params]) if system.batched else dict(params)
 
     def _x(self, x):
-        return x[None, :] if self.batched else x
+        return x[None, :] if self.batched and x.ndim == 1 else x
 
     def surfaces(self, t, x, modes):
         """``(n_agents, n_slots)`` values from the locations' surface functions
@@ -250,8 +250,9 @@ class _Callbacks:
                 used[i, jj] = True
         return values, used
 
-    def guard(self, edge, agent, t, x, tol):
-        h = edge.guard.holds(t, self._x(x), self.p, tol)
+    def guard(self, edge, agent, t, x, tol, cache=None):
+        """Whether ``edge``'s guard holds for ``agent`` (``cache``: `Guard.holds`'s, one point)."""
+        h = edge.guard.holds(t, self._x(x), self.p, tol, cache)
         h = np.ravel(np.asarray(h))
         return bool(h[agent.copy] if h.size > 1 else h[0])
 
@@ -539,10 +540,11 @@ def _sides(cb, t, x, modes, stol):
 
 def _urgent(system, cb, trace, k, viol):
     """After the last jump at sample ``k``'s instant, no outgoing guard holds (tolerance 0)."""
-    x = np.array(trace.x[k])
+    x = cb._x(np.array(trace.x[k]))
+    cache = {}
     for i, ag in enumerate(system.agents):
         for e in ag.automaton.outgoing[trace.modes[k, i]]:
-            if cb.guard(e, ag, float(trace.t[k]), x, 0.0):
+            if cb.guard(e, ag, float(trace.t[k]), x, 0.0, cache):
                 viol.add("guard", trace.t[k], ag.label, f"edge {e.name!r} enabled at sample {k} but not taken "
                                                         "(urgent edges fire at the sample)")
                 break
