@@ -542,7 +542,7 @@ class _Continuous:
         ahead = g(t0 + h, x0 + h * f0)
         if abs(g0) > self.sem.event_tol and np.sign(g0) == np.sign(ahead):
             return g
-        if abs(g0) > self.sem.event_tol:
+        if abs(g0) > self.sem.event_tol and key not in self._stalled:
             # off the surface, and the look-ahead lands beyond it: a crossing
             # nearer than the look-ahead (a side just corrected, say) keeps
             # its sign at half the interpolated distance and is watched as it
@@ -552,7 +552,10 @@ class _Continuous:
                 return g
         sentinel = ahead if ahead != 0 else 1.0
         if key in self._stalled:
-            band = self.sem.event_tol if sentinel > 0 else -self.sem.event_tol
+            # the band puts the start on the side the motion goes to, also
+            # when the function jumps right after a start beyond event_tol
+            width = self.sem.event_tol + abs(g0)
+            band = width if sentinel > 0 else -width
             return lambda t, y: g(t, y) + band
 
         def wrapped(t, y):
@@ -746,8 +749,11 @@ class _Continuous:
         one its flow uses (a side decided at the surface was not where the
         motion went): the side becomes the sign of the surface, a fact."""
         r = self.r
-        v = self.sys.surface_values(t, x, r.p, i, r.modes[i])[jj]
-        r.sigma[i, jj] = 1.0 if v > 0 else -1.0
+        # the sign just after t: where the state leaves the band, and beyond
+        # a surface function that jumps there
+        h = LOOKAHEAD * max(1.0, abs(t))
+        ahead = self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i, r.modes[i])[jj]
+        r.sigma[i, jj] = 1.0 if ahead > 0 else -1.0
         r.side_corrections += 1
         key = (i, jj)
         last = self._flips.get(key)
