@@ -19,7 +19,10 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    sliding set are held; the sliding surfaces get the Filippov equivalent
    value (:func:`hybrid.filippov.equivalent_sigma`). A surface that never
    leaves the zero band on a segment (just after a sliding exit, say) has
-   no side to read: both sides are tried and the better one is kept.
+   no side to read: both sides are tried and the better one is kept. A
+   surface function that jumps across zero at a sample (a first-order
+   look-ahead of ``LOOKAHEAD * max(1, |t|)`` from it has the new sign) is
+   crossed there: that sample is the crossing node.
    The dynamics are re-integrated with ``solve_ivp`` (``DOP853``, a tenth
    of the trace's ``rtol``/``atol``) from the segment's first sample
    through its samples, restarted from the trace's own sample every
@@ -34,7 +37,8 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    and sliding set, a surface of an agent's current location whose sign
    changes between two samples outside the zero band with no sample in the
    band between them crossed without an integration stop: a ``'side'``
-   violation (agent, surface, time).
+   violation (agent, surface, time), unless the function jumps across
+   zero at the earlier sample (rule 1's look-ahead).
 3. **Events.** For every ``trace.events`` entry the pre-jump sample (the one
    before the first sample with the event's ``j``, same time) and the
    post-jump sample exist; the agent's modes before/after are the edge's
@@ -89,6 +93,9 @@ DEFAULT_WINDOW = 10
 ZOH_TOL = 1e-12
 #: Zero band of the side rule, in units of ``event_tol`` (rules 1, 2).
 SIDE_BAND = 1e3
+#: Relative step of the look-ahead that tells a surface function jumping across
+#: zero at a sample (rule 2) from a sign change between samples.
+LOOKAHEAD = 1e-7
 #: Violations kept per kind (the counts are kept in full).
 MAX_LISTED = 50
 
@@ -625,13 +632,17 @@ class _Continuous:
         vals = np.array(vals)
         keys = [(i, jj) for i, jj in zip(*np.nonzero(used)) if (i, jj) not in sliding]
         sign = np.where(np.abs(vals) > self.band, np.sign(vals), 0.0)
-        parts, start = [], a          # parts: (first, last, cause of the next part)
+        parts, start = [], a          # parts: (first, last, cause of the next part, skipped keys)
         side, last_zero = {}, {}
 
-        def read(k, report):
-            """Update the held sides with sample ``k``; the earliest cut it asks for."""
-            cut, why = None, None
+        def read(k, report, skip):
+            """Update the held sides with sample ``k`` (not for the keys in
+            ``skip``); the earliest cut it asks for, why, and the keys whose
+            crossing node is the last sample on their old side."""
+            cut, why, old_side = None, None, set()
             for key in keys:
+                if key in skip:
+                    continue
                 sg = sign[k - a][key]
                 if sg == 0.0:
                     last_zero[key] = k
@@ -645,41 +656,62 @@ class _Continuous:
                 c = last_zero.get(key)
                 if c is None:
                     c = k - 1
-                    if report:
+                    if report and not self._jumped(k - 1, modes, key, sg):
                         self.viol.add("side", tr.t[k], sys.labels[key[0]],
                                       f"surface {label.split(':', 1)[1]!r} changed sign between "
-                                      f"t={float(tr.t[k - 1])!r} (s={vals[k - 1 - a][key]:.3g}) and t={float(tr.t[k])!r} "
-                                      f"(s={vals[k - a][key]:.3g}) without an integration stop on it")
+                                      f"t={float(tr.t[k - 1])!r} (s={vals[k - 1 - a][key]:.3g}) and "
+                                      f"t={float(tr.t[k])!r} (s={vals[k - a][key]:.3g}) without an "
+                                      "integration stop on it")
                 if cut is None or c < cut:
-                    cut, why = c, f"crossing {label}"
-            return cut, why
+                    cut, why, old_side = c, f"crossing {label}", set()
+                if c == cut and c == k - 1 and sign[c - a][key] != 0.0:
+                    old_side.add(key)
+            return cut, why, old_side
 
-        for k in range(a, b + 1):
-            cut, why = read(k, True)
-            if cut is None:
+        # one pass over the samples; after a cut the new part is read again
+        # from its first sample (the crossing node), without the keys whose
+        # node is their last sample on the old side
+        k, seen, skip = a, a - 1, set()
+        while k <= b:
+            cut, why, old_side = read(k, k > seen, skip if k == start else ())
+            seen = max(seen, k)
+            if cut is None or cut < start or (cut == start and old_side <= skip):
+                k += 1
                 continue
             if cut > start:
-                parts.append((start, cut, why))
-                start = cut
-            # the new part's sides from its samples after its first (the
-            # crossing node, or the last sample on the old side)
+                parts.append((start, cut, why, skip))
+                start, skip = cut, old_side
+            else:
+                skip = skip | old_side
             side.clear()
             last_zero.clear()
-            for kk in range(start + 1, k + 1):
-                read(kk, False)
-        parts.append((start, b, None))
+            k = start
+        parts.append((start, b, None, skip))
         out = []
         part_cause = cause
-        for s0, s1, next_cause in parts:
-            first = s0 if s0 == a else s0 + 1
+        for s0, s1, next_cause, skipped in parts:
             sides = {}
             for key in keys:
+                first = s0 + 1 if key in skipped else s0
                 col = sign[first - a:s1 - a + 1, key[0], key[1]]
                 nz = col[col != 0.0]
                 sides[key] = float(nz[0]) if nz.size else 0.0
             out.append(self._integrate(s0, s1, modes, sides, sliding, part_cause, slide_names))
             part_cause = next_cause or "crossing"
         return out
+
+    def _jumped(self, k, modes, key, new_side):
+        """Whether surface ``key`` takes ``new_side`` just after sample ``k``: a
+        surface function that jumps across zero there (the sample is the
+        stop at the jump, on the old side), probed by a first-order step of
+        ``LOOKAHEAD * max(1, |t|)`` with the sides of sample ``k``."""
+        tr, cb = self.tr, self.cb
+        t, x = float(tr.t[k]), np.array(tr.x[k])
+        values, used = cb.surfaces(t, x, modes)
+        sigma = np.where(used & (np.abs(values) > self.band), np.sign(values), 0.0)
+        h = LOOKAHEAD * max(1.0, abs(t))
+        ahead, _ = cb.surfaces(t + h, x + h * cb.rhs(t, x, modes, sigma), modes)
+        return bool(np.sign(ahead[key]) == new_side)
 
     def _integrate(self, a, b, modes, sides, sliding, cause, slide_names):
         """Rule 1 over samples ``a..b``; unknown sides (0) are tried both ways."""
