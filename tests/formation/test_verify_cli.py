@@ -62,10 +62,9 @@ def test_garbage_file_is_bad_input(tmp_path, capsys):
     assert len(err) == 1 and err[0].startswith("formation verify: error: ")
 
 
-@pytest.mark.xfail(strict=False, reason="the continuous paper run steps over the disturbance's hold "
-                   "instants (t = k rand_hold, where d jumps) and misses its tolerance there by up to "
-                   "~300x (local residual; with max_step=0.002 the same run passes)")
 def test_continuous_run_is_a_solution(tmp_path, capsys):
+    # before the engine stopped at the disturbance's hold instants (t = k rand_hold, where d
+    # jumps) the solver stepped over them and this run missed its tolerance by up to ~300x there
     out = tmp_path / "run"
     assert main(["simulate", "paper", "--semantics", "continuous", "--duration", "3", "--out", str(out)]) == 0
     capsys.readouterr()
