@@ -579,6 +579,19 @@ class FormationModel:
         c[0] = (t, f)
         return f
 
+    def breaks(self, p):
+        """Instants where the disturbances' held parts change [s] (``hybrid.System(breaks=...)``).
+
+        The boundaries ``m * hold`` of every run's hold intervals: continuous
+        time restarts the solver there instead of stepping over a jump of
+        eq. 1's inputs.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+        """
+        return np.unique(np.concatenate([np.arange(1, len(d.held)) * d.hold for d in self._disturbances.dists]))
+
     # -- geometry (cached per point) -------------------------------------------------
 
     def _bearing(self, t, x):

@@ -102,7 +102,8 @@ def build_system(model):
         extra["plant_step"] = model.plant_step
     if surfaces_kernel is not None:
         extra["surfaces"] = model.all_surfaces
-    return hybrid.System([build_automaton(model)], control=model.control, plant=model.plant, **extra)
+    return hybrid.System([build_automaton(model)], control=model.control, plant=model.plant, breaks=model.breaks,
+                         **extra)
 
 
 def initial_modes(model, x0, t0=0.0):

@@ -290,6 +290,13 @@ class System:
         surfaces at one state (the sides of a sample, the surfaces after an
         event); Filippov rates still probe the location's own surface
         functions, which it must equal bit for bit.
+    breaks : callable, optional
+        ``breaks(p) -> times``: the instants [s], sorted, at which the
+        dynamics are discontinuous in time (an input held over intervals
+        changes its value). Continuous semantics never step over one: the
+        solver stops and restarts there, so each step integrates a flow
+        that is smooth in time (an error controller does not see a jump
+        inside a step). Sampled semantics hold inputs per sample instead.
     batched : bool, optional
         The callbacks (system flow or control/plant, atoms, surfaces,
         resets) take a batch of runs at once: ``x`` of shape
@@ -299,7 +306,7 @@ class System:
     """
 
     def __init__(self, automata, flow=None, control=None, plant=None, batched=False, plant_step=None,
-                 surfaces=None):
+                 surfaces=None, breaks=None):
         if isinstance(automata, Automaton):
             automata = [automata]
         self.automata = list(automata)
@@ -315,11 +322,12 @@ class System:
         if plant_step is not None and plant is None:
             raise DeclarationError("System plant_step: a step of the plant needs control and plant")
         for what, fn in (("flow", flow), ("control", control), ("plant", plant), ("plant_step", plant_step),
-                         ("surfaces", surfaces)):
+                         ("surfaces", surfaces), ("breaks", breaks)):
             if fn is not None and not callable(fn):
                 raise DeclarationError(f"System {what}: {fn!r} is not callable")
         self.flow, self.control, self.plant, self.plant_step = flow, control, plant, plant_step
         self.surfaces = surfaces
+        self.breaks = breaks
         self.batched = bool(batched)
         self.agents = []
         base = 0

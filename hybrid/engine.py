@@ -50,6 +50,12 @@ both:
   each within the Zeno dwell of the previous, end the run as ``'stalled'``
   naming the surface: its side cannot be decided there. The trace counts
   the corrections (``stats['side_corrections']``).
+- **Breaks** (continuous). A system's ``breaks(p)`` are instants where its
+  flow jumps in time (an input held over intervals changes). The solver
+  never steps over one: it stops there and restarts, and the stages of a
+  piece that land on its closing break evaluate the flow `BREAK_LEFT`
+  (relative) before it, the left limit of the held input, so each piece
+  integrates one smooth flow.
 - **Crawl** (continuous). More than ``max_crawl_evals`` right-hand-side
   evaluations while simulated time advances by less than ``CRAWL_RTOL *
   max(1, |t|)`` end the run as ``'stalled'``, naming the sliding set: the
@@ -80,7 +86,7 @@ from .trace import Event, SlidingInterval, Trace
 from .zeno import tail_estimate
 
 __all__ = ["run_continuous", "run_sampled", "rk4_step", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS", "MAX_IDLE_STOPS",
-           "SURFACE_JUMP", "SIDE_BAND", "MAX_SIDE_FLIPS", "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S", "CRAWL_RTOL"]
+           "SURFACE_JUMP", "SIDE_BAND", "MAX_SIDE_FLIPS", "BREAK_LEFT", "ZENO_DWELL_FRACTION", "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S", "CRAWL_RTOL"]
 
 #: Relative step ``h = LOOKAHEAD * max(1, |t0|)`` of the first-order look-ahead
 #: ``g(t0 + h, x0 + h f0)`` that tells the side an event function takes just
@@ -112,6 +118,12 @@ SIDE_BAND = 2.0
 #: surface: the flow of each side carries the state to the other side and
 #: the surface admits no sliding motion (its side cannot be decided).
 MAX_SIDE_FLIPS = 50
+#: Relative distance before a break (``System(breaks=...)``) at which the
+#: flow is evaluated for the stages of a piece that land on the break: the
+#: left limit of an input held up to it. A system whose inputs jump at a
+#: break must give the old value there (inputs held on intervals snap times
+#: closer than this to a boundary at most).
+BREAK_LEFT = 1e-8
 #: Default ``zeno_dwell`` as a fraction of the time span: a geometric tail of
 #: intervals shorter than this is an accumulation, not fast switching.
 ZENO_DWELL_FRACTION = 1e-4
@@ -405,6 +417,8 @@ class _Continuous:
         self._stalled = set()                 # event keys that stopped again without progress
         self._kept = set()                    # (agent, slot) of this stop's surfaces that kept their side
         self._flips = {}                      # (agent, slot) -> (time, count) of side corrections in a row
+        self._break = None                    # the break that ends the current piece, if any
+        self._break_left = None               # the instant the flow is evaluated at for it
         self._dwell = self.sem.zeno_dwell or ZENO_DWELL_FRACTION * (run.t1 - run.t0)
         self._memo = None
         self._plan = (None, None)             # (modes bytes, sliding set) -> probe plan
@@ -447,6 +461,9 @@ class _Continuous:
 
     # sigma for the RHS under the chosen sliding treatment
     def rhs(self, t, x):
+        if t == self._break:
+            # the last stages of a piece that ends at a break: its left limit
+            t = self._break_left
         r = self.r
         if self.sem.sliding in ("none", "boundary_layer") and self.sys.n_slots:
             sigma = self._smooth_sigma(t, x)
@@ -509,6 +526,17 @@ class _Continuous:
             self.sliding.append((i, jj))
             self._memo = None
             seq, _ = self._slide(t, x)
+            out = [k for k, v in zip(self.sliding, seq) if abs(v) > 1.0 and k != (i, jj)]
+            if out and abs(seq[-1]) <= 1.0:
+                # the new surface slides, and the joint equivalent values of
+                # surfaces slid on before leave [-1, 1]: those exit here, on
+                # the side their value points to (as at an exit event)
+                for key, v in zip(list(self.sliding), seq):
+                    if key in out:
+                        self._leave(key, t)
+                        r.sigma[key] = float(np.sign(v))
+                        self._exited[key] = t
+                seq, _ = self._slide(t, x)
             if np.all(np.abs(seq) <= 1.0):
                 r.open_slide((i, jj), t)
                 r.sigma[i, jj] = float(seq[self.sliding.index((i, jj))])
@@ -616,13 +644,19 @@ class _Continuous:
         r.record(t, x)
         stalls = idle = 0
         first_step, kept = None, set()
+        breaks = self._breaks()
         try:
             while t < r.t1:
+                # the next instant where the flow jumps in time: the solver stops there
+                nb = np.searchsorted(breaks, t, side="right")
+                t_bound = min(r.t1, float(breaks[nb])) if nb < breaks.size else r.t1
+                self._break = t_bound if t_bound < r.t1 else None
+                self._break_left = t_bound - BREAK_LEFT * max(1.0, abs(t_bound))
                 fns, watched = self.events(t, x)
                 kwargs = dict(sem.solve_ivp_kwargs)
                 if first_step is not None:
-                    kwargs["first_step"] = min(first_step, kwargs.get("first_step", np.inf), r.t1 - t)
-                sol = solve_ivp(self.rhs, (t, r.t1), x, method=sem.method,
+                    kwargs["first_step"] = min(first_step, kwargs.get("first_step", np.inf), t_bound - t)
+                sol = solve_ivp(self.rhs, (t, t_bound), x, method=sem.method,
                                 rtol=sem.rtol, atol=sem.atol, max_step=sem.max_step, events=fns or None,
                                 dense_output=t_eval is not None, **kwargs)
                 r.nstep += max(0, sol.t.size - 1)
@@ -632,7 +666,11 @@ class _Continuous:
                 t_new, x_new = float(sol.t[-1]), sol.y[:, -1].copy()
                 self.progress.update(t_new - r.t0, t_new, f", nfev={r.nfev}")
                 if sol.status == 0:
-                    return
+                    if t_bound >= r.t1:
+                        return
+                    # a break of the flow in time: restart there, nothing discrete changes
+                    t, x, first_step = t_new, x_new, None
+                    continue
                 r.nevents += 1
                 hit = [watched[n] for n, te in enumerate(sol.t_events) if te.size]
                 stalls = self._count_stall(stalls, t, t_new, hit)
@@ -653,6 +691,16 @@ class _Continuous:
                 kept = self._kept if is_idle else set()
         finally:
             self.progress.close()
+
+    def _breaks(self):
+        """The system's breaks inside the time span, sorted (``System(breaks=...)``)."""
+        r = self.r
+        if self.sys.breaks is None:
+            return np.zeros(0)
+        b = np.asarray(self.sys.breaks(r.p), dtype=float).ravel()
+        if b.size and not np.all(np.isfinite(b)):
+            raise ValueError("System breaks: returned a non-finite time")
+        return np.unique(b[(b > r.t0) & (b < r.t1)])
 
     def _discrete_state(self):
         """What a stop may change: jump count, surface sides, sliding set."""

@@ -72,3 +72,14 @@ def test_hold_index_snaps_a_sample_on_a_boundary_to_the_new_interval():
     assert hold_index(30 * 0.01, 0.1, 100) == 3
     assert hold_index(0.2999, 0.1, 100) == 2
     assert hold_index(np.array([0.0, 0.1, 0.29999, 0.3, 0.35, 9.0]), 0.1, 10).tolist() == [0, 1, 2, 3, 3, 9]
+
+
+def test_the_left_limit_of_a_break_is_in_the_interval_before_it():
+    # hybrid evaluates the last stages of a piece BREAK_LEFT before its break:
+    # the disturbance's snapping must not carry that instant into the next interval
+    from formation_model.disturbance import HOLD_SNAP
+    assert HOLD_SNAP < hybrid.engine.BREAK_LEFT
+    for m in (1, 3, 7, 599):
+        b = m * 0.1
+        assert hold_index(b - hybrid.engine.BREAK_LEFT * max(1.0, b), 0.1, 700) == m - 1
+        assert hold_index(b, 0.1, 700) == m

@@ -10,6 +10,7 @@ increment between two samples tells which side the flow used.
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings, HealthCheck
 from hypothesis import strategies as st
 
@@ -82,3 +83,27 @@ def test_relay_family_every_stored_step_uses_the_side_of_its_surface(agents):
             if min(abs(x[k]), abs(x[k + 1])) > 2 * band and np.sign(x[k]) == np.sign(x[k + 1]):
                 want = -np.sign(x[k]) * (t1 - t0) + _b_integral(a, w, ph, t0, t1)
                 assert abs((x[k + 1] - x[k]) - want) < 1e-7 + 1e-6 * (t1 - t0), (i, t0, t1)
+
+
+def _held_input_system(breaks):
+    # x' = u(t), u = 1 on [0, 1), 3 on [1, 2): x(2) = 4 from x(0) = 0
+    def flow(t, x, p):
+        return np.array([1.0 if t < 1.0 else 3.0])
+    a = hybrid.Automaton("h", [hybrid.Location("on", flow=flow)])
+    return hybrid.System([a], breaks=breaks)
+
+
+def test_continuous_time_stops_at_the_breaks_of_a_held_input():
+    sem = hybrid.Continuous(rtol=1e-6, atol=1e-6)
+    tr = hybrid.simulate(_held_input_system(lambda p: [1.0, 5.0]), [0.0], "on", (0.0, 2.0), semantics=sem)
+    assert tr.status == "finished"
+    assert 1.0 in tr.t.tolist()                      # a stop at the break, not a step over it
+    k = tr.t.tolist().index(1.0)
+    assert abs(tr.x[k, 0] - 1.0) < 1e-12             # the piece [0, 1) integrates u = 1 only
+    assert abs(tr.x[-1, 0] - 4.0) < 10 * (sem.atol + sem.rtol * 4.0)
+    assert hybrid.check_solution(_held_input_system(lambda p: [1.0]), tr).ok
+
+
+def test_breaks_must_be_finite():
+    with pytest.raises(ValueError, match="breaks"):
+        hybrid.simulate(_held_input_system(lambda p: [float("nan")]), [0.0], "on", (0.0, 2.0))
