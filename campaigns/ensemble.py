@@ -33,11 +33,11 @@ from reports import registry
 
 from . import stats
 from .execute import chunks_of, execute
-from .jobs import CampaignSpec, chunk_size_for, row_columns, upgrade_rows
+from .jobs import CHECK_FACTOR, CHECK_RATE, CampaignSpec, chunk_size_for, row_columns, upgrade_rows
 from .space import SpaceError, parse_space
 from .store import Store
 
-__all__ = ["run_ensemble", "ensemble_spec", "check_ensemble_args", "write_runs_csv", "csv_value"]
+__all__ = ["run_ensemble", "ensemble_spec", "check_rate_of", "solution_check_summary", "check_ensemble_args", "write_runs_csv", "csv_value"]
 
 
 def check_ensemble_args(runs, confidence, half_width, workers):
@@ -52,16 +52,26 @@ def check_ensemble_args(runs, confidence, half_width, workers):
         raise SpaceError("--workers", workers, "must be an integer >= 1")
 
 
-def ensemble_spec(base, *, semantics=None, perturb=(), seed=0):
+def check_rate_of(check_rate, semantics):
+    """The fraction of runs to check (``--check-rate``; default :data:`campaigns.jobs.CHECK_RATE`)."""
+    if check_rate is None:
+        return CHECK_RATE[semantics]
+    if isinstance(check_rate, bool) or not isinstance(check_rate, (int, float)) or not 0 <= check_rate <= 1:
+        raise SpaceError("--check-rate", check_rate, "must be a number in [0, 1]")
+    return float(check_rate)
+
+
+def ensemble_spec(base, *, semantics=None, perturb=(), seed=0, check_rate=None):
     """The :class:`campaigns.jobs.CampaignSpec` of an ensemble (perturbations validated)."""
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SpaceError("--seed", seed, "must be an integer >= 0")
     sem = semantics or base.semantics
     if sem not in ("sampled", "continuous"):
         raise SpaceError("--semantics", sem, "must be 'sampled' or 'continuous'")
+    rate = check_rate_of(check_rate, sem)
     space = parse_space(perturb, base)
     return CampaignSpec("ensemble", scenario_mod.to_raw(base), sem, space.specs, int(seed),
-                        chunk_size_for(base, sem))
+                        chunk_size_for(base, sem), check_rate=rate)
 
 
 def csv_value(v):
@@ -90,8 +100,22 @@ def _campaign_doc(spec, store, extra):
             "provenance": provenance()}
 
 
+def solution_check_summary(spec, rows):
+    """``summary.json``'s ``solution_check``: rate, bound, and what the checked runs gave."""
+    done = [r for r in rows if r.get("solution_ok") is not None]
+    residuals = [r["solution_residual"] for r in done if r.get("solution_residual") is not None]
+    return {"rate": spec.check_rate, "factor": CHECK_FACTOR if spec.semantics == "continuous" else None,
+            "checked": len(done), "checked_runs": [r["run"] for r in done],
+            "failed": [r["run"] for r in done if r["solution_ok"] is False],
+            "worst_residual": max(residuals) if residuals else None,
+            "rule": ("a random subset of runs (each run independently with probability rate, from the "
+                     "campaign seed) is checked by formation_model.verify_trace (hybrid.check_solution): "
+                     "segments re-integrated, sides, guards, resets and zero-order-hold steps; a run that "
+                     "fails is left out of every verdict")}
+
+
 def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confidence=0.95, half_width=None,
-                 workers=None, scheduler=None, force=False, progress=True):
+                 workers=None, scheduler=None, force=False, progress=True, check_rate=None):
     """Run (or resume) an ensemble and write its outputs.
 
     Parameters
@@ -118,11 +142,16 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
     force : bool
         Discard another spec's store in ``out``.
     progress : bool
+    check_rate : float, optional
+        Fraction of runs checked to be solutions of the model
+        (:func:`campaigns.jobs.checked`); default
+        :data:`campaigns.jobs.CHECK_RATE` of the semantics.
 
     Returns
     -------
     dict
-        The ``summary.json`` document: ``runs`` (in the ensemble),
+        The ``summary.json`` document: ``solution_check``
+        (:func:`solution_check_summary`), ``runs`` (in the ensemble),
         ``runs_counted`` (those the verdicts count), ``solution_failed`` (run
         indices left out: ``solution_ok`` false) and
         ``solution_failed_count``, ``confidence``, ``verdicts`` (``id``,
@@ -139,7 +168,7 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         Bad input or unusable output folder, before any run.
     """
     check_ensemble_args(runs, confidence, half_width, workers)
-    spec = ensemble_spec(base, semantics=semantics, perturb=perturb, seed=seed)
+    spec = ensemble_spec(base, semantics=semantics, perturb=perturb, seed=seed, check_rate=check_rate)
     store = Store(out, spec, force=force)
     out = Path(out)
     args = {"runs": runs, "confidence": confidence, "half_width": half_width}
@@ -188,6 +217,7 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         "confidence": confidence,
         "interval_confidence": level, "interval": "Clopper-Pearson (exact, two-sided)",
         "verdicts": [v.to_dict() for v in verdicts],
+        "solution_check": solution_check_summary(spec, rows),
         "stopping": rule,
         "hoeffding_runs": stats.hoeffding_runs(half_width if half_width else 0.05, confidence),
         "hoeffding_half_width": half_width if half_width else 0.05,

@@ -32,20 +32,40 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 import hybrid
-from formation_model import LOCATIONS, scenario as scenario_mod, signals, simulate_batch, simulate_scenario
+from formation_model import (LOCATIONS, scenario as scenario_mod, signals, simulate_batch, simulate_scenario,
+                             verify_trace)
 from reports import registry
 
 from .space import parse_space
 
 __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns", "upgrade_rows",
-           "chunk_size_for", "SPEC_VERSION", "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
+           "chunk_size_for", "checked", "check_row", "SPEC_VERSION", "CHECK_RATE", "CHECK_FACTOR", "CHECK_STREAM", "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
 
 #: Version of the spec and row layout; part of the store key, so a store
-#: written by an older layout is never mixed with new rows. The columns
-#: ``solution_ok`` and ``BOUND_i_applied`` came later without a new version:
-#: both are determined by the old columns under this code (``None``; ``holds
-#: is not None``), so :func:`upgrade_rows` completes old rows exactly.
-SPEC_VERSION = 1
+#: written by an older layout is never mixed with new rows. Version 2: the
+#: engine's sides after sliding exits, the held disturbance and the breaks of
+#: continuous time changed what a run is (rows of version 1 are not
+#: solutions of the model), and the spec gained ``check_rate``. Rows read by
+#: :func:`upgrade_rows` may still lack ``BOUND_i_applied`` (derived exactly).
+SPEC_VERSION = 2
+#: Default fraction of runs whose trace is checked to be a solution of the
+#: model (``formation_model.verify_trace``; DESIGN.md section 11), by
+#: semantics. The check costs more than a run: a sampled ``paper`` run in a
+#: batch takes ~0.1 s of a worker and its check ~1.5 s (every sample re-derived
+#: with the plain plant); a continuous run takes 5-20 s and its check 1-4x that
+#: (the Filippov flow inside DOP853). Hence a stated random subset.
+CHECK_RATE = {"sampled": 0.02, "continuous": 0.1}
+#: Residual bound of the check in campaigns, in units of the trace's ``atol +
+#: rtol |x|`` (continuous; sampled steps are compared to round-off). Honest
+#: continuous ``paper`` traces at ``rtol = atol = 1e-6`` reach 100-330 over one
+#: sample where the flow is not Lipschitz (the differentiator's ``|e|^(1/2)``,
+#: ``|e|^(3/4)`` terms, omega saturated in avoidance): RK45's own error there,
+#: proportional to the tolerance (318, 3.1, 0.03 at 1e-6, 1e-8, 1e-10 over
+#: one sample). A wrong side or a frozen robot gives 1e4 and more.
+CHECK_FACTOR = 1000.0
+#: First spawn-key entry of the streams that pick the checked runs: apart
+#: from every run's own stream ``(k,)`` (run indices stay below it).
+CHECK_STREAM = 2 ** 31
 #: Disturbance seeds are drawn in ``[0, SEED_LIMIT)``: the scenario schema
 #: wants a non-negative integer, and 2**31 keeps it a TOML/JSON-safe int.
 SEED_LIMIT = 2 ** 31
@@ -87,6 +107,9 @@ class CampaignSpec:
         Sweep grid (outer product, first name slowest); empty for ensembles.
     runs_per_point : int
         Runs per grid point (sweeps); 0 for ensembles (all runs share one base).
+    check_rate : float
+        Fraction of runs whose trace is checked to be a solution of the model
+        (:func:`checked`), in ``[0, 1]``.
     """
 
     kind: str
@@ -97,6 +120,7 @@ class CampaignSpec:
     chunk_size: int
     grid: tuple = ()
     runs_per_point: int = 0
+    check_rate: float = 0.0
     version: int = field(default=SPEC_VERSION)
 
     def to_dict(self):
@@ -199,7 +223,7 @@ def row_columns(spec):
     base, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
     probe = _row_layout(base)
     grid = [name for name, _ in spec.grid]
-    return ["run", "seed", *grid, *space.names, "status", "solution_ok", *probe, "min_separation", "wall_time_s"]
+    return ["run", "seed", *grid, *space.names, "status", "solution_ok", "solution_residual", "solution_violations", *probe, "min_separation", "wall_time_s"]
 
 
 def _row_layout(base):
@@ -222,9 +246,11 @@ def reduce_trace(trace):
     Returns
     -------
     dict
-        ``status``; ``solution_ok``: whether the trace passed the solution
-        check (``None``: not checked; campaigns.stats leaves runs with
-        ``False`` out of every verdict); per follower ``i``:
+        ``status``; ``solution_ok``, ``solution_residual``,
+        ``solution_violations``: ``None`` here (not checked; :func:`run_chunk`
+        fills them from :func:`check_row` for the runs :func:`checked`
+        picks, and campaigns.stats leaves runs with ``False`` out of every
+        verdict); per follower ``i``:
         ``final_mode_i``, ``switches_i``, ``zeno_i``
         (:func:`hybrid.analyze_switching` verdict), and for each bound of
         :data:`reports.registry.BOUNDS` ``BOUND_i_applied`` (bool: the
@@ -240,7 +266,7 @@ def reduce_trace(trace):
     labels = list(trace.agents)
     index = {lab: i for i, lab in enumerate(labels)}
     # solution_ok: not checked here yet (a solution check of the trace will set it).
-    row = {"status": trace.status, "solution_ok": None}
+    row = {"status": trace.status, "solution_ok": None, "solution_residual": None, "solution_violations": None}
     modes = np.asarray(trace.modes)
     for i, lab in enumerate(labels):
         agent = zeno.agents[lab]
@@ -270,10 +296,35 @@ def upgrade_rows(rows):
         ``rows``.
     """
     for r in rows:
-        r.setdefault("solution_ok", None)
+        for key in ("solution_ok", "solution_residual", "solution_violations"):
+            r.setdefault(key, None)
         for key in [k for k in r if k.endswith("_holds")]:
             r.setdefault(key[:-len("_holds")] + "_applied", r[key] is not None)
     return rows
+
+
+def checked(spec, k):
+    """Whether run ``k`` of a campaign gets the solution check.
+
+    An independent uniform draw per run from
+    ``SeedSequence(seed, spawn_key=(CHECK_STREAM, k))`` below
+    ``spec.check_rate``: a random subset at the stated rate, the same for
+    every chunking, worker and resume.
+    """
+    if spec.check_rate <= 0.0:
+        return False
+    rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(CHECK_STREAM, int(k))))
+    return bool(rng.random() < spec.check_rate)
+
+
+def check_row(trace):
+    """The solution-check part of a row: ``solution_ok``, ``solution_residual``
+    (worst residual, continuous: units of ``atol + rtol |x|``) and
+    ``solution_violations`` (``kind:count`` of each violation kind found)."""
+    check = verify_trace(trace, factor=CHECK_FACTOR)
+    counts = " ".join(f"{k}:{n}" for k, n in check.counts.items() if n)
+    return {"solution_ok": bool(check.ok), "solution_residual": float(check.worst_residual),
+            "solution_violations": counts}
 
 
 def run_chunk(spec_dict, start, stop):
@@ -304,15 +355,23 @@ def run_chunk(spec_dict, start, stop):
     _, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
     records = [scenario_of_run(spec, k) for k in range(start, stop)]
     t0 = time.perf_counter()
+    check = {r.run: checked(spec, r.run) for r in records}
+
+    def reduce(trace, run):
+        row = reduce_trace(trace)
+        if check[run]:
+            row.update(check_row(trace))
+        return row
     if spec.semantics == "sampled":
-        verdicts = simulate_batch([r.scenario for r in records], reduce=lambda trace, sc: reduce_trace(trace),
-                                  chunk_size=len(records))
+        run_of = {id(r.scenario): r.run for r in records}
+        verdicts = simulate_batch([r.scenario for r in records],
+                                  reduce=lambda trace, sc: reduce(trace, run_of[id(sc)]), chunk_size=len(records))
         times = [(time.perf_counter() - t0) / len(records)] * len(records)
     else:
         verdicts, times = [], []
         for r in records:
             t1 = time.perf_counter()
-            verdicts.append(reduce_trace(simulate_scenario(r.scenario, semantics="continuous")))
+            verdicts.append(reduce(simulate_scenario(r.scenario, semantics="continuous"), r.run))
             times.append(time.perf_counter() - t1)
     rows = []
     for rec, verdict, wall in zip(records, verdicts, times):

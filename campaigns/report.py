@@ -189,6 +189,13 @@ def write_ensemble_report(out_dir, summary, rows, n_followers):
              "Stopping: " + summary["stopping"]["text"],
              f"For comparison, the Chernoff-Hoeffding bound needs {summary['hoeffding_runs']} runs for a "
              f"half-width of {summary['hoeffding_half_width']:g} at {summary['confidence']:g}."]
+    chk = summary.get("solution_check")
+    if chk:
+        bound = f", residual bound {chk['factor']:g} (atol + rtol |x|)" if chk.get("factor") else ""
+        worst = "" if chk.get("worst_residual") is None else f", worst residual {chk['worst_residual']:.3g}"
+        intro.append(f"Solution check (a run counts only if it is a solution of the model): {chk['checked']} of "
+                     f"the {summary['runs']} runs checked, each with probability {chk['rate']:g}{bound}; "
+                     f"{len(chk['failed'])} failed{worst}.")
     failed = summary.get("solution_failed") or []
     if failed:
         intro.append(f"{len(failed)} of the {summary['runs']} runs failed the solution check and are left out "

@@ -50,7 +50,7 @@ from reports import registry
 from . import stats
 from .ensemble import csv_value, write_runs_csv
 from .execute import chunks_of, execute
-from .jobs import CampaignSpec, chunk_size_for, row_columns
+from .jobs import CHECK_RATE, CampaignSpec, chunk_size_for, row_columns
 from .space import SpaceError, check_parameter_value, parse_range
 from .store import Store
 
@@ -299,7 +299,8 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
     fractions = None
     sem = semantics or base.semantics
     spec = CampaignSpec("sweep", scenario_mod.to_raw(base), sem, ("seed",), int(seed), chunk_size_for(base, sem),
-                        tuple((n, tuple(float(x) for x in v)) for n, v in grid), max(runs, 1))
+                        tuple((n, tuple(float(x) for x in v)) for n, v in grid), max(runs, 1),
+                        check_rate=CHECK_RATE.get(sem, 0.0) if runs else 0.0)
     store = Store(out, spec, force=force)
     if runs:
         # Every grid point's scenario must be valid before any run starts.

@@ -21,10 +21,11 @@ Avoidance", IFAC MICNON 2015.
 from . import scenario
 from .model import LOCATIONS, FormationModel
 from .scenario import Scenario, ScenarioError
-from .simulation import CHUNK_SIZE, semantics_of, signals, simulate_batch, simulate_scenario, summary
+from .simulation import (CHUNK_SIZE, semantics_of, signals, simulate_batch, simulate_scenario, summary,
+                         system_of_trace, verify_trace)
 from .supervisor import build_automaton, build_system, initial_modes
 from .variants import VARIANTS
 
 __all__ = ["scenario", "Scenario", "ScenarioError", "simulate_scenario", "simulate_batch", "semantics_of", "signals",
            "summary", "FormationModel", "LOCATIONS", "build_automaton", "build_system",
-           "initial_modes", "VARIANTS", "CHUNK_SIZE"]
+           "initial_modes", "VARIANTS", "CHUNK_SIZE", "system_of_trace", "verify_trace"]

@@ -23,7 +23,7 @@ from .model import LOCATIONS, FormationModel, avoidance_geometry, check_batch_va
 from .supervisor import build_system, initial_modes
 
 __all__ = ["simulate_scenario", "simulate_batch", "semantics_of", "signals", "summary", "min_pair_distances",
-           "CHUNK_SIZE"]
+           "system_of_trace", "verify_trace", "CHUNK_SIZE"]
 
 #: Runs simulated together by :func:`simulate_batch` unless told otherwise: a
 #: 60 s ``paper`` trace is about 1.3 MB, so a chunk holds ~130 MB of traces,
@@ -346,3 +346,37 @@ def summary(trace, wall_time_s=None):
         "wall_time_s": float(trace.stats["wall_time_s"] if wall_time_s is None else wall_time_s),
         "warnings": list(rec.get("warnings", [])),
     }
+
+
+def system_of_trace(trace):
+    """The ``hybrid.System`` a formation trace was simulated from, rebuilt from its record.
+
+    Built as :func:`simulate_scenario` builds it (``FormationModel(record)``
+    and :func:`formation_model.supervisor.build_system`).
+
+    Returns
+    -------
+    system : hybrid.System
+    owners : ndarray of int, shape (9 n,)
+        The follower of every state component (``hybrid.check_solution``'s
+        ``owners``).
+    """
+    model = FormationModel(trace.params, probes=(trace.semantics or {}).get("name") == "continuous")
+    return build_system(model), np.arange(model.n_state) % model.n
+
+
+def verify_trace(trace, **options):
+    """``hybrid.check_solution`` of a formation trace against its rebuilt system.
+
+    Parameters
+    ----------
+    trace : hybrid.Trace
+    **options
+        Passed to :func:`hybrid.check_solution` (``factor``, ``window``, ...).
+
+    Returns
+    -------
+    hybrid.SolutionCheck
+    """
+    system, owners = system_of_trace(trace)
+    return hybrid.check_solution(system, trace, owners=owners, **options)

@@ -52,6 +52,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--perturb", action="append", default=[], metavar="SPEC",
                    help="seed | poses=M | headings=A | NAME=LO:HI (repeatable; default: seed)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="campaign seed (default 0)")
+    p.add_argument("--check-rate", type=float, default=None, metavar="R",
+                   help="fraction of runs whose trace is checked to be a solution of the model (default "
+                        "0.02 sampled, 0.1 continuous; 1 checks every run); failing runs are left out")
     p.add_argument("--confidence", type=float, default=0.95, help="confidence of the intervals (default 0.95)")
     p.add_argument("--half-width", type=float, default=None, metavar="H",
                    help="stop early once every interval is narrower than 2H (Bonferroni over fixed looks)")
@@ -66,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
         summary = run_ensemble(base, runs=args.runs, out=args.out, semantics=args.semantics,
                                perturb=args.perturb, seed=args.seed, confidence=args.confidence,
                                half_width=args.half_width, workers=args.workers, scheduler=args.scheduler,
-                               force=args.force, progress=common.campaign_progress(args))
+                               force=args.force, progress=common.campaign_progress(args),
+                               check_rate=args.check_rate)
     except KeyboardInterrupt:
         return interrupted(NAME, args.out)
     low = [v for v in summary["verdicts"] if v["fraction"] is not None and v["fraction"] < 1]
@@ -75,6 +79,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"{summary['runs']} runs, {len(summary['verdicts'])} verdicts, {len(low)} not holding in every run "
           f"where they applied, {len(ne)} not evaluable (applied in no run); "
           f"wrote {args.out}/summary.json, runs.csv, report.html")
+    chk = summary["solution_check"]
+    print(f"  solution check: {chk['checked']} of {summary['runs']} runs checked (rate {chk['rate']:g}), "
+          f"{len(chk['failed'])} not solutions of the model")
     if failed:
         print(f"  {len(failed)} runs failed the solution check, left out of every verdict: "
               f"{', '.join(map(str, failed))}")

@@ -15,14 +15,12 @@ from __future__ import annotations
 
 import argparse
 
+import formation_model
 import hybrid
-import numpy as np
-from formation_model import FormationModel
-from formation_model.supervisor import build_system
 
 from .. import common
 
-__all__ = ["NAME", "register", "run", "verify_trace", "system_of"]
+__all__ = ["NAME", "register", "run", "verify_trace"]
 
 NAME = "verify"
 #: Segments and violations listed in the text output.
@@ -37,29 +35,24 @@ def register(subparsers) -> argparse.ArgumentParser:
                                           "zero-order-hold rules of hybrid.check_solution); exit 1 if the "
                                           "trace is not a solution.")
     p.add_argument("target", metavar="TARGET", help="a run folder or a trace.npz file")
+    p.add_argument("--factor", type=float, default=hybrid.verify.DEFAULT_FACTOR, metavar="F",
+                   help="continuous traces: largest residual accepted, in units of the trace's "
+                        f"atol + rtol |x| (default {hybrid.verify.DEFAULT_FACTOR:g})")
     common.add_json_option(p)
     return p
 
 
-def system_of(trace):
-    """The ``hybrid.System`` of a formation trace and the agent of each state component.
-
-    Built as :func:`formation_model.simulation.simulate_scenario` builds it.
-    """
-    model = FormationModel(trace.params, probes=(trace.semantics or {}).get("name") == "continuous")
-    return build_system(model), np.arange(model.n_state) % model.n
-
-
-def verify_trace(trace) -> hybrid.SolutionCheck:
-    """:func:`hybrid.check_solution` of a formation trace against its rebuilt system."""
-    system, owners = system_of(trace)
-    return hybrid.check_solution(system, trace, owners=owners)
+def verify_trace(trace, factor=hybrid.verify.DEFAULT_FACTOR) -> hybrid.SolutionCheck:
+    """:func:`formation_model.verify_trace`: the trace checked against its rebuilt system."""
+    return formation_model.verify_trace(trace, factor=factor)
 
 
 def run(args: argparse.Namespace) -> int:
     """Check ``args.target``; 1 when it is not a solution."""
+    if not (args.factor > 0 and args.factor < float("inf")):
+        raise common.UsageError(f"--factor: {args.factor!r}: must be a finite number > 0")
     trace = common.load_trace(args.target)
-    check = verify_trace(trace)
+    check = verify_trace(trace, factor=args.factor)
     if args.json:
         common.print_json(check.to_dict())
     else:

@@ -173,9 +173,13 @@ def test_keyboard_interrupt_in_process(monkeypatch, tmp_path, capsys):
 
 
 def _start_and_wait_for_the_simulation(out):
+    # Without numba: a signal that lands while numba loads its compiled kernels
+    # leaves llvmlite's finalizers printing at exit, whenever the sleep below
+    # ends on a loaded machine; these tests are about the outputs, not numba.
+    env = {**os.environ, "FORMATION_NUMBA": "0"}
     proc = subprocess.Popen([sys.executable, "-m", "formation", "simulate", "paper", "--semantics", "continuous",
                              "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, env=env)
     # The temporary sibling appears once the output is checked, just before the simulation starts.
     deadline = time.monotonic() + 60
     while not any(p.name.startswith(".partial-") for p in out.parent.iterdir()):
