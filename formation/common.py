@@ -313,8 +313,10 @@ def load_trace(path) -> hybrid.Trace:
     ------
     hybrid.TraceFormatError
         Missing, unreadable or invalid trace (see :meth:`hybrid.Trace.load`),
-        or a parameter record the model refuses
-        (:func:`formation_model.scenario.validate_record`).
+        a parameter record the model refuses
+        (:func:`formation_model.scenario.validate_record`), or arrays not
+        as wide as that record's followers (``x`` ``STATES_PER_FOLLOWER * n``
+        columns, ``modes`` ``n``, as many agents).
     """
     path = Path(path)
     file = path / "trace.npz" if path.is_dir() else path
@@ -323,10 +325,31 @@ def load_trace(path) -> hybrid.Trace:
                                       "'formation simulate' or its trace.npz)")
     trace = hybrid.Trace.load(file)
     try:  # a record the model cannot run (a missing key, a value it refuses) is not a trace of it
-        scenario_mod.validate_record(trace.params, semantics=(trace.semantics or {}).get("name"))
+        sc = scenario_mod.validate_record(trace.params, semantics=(trace.semantics or {}).get("name"))
     except scenario_mod.ScenarioError as exc:
         raise hybrid.TraceFormatError(f"{file}: parameter record: {exc}") from None
+    _check_widths(file, trace, sc.n_followers)
     return trace
+
+
+def _check_widths(file, trace: hybrid.Trace, n: int) -> None:
+    """Refuse a trace whose arrays are not as wide as the scenario it records.
+
+    :meth:`hybrid.Trace.load` checks a trace against itself (lengths, modes
+    against its agents); only the model knows that ``n`` followers have
+    ``STATES_PER_FOLLOWER * n`` states.  A narrower ``x`` passed ``formation
+    zeno`` unnoticed and crashed the report's figures (issue 17).  Equal
+    lengths of ``t``, ``j``, ``x``, ``modes`` are checked by the load.
+    """
+    want = {"x": (STATES_PER_FOLLOWER * n, trace.x), "modes": (n, trace.modes)}
+    for name, (width, arr) in want.items():
+        if arr.ndim != 2 or arr.shape[1] != width:
+            raise hybrid.TraceFormatError(
+                f"{file}: array {name} has shape {arr.shape}; the scenario it records has {n} followers, "
+                f"so {name} must have {width} columns")
+    if len(trace.agents) != n:
+        raise hybrid.TraceFormatError(f"{file}: {len(trace.agents)} agents for the {n} followers of the scenario "
+                                      "it records")
 
 
 # -- printing ------------------------------------------------------------------------------

@@ -19,10 +19,14 @@ body has finished::
     # here runs/a is the complete new folder; on any exception
     # (KeyboardInterrupt, ENOSPC, a bug) runs/a is untouched and tmp is gone
 
-Each output folder is marked with its *kind* in a small file (`MARKER`), so
-that an output of the same kind is replaced as a whole, while an output of
-another kind or a non-empty folder that is not an output is refused unless
-``force=True``.  Campaigns use the same context manager for their folders.
+Each output folder is marked with its *kind* and the names of its entries in
+a small file (`MARKER`), so that an output of the same kind is replaced as a
+whole and an output of another kind only with ``force=True``.  A folder that
+holds anything the tool did not write (no marker, or an entry the marker does
+not list: a file someone added since) is refused always, ``force`` or not,
+naming that entry (`foreign_entry`): replacing it would delete someone's
+files.  Campaign folders, which grow in place and resume, are checked by the
+same rule through `check_campaign_dir`.
 """
 
 from __future__ import annotations
@@ -39,10 +43,14 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_write_json",
-           "OutputError", "MARKER", "check_output_dir", "atomic_output_dir", "output_kind"]
+           "OutputError", "MARKER", "check_output_dir", "atomic_output_dir", "output_kind", "foreign_entry",
+           "check_campaign_dir"]
 
 #: Name of the file that marks a folder as an output and says of which kind
-#: (one JSON object ``{"kind": ...}``).  Hidden, so listings show only results.
+#: (one JSON object ``{"kind": ..., "entries": [...]}``, the names the output
+#: put in the folder).  Hidden, so listings show only results.  A marker
+#: without ``entries`` (written before they were recorded) vouches for the
+#: whole folder.
 MARKER = ".output-kind"
 
 #: Prefix of the temporary sibling folders.  It contains a hash of the
@@ -158,6 +166,15 @@ def _name_max(existing_dir: Path) -> int:
         return _NAME_MAX_FALLBACK
 
 
+def _marker(path: Path) -> dict | None:
+    """The JSON object of a folder's `MARKER`, or ``None`` (absent, unreadable, no kind)."""
+    try:
+        doc = json.loads((path / MARKER).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and isinstance(doc.get("kind"), str) else None
+
+
 def output_kind(path: str | os.PathLike) -> str | None:
     """The kind recorded in a folder's `MARKER`, or ``None`` if unmarked.
 
@@ -170,12 +187,82 @@ def output_kind(path: str | os.PathLike) -> str | None:
     -------
     str or None
     """
+    doc = _marker(Path(path))
+    return None if doc is None else doc["kind"]
+
+
+def _leftover_of(name: str, own: set[str]) -> bool:
+    """Whether ``name`` is a temporary file of `atomic_write_bytes` for one of
+    the names ``own`` (``.NAME.<random>.tmp``), left behind by ``kill -9``."""
+    return name.startswith(".") and name.endswith(".tmp") and any(name.startswith(f".{o}.") for o in own)
+
+
+def foreign_entry(path: str | os.PathLike, own=()) -> str | None:
+    """The first entry of a folder that the tool did not write, or ``None``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A folder (missing or not a folder: ``None``, nothing in it is foreign).
+    own : iterable of str
+        Names the caller writes there itself besides a marked output's
+        entries (a campaign's layout, see `check_campaign_dir`).
+
+    Returns
+    -------
+    str or None
+        In sorted order, the first entry that is neither a valid `MARKER`,
+        nor listed by it, nor in ``own``, nor a temporary file of one of
+        those.  A marker written before entries were recorded (no
+        ``entries``) vouches for the whole folder.
+    """
+    folder = Path(path)
     try:
-        doc = json.loads((Path(path) / MARKER).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        names = sorted(os.listdir(folder))
+    except OSError:
         return None
-    kind = doc.get("kind") if isinstance(doc, dict) else None
-    return kind if isinstance(kind, str) else None
+    mine = set(own)
+    doc = _marker(folder)
+    if doc is not None:
+        listed = doc.get("entries")
+        if not isinstance(listed, list):
+            return None
+        mine |= {MARKER} | {n for n in listed if isinstance(n, str)}
+    for name in names:
+        if name not in mine and not _leftover_of(name, mine):
+            return name
+    return None
+
+
+def _foreign_message(dest: Path, name: str) -> str:
+    return (f"{_describe(dest)} holds {name!r}, which no command of this tool wrote: choose another "
+            "folder (--force replaces only earlier outputs, never a folder with other files)")
+
+
+def check_campaign_dir(path: str | os.PathLike, own) -> None:
+    """Refuse a campaign folder that holds an entry the campaign did not write.
+
+    A campaign folder is written in place (it grows chunk by chunk and
+    resumes), so it carries no `MARKER`; its layout ``own`` says what is its.
+    ``force`` of a campaign discards another spec's store, never someone's
+    files, so there is no way past this check.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The campaign's output folder (need not exist).
+    own : iterable of str
+        The names a campaign writes at the top of its folder.
+
+    Raises
+    ------
+    OutputError
+        Naming the first foreign entry.
+    """
+    dest = Path(os.path.abspath(os.fspath(path)))
+    name = foreign_entry(dest, own)
+    if name is not None:
+        raise OutputError(_foreign_message(dest, name))
 
 
 def _exists(path: Path) -> bool:
@@ -200,8 +287,8 @@ def check_output_dir(path: str | os.PathLike, kind: str, force: bool = False) ->
     kind : str
         What the folder holds (``"simulate"``, ``"report"``, ...).
     force : bool
-        Accept replacing a non-empty folder that is not an output of
-        ``kind`` (another kind, or not an output at all).
+        Accept replacing an earlier output of another kind.  Never a folder
+        holding anything else (`foreign_entry`).
 
     Returns
     -------
@@ -212,10 +299,10 @@ def check_output_dir(path: str | os.PathLike, kind: str, force: bool = False) ->
     ------
     OutputError
         Empty name; an existing file; a file among the parents; a name
-        longer than the file system allows; a read-only parent; a non-empty
-        folder of another kind (without ``force``); the current folder or
-        one of its parents, or the home folder (never replaced, even with
-        ``force``).
+        longer than the file system allows; a read-only parent; an output
+        of another kind (without ``force``); a folder holding an entry that
+        no output of the tool wrote, the current folder or one of its
+        parents, or the home folder (never replaced, even with ``force``).
     """
     text = os.fspath(path)
     if not str(text).strip():
@@ -242,11 +329,13 @@ def check_output_dir(path: str | os.PathLike, kind: str, force: bool = False) ->
         if real == cwd or real in cwd.parents or real == Path.home().resolve():
             raise OutputError(f"{_describe(dest)} is the current folder, one of its parents or the home "
                               "folder: choose a new folder")
+        stranger = foreign_entry(dest)
+        if stranger is not None:  # someone's files: --force must not delete them (issue 17)
+            raise OutputError(_foreign_message(dest, stranger))
         found = output_kind(dest)
         if found != kind and not force:
-            what = f"an output of kind {found!r}" if found else "a non-empty folder that is not an output"
-            raise OutputError(f"{_describe(dest)} is {what}, not {kind!r}: choose another folder, "
-                              "or pass --force to replace it")
+            raise OutputError(f"{_describe(dest)} is an output of kind {found!r}, not {kind!r}: choose another "
+                              "folder, or pass --force to replace it")
     return dest
 
 
@@ -328,7 +417,10 @@ def atomic_output_dir(path: str | os.PathLike, kind: str, force: bool = False) -
     try:
         try:
             yield tmp
-            (tmp / MARKER).write_text(json.dumps({"kind": kind}) + "\n", encoding="utf-8")
+            # The entries are recorded so that a file added to the folder later is seen as
+            # someone's (foreign_entry), not replaced with the output.
+            entries = sorted(os.listdir(tmp))
+            (tmp / MARKER).write_text(json.dumps({"kind": kind, "entries": entries}) + "\n", encoding="utf-8")
             os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it 0700; give it ordinary permissions
             if dest.exists():
                 old = Path(tempfile.mkdtemp(prefix=f"{_tmp_stem(dest)}{os.getpid()}-old-", dir=dest.parent))

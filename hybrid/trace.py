@@ -257,6 +257,9 @@ def _check_contents(path, arrays, meta):
     def bad(what):
         raise TraceFormatError(f"{path}: {what}")
 
+    # Times in messages go through float(): the repr of a numpy scalar is
+    # 'np.float64(0.2)' (numpy >= 2), not the number a reader wants.
+
     t, j, x, modes = arrays["t"], arrays["j"], arrays["x"], arrays["modes"]
     if meta["status"] not in STATUSES:
         bad(f"status {meta['status']!r} is not one of {STATUSES}")
@@ -281,7 +284,7 @@ def _check_contents(path, arrays, meta):
     finite = np.isfinite(x)
     if not finite.all():
         k = int(np.flatnonzero(~finite.all(axis=1))[0])
-        bad(f"x holds {int((~finite).sum())} non-finite values (first at sample {k}, t={t[k]!r}); "
+        bad(f"x holds {int((~finite).sum())} non-finite values (first at sample {k}, t={float(t[k])!r}); "
             "the engine never stores a non-finite state")
     agents, names = meta["agents"], meta["location_names"]
     if not isinstance(agents, list) or not all(isinstance(a, str) for a in agents):
@@ -307,7 +310,7 @@ def _check_contents(path, arrays, meta):
                 bad(f"{kind} {n_item} names agent {item['agent']!r}, not one of {agents}")
     for n_item, e in enumerate(meta["events"]):
         if not (t[0] <= e["t"] <= t[-1]):
-            bad(f"event {n_item} at t={e['t']!r} lies outside the samples [{t[0]!r}, {t[-1]!r}]")
+            bad(f"event {n_item} at t={e['t']!r} lies outside the samples [{float(t[0])!r}, {float(t[-1])!r}]")
     if meta["status"] == "finished":
         match = _REACHED.match(meta["message"])
         try:
@@ -319,4 +322,4 @@ def _check_contents(path, arrays, meta):
                 "'reached t=<end>'")
         if t[-1] != end:
             bad(f"status 'finished' claims to have reached t={end!r} but the samples end at "
-                f"t={t[-1]!r}: the trace is cut short")
+                f"t={float(t[-1])!r}: the trace is cut short")

@@ -61,7 +61,7 @@ def test_interrupted_replacement_keeps_the_old_output(tmp_path):
     assert _siblings(tmp_path) == ["rep"]
 
 
-def test_other_kind_and_foreign_folders_need_force(tmp_path):
+def test_other_kind_needs_force_and_foreign_folders_are_refused_always(tmp_path):
     run = tmp_path / "run"
     with atomic_output_dir(run, "simulate") as tmp:
         (tmp / "trace.npz").write_text("x")
@@ -70,13 +70,15 @@ def test_other_kind_and_foreign_folders_need_force(tmp_path):
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "thesis.tex").write_text("precious")
-    with pytest.raises(OutputError, match="not an output"):
-        check_output_dir(foreign, "report")
+    for force in (False, True):  # someone's files: --force must not delete them (issue 17)
+        with pytest.raises(OutputError, match="holds 'thesis.tex', which no command of this tool wrote"):
+            check_output_dir(foreign, "report", force=force)
+    assert (foreign / "thesis.tex").read_text() == "precious"
     (tmp_path / "empty").mkdir()
     check_output_dir(tmp_path / "empty", "report")  # an empty folder is fine
-    with atomic_output_dir(foreign, "report", force=True) as tmp:
+    with atomic_output_dir(run, "report", force=True) as tmp:
         (tmp / "report.md").write_text("r")
-    assert sorted(os.listdir(foreign)) == [MARKER, "report.md"]
+    assert sorted(os.listdir(run)) == [MARKER, "report.md"]
 
 
 def test_unusable_destinations_are_refused_before_work(tmp_path):
@@ -133,7 +135,7 @@ def test_leftovers_of_killed_runs_are_cleaned(tmp_path):
 def test_marker_is_json_naming_the_kind(tmp_path):
     with atomic_output_dir(tmp_path / "r", "report"):
         pass
-    assert json.loads((tmp_path / "r" / MARKER).read_text()) == {"kind": "report"}
+    assert json.loads((tmp_path / "r" / MARKER).read_text()) == {"kind": "report", "entries": []}
 
 
 def test_interruption_between_the_renames_restores_the_old_output(tmp_path, monkeypatch):
