@@ -289,7 +289,7 @@ class _Run:
                                          f"the state has shape {x.shape}")
                     if not np.all(np.isfinite(xn)):
                         raise _Stop("non_finite", f"reset of edge {e.name!r} of agent {ag.label!r} at "
-                                    f"t={t!r} produced a non-finite state")
+                                    f"t={float(t)!r} produced a non-finite state")
                     x = xn
                     cache = {}
                 self.modes[i] = ag.automaton.index(e.target)
@@ -305,7 +305,7 @@ class _Run:
                 if len(fired) > cap:
                     names = sorted(set(fired))
                     raise _Stop("instantaneous_loop",
-                                f"more than {cap} jumps at t={t!r} without time passing; "
+                                f"more than {cap} jumps at t={float(t)!r} without time passing; "
                                 f"edges in the loop: {', '.join(names)}")
             if not any_fired:
                 break
@@ -341,7 +341,7 @@ class _Run:
             self.zeno = {"agent": lab, "edges": edges, "accumulation_time": t_z, "ratio": r}
             raise _Stop("zeno", f"agent {lab!r}: event times accumulate (edges {', '.join(edges)}; "
                         f"last interval {last:.3g} s, ratio {r:.4g}); estimated accumulation "
-                        f"time {t_z:.10g} s; stopped at t={t_end!r}")
+                        f"time {t_z:.10g} s; stopped at t={float(t_end)!r}")
 
     # -- result -------------------------------------------------------------------
 
@@ -456,7 +456,7 @@ class _Continuous:
         if dx.shape != x.shape:
             raise ValueError(f"flow: returned shape {dx.shape}, the state has shape {x.shape}")
         if not np.isfinite(dx).all():
-            raise _NonFinite(f"non-finite derivative at t={t!r}")
+            raise _NonFinite(f"non-finite derivative at t={float(t)!r}")
         return dx
 
     # sigma for the RHS under the chosen sliding treatment
@@ -661,7 +661,7 @@ class _Continuous:
                                 dense_output=t_eval is not None, **kwargs)
                 r.nstep += max(0, sol.t.size - 1)
                 if sol.status == -1:
-                    raise _Stop("solver_failed", f"solve_ivp failed at t={sol.t[-1]!r}: {sol.message}")
+                    raise _Stop("solver_failed", f"solve_ivp failed at t={float(sol.t[-1])!r}: {sol.message}")
                 self._store(sol, t, t_eval)
                 t_new, x_new = float(sol.t[-1]), sol.y[:, -1].copy()
                 self.progress.update(t_new - r.t0, t_new, f", nfev={r.nfev}")
@@ -730,7 +730,7 @@ class _Continuous:
         if idle > MAX_IDLE_STOPS:
             raise _Stop("stalled", f"no progress: {MAX_IDLE_STOPS} events in a row changed nothing (no edge, "
                         f"surface side or sliding set), each less than {self._dwell:.3g} s after the "
-                        f"previous one, up to t={t!r} (last: {', '.join(self._names(hit))}); the solver "
+                        f"previous one, up to t={float(t)!r} (last: {', '.join(self._names(hit))}); the solver "
                         "cannot resolve these event functions here (a surface or guard far steeper than "
                         "the state's error control sees, or chattering)")
         return idle
@@ -744,7 +744,7 @@ class _Continuous:
         self._stalled.update(w.stall_key for w in hit if w.stall_key is not None)
         stalls += 1
         if stalls > MAX_STALLS:
-            raise _Stop("stalled", f"no time progress: {MAX_STALLS} events in a row at t={t_new!r} "
+            raise _Stop("stalled", f"no time progress: {MAX_STALLS} events in a row at t={float(t_new)!r} "
                         f"(last: {', '.join(self._names(hit))})")
         return stalls
 
@@ -1228,7 +1228,7 @@ class _SampledBatch:
                 for row in bad:
                     if row not in failed:
                         failed[row] = ("non_finite", "the state became non-finite between "
-                                       f"t={t - sem.ts!r} and t={t!r}")
+                                       f"t={float(t - sem.ts)!r} and t={float(t)!r}")
                 if failed:
                     X, M, J = self._drop(failed, kstep + 1, X, M, J)
                     if not self.active.size:
@@ -1337,7 +1337,7 @@ class _SampledBatch:
                             rtol=self.sem.rtol, atol=self.sem.atol)
             if sol.status == -1:
                 failed[row] = ("solver_failed",
-                               f"plant integration failed on [{t!r}, {t_next!r}]: {sol.message}")
+                               f"plant integration failed on [{float(t)!r}, {float(t_next)!r}]: {sol.message}")
             out[row] = sol.y[:, -1]
         return out, failed
 

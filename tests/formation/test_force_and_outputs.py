@@ -297,3 +297,14 @@ def test_trace_errors_print_plain_numbers(short_trace, tmp_path, capsys):
     assert main(["zeno", str(tmp_path / "cut.npz")]) == 2
     line = _one_error_line(capsys, "zeno")
     assert "cut short" in line and "np.float64" not in line
+
+
+def test_run_messages_print_plain_numbers():
+    # A flow that blows up at t = 0.5: solve_ivp gives up at a numpy time just before it.
+    def flow(t, x, p):
+        return np.array([1.0 / (0.5 - t)]) if t < 0.5 else np.array([np.inf])
+
+    auto = hybrid.Automaton("s", [hybrid.Location("a", flow=flow)], [])
+    trace = hybrid.simulate(auto, np.array([0.0]), "a", (0.0, 1.0))
+    assert trace.status == "solver_failed" and "at t=0.4999" in trace.message
+    assert "np.float64" not in trace.message
