@@ -22,6 +22,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import shutil
 import time
 from pathlib import Path
 
@@ -32,10 +33,14 @@ from formation_model import scenario as scenario_mod
 from reports import registry
 
 from . import stats
-from .execute import chunks_of, execute
+from .execute import check_campaign_size, chunks_of, execute
 from .jobs import CHECK_FACTOR, CHECK_RATE, CampaignSpec, chunk_size_for, row_columns, upgrade_rows
 from .space import SpaceError, parse_space
 from .store import Store
+
+#: The outputs of an ensemble beside its store, campaign.json first: removed before new ones
+#: are written (it is written last, once the others are complete).
+OUTPUTS = ("campaign.json", "runs.csv", "summary.json", "report.html", "report.md", "figures")
 
 __all__ = ["run_ensemble", "ensemble_spec", "check_rate_of", "solution_check_summary", "check_ensemble_args", "write_runs_csv", "csv_value"]
 
@@ -115,7 +120,7 @@ def solution_check_summary(spec, rows):
 
 
 def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confidence=0.95, half_width=None,
-                 workers=None, scheduler=None, force=False, progress=True, check_rate=None):
+                 workers=None, scheduler=None, force=False, progress=True, check_rate=None, yes=False):
     """Run (or resume) an ensemble and write its outputs.
 
     Parameters
@@ -146,6 +151,8 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         Fraction of runs checked to be solutions of the model
         (:func:`campaigns.jobs.checked`); default
         :data:`campaigns.jobs.CHECK_RATE` of the semantics.
+    yes : bool
+        Allow more than :data:`campaigns.execute.MAX_CAMPAIGN_RUNS` runs.
 
     Returns
     -------
@@ -169,10 +176,12 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
     """
     check_ensemble_args(runs, confidence, half_width, workers)
     spec = ensemble_spec(base, semantics=semantics, perturb=perturb, seed=seed, check_rate=check_rate)
+    check_campaign_size("--runs", runs, base, spec.semantics, yes)
     store = Store(out, spec, force=force)
     out = Path(out)
     args = {"runs": runs, "confidence": confidence, "half_width": half_width}
-    atomic_write_text(out / "campaign.json", jsonio.dumps(_campaign_doc(spec, store, args)) + "\n")
+    # Nothing is written before the first chunk result (the store opens then) and campaign.json
+    # comes last, with the outputs: an unreachable scheduler or a kill leaves no half campaign.
     bound_ids = [b.id for b in registry.BOUNDS]
     t0 = time.perf_counter()
     computed = 0
@@ -226,9 +235,24 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         "chunk_size": spec.chunk_size, "store_key": store.key,
         "provenance": provenance(),
     }
+    store.open()  # every chunk was stored already: the store is this spec's, nothing to replace
+    # The outputs of the previous invocation (another --runs of the same spec) go before any of
+    # this one is written: a kill in between leaves this campaign's outputs or none, never a mix.
+    for name in OUTPUTS:
+        _remove(out / name)
     write_runs_csv(out / "runs.csv", row_columns(spec), rows)
     atomic_write_text(out / "summary.json", jsonio.dumps(summary) + "\n")
     from .report import write_ensemble_report
 
     write_ensemble_report(out, summary, rows, base.n_followers)
+    # Last: a campaign.json says the outputs beside it are complete and of this spec.
+    atomic_write_text(out / "campaign.json", jsonio.dumps(_campaign_doc(spec, store, args)) + "\n")
     return summary
+
+
+def _remove(path):
+    """Remove an output file or folder if it is there."""
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    else:
+        path.unlink(missing_ok=True)

@@ -127,7 +127,8 @@ def parse_objective(base, bound=None, spec=None):
                            "and --spec FORMULA")
     if spec is not None:
         return Objective("spec", spec, requirement=compile_requirement(spec, base.n_followers,
-                                                                         base.params["t_s"]))
+                                                                         base.params["t_s"],
+                                                                         horizon=base.duration))
     from reports import registry
 
     bound_id, sep, fol = str(bound).partition(":")
@@ -207,6 +208,9 @@ class FalsifySpec:
     seed: int
     kind: str = "falsify"
     version: int = SPEC_VERSION
+    #: Key of a stored trial document that holds its index (campaigns.store checks it against
+    #: the chunk's range); a class attribute, not a field: not part of the spec nor of its key.
+    STORE_INDEX = "trial"
 
     def to_dict(self):
         """JSON-able dict (recorded in the store and in ``falsification.json``)."""
