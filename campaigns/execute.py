@@ -9,48 +9,245 @@ to the store as it arrives, so an interrupted campaign resumes where it
 stopped. A worker that dies mid-task is replaced by the scheduler and its
 chunks rerun (Dask's ``allowed-failures``); a chunk is stored once, from the
 client, so nothing is duplicated.
+
+**Bounded.** The chunks of a campaign are a lazy sequence (:class:`Chunks`)
+and at most a few per worker are submitted at a time, so memory does not
+grow with the number of runs; :func:`check_campaign_size` refuses, before
+any work, more than :data:`MAX_CAMPAIGN_RUNS` runs without ``--yes``, with
+an estimate of their time and memory.
+
+**Failures are one line** (:class:`SchedulerError`, exit status 2, finished
+chunks kept): a scheduler that does not answer within
+:data:`CONNECT_TIMEOUT_S` (silent, or speaking another protocol), one lost
+mid-campaign (silent for :data:`HEARTBEAT_TIMEOUT_S`, or its connection
+closed), and a cluster left without workers for :data:`NO_WORKERS_TIMEOUT_S`.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import time
+from collections.abc import Sequence
 
 from tqdm import tqdm
 
 from .jobs import run_chunk
+from .space import SpaceError
 
-__all__ = ["chunks_of", "execute", "SchedulerError", "CONNECT_TIMEOUT_S"]
+__all__ = ["Chunks", "chunks_of", "execute", "SchedulerError", "CONNECT_TIMEOUT_S", "HEARTBEAT_TIMEOUT_S",
+           "NO_WORKERS_TIMEOUT_S", "MAX_CAMPAIGN_RUNS", "check_campaign_size", "estimate_campaign"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up: a reachable
 #: scheduler answers in milliseconds; an unreachable one must fail fast.
 CONNECT_TIMEOUT_S = 5
+#: Seconds a connection to the scheduler may stay silent mid-campaign
+#: (Dask's ``distributed.comm.timeouts.tcp``, 30 s by default): the scheduler
+#: answers the client's heartbeats every few seconds; Dask needs at least 11 s (it
+#: spreads the kernel's keep-alive over 10 probes).
+HEARTBEAT_TIMEOUT_S = 15
+#: Seconds a campaign waits with unfinished chunks and no worker at all
+#: before it gives up (a worker that restarts comes back within seconds).
+NO_WORKERS_TIMEOUT_S = 20
+#: Seconds between two looks at the futures (and at the workers): the client
+#: notices Ctrl-C, a lost scheduler or an empty cluster within this.
+POLL_S = 0.5
+#: Seconds given to closing the client and the cluster, so that Ctrl-C is not
+#: held up by a scheduler that is gone.
+CLOSE_TIMEOUT_S = 5
+#: Chunks submitted per worker thread at a time (one running, one queued):
+#: the others wait lazily in :class:`Chunks`, not as futures.
+IN_FLIGHT_PER_WORKER = 2
+#: Fewest chunks in flight whatever the cluster reports.
+MIN_IN_FLIGHT = 4
+#: Runs of one campaign allowed without ``--yes``: 10**5 sampled ``paper``
+#: runs of 60 s take hours on two cores and their rows about a gigabyte.
+MAX_CAMPAIGN_RUNS = 100_000
+#: Seconds of one run per (sample x follower), measured on ``paper`` runs on a
+#: 2-core machine: sampled runs in batches of 32 (60 s, 3 followers: ~0.1 s),
+#: continuous runs one by one (7-56 s, ~20 s typical).
+SECONDS_PER_SAMPLE_FOLLOWER = {"sampled": 5e-6, "continuous": 1e-3}
+#: Bytes a finished run holds in the client: its ``runs.csv`` row (about a
+#: hundred verdict columns as Python objects) in the list the outputs are built from.
+BYTES_PER_RUN = 20_000
 
 
 class SchedulerError(ConnectionError):
-    """No Dask scheduler at the given address (exit status 2)."""
+    """No usable Dask scheduler or cluster (exit status 2; stored chunks are kept)."""
+
+
+class Chunks(Sequence):
+    """The ``(start, stop)`` run ranges of a campaign, computed on demand.
+
+    A sequence like the list it replaces (``len``, indexing, iteration), of
+    constant size: a campaign of 10**9 runs no longer lists its chunks.
+
+    Parameters
+    ----------
+    runs : int
+    chunk_size : int
+    """
+
+    def __init__(self, runs, chunk_size):
+        self.runs, self.chunk_size = int(runs), int(chunk_size)
+
+    def __len__(self):
+        return -(-self.runs // self.chunk_size)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        n = len(self)
+        k = k + n if k < 0 else k
+        if not 0 <= k < n:
+            raise IndexError(k)
+        start = k * self.chunk_size
+        return start, min(start + self.chunk_size, self.runs)
+
+    def __iter__(self):
+        for start in range(0, self.runs, self.chunk_size):
+            yield start, min(start + self.chunk_size, self.runs)
+
+    def __eq__(self, other):
+        return list(self) == list(other) if isinstance(other, (list, tuple, Chunks)) else NotImplemented
+
+    def __repr__(self):
+        return f"Chunks(runs={self.runs}, chunk_size={self.chunk_size})"
 
 
 def chunks_of(runs, chunk_size):
-    """The ``(start, stop)`` run ranges of a campaign of ``runs`` runs."""
-    return [(s, min(s + chunk_size, runs)) for s in range(0, runs, chunk_size)]
+    """The ``(start, stop)`` run ranges of a campaign of ``runs`` runs (a lazy :class:`Chunks`)."""
+    return Chunks(runs, chunk_size)
+
+
+def estimate_campaign(runs, base, semantics=None):
+    """Time and memory of ``runs`` runs of ``base``, from the scenario alone.
+
+    Returns
+    -------
+    (float, float)
+        Seconds on this machine's cores (:data:`SECONDS_PER_SAMPLE_FOLLOWER`,
+        divided among ``os.cpu_count()`` workers) and bytes of the rows the
+        client keeps (:data:`BYTES_PER_RUN`).
+    """
+    semantics = semantics or base.semantics
+    samples = base.duration / base.params["t_s"] + 1
+    per_run = samples * max(1, base.n_followers) * SECONDS_PER_SAMPLE_FOLLOWER.get(semantics, 1e-3)
+    return runs * per_run / (os.cpu_count() or 1), runs * BYTES_PER_RUN
+
+
+def _duration_text(seconds):
+    for unit, size in (("days", 86400), ("h", 3600), ("min", 60)):
+        if seconds >= size:
+            return f"{seconds / size:.3g} {unit}"
+    return f"{seconds:.3g} s"
+
+
+def check_campaign_size(field, runs, base, semantics=None, yes=False, limit=MAX_CAMPAIGN_RUNS, remedy="--yes"):
+    """Refuse, before any work, a campaign of more than ``limit`` runs without ``yes``.
+
+    Parameters
+    ----------
+    field : str
+        The option named in the error (``--runs``, ``--ensemble``, ``--budget x --trials``).
+    runs : int
+    base : formation_model.Scenario
+    semantics : str, optional
+    yes : bool
+        ``--yes``: the user accepts the estimate.
+    limit : int
+    remedy : str
+        What lifts the limit (``--yes``; ``formation report`` has none and
+        names ``formation ensemble --yes``).
+
+    Raises
+    ------
+    campaigns.space.SpaceError
+        With the estimate (runs x seconds per run, memory) and ``--yes``.
+    """
+    if yes or runs <= limit:
+        return
+    seconds, nbytes = estimate_campaign(runs, base, semantics)
+    per_run = seconds * (os.cpu_count() or 1) / runs
+    raise SpaceError(field, runs, f"more than {limit} runs need {remedy}: about {runs:.3g} runs x "
+                     f"{per_run:.2g} s = {_duration_text(seconds)} on {os.cpu_count() or 1} cores and "
+                     f"{nbytes / 1e9:.3g} GB of results")
+
+
+def _configure_dask():
+    """Connection and heartbeat timeouts of this process's Dask comms (named constants, not defaults)."""
+    import dask
+
+    dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT_S}s",
+                     "distributed.comm.timeouts.tcp": f"{HEARTBEAT_TIMEOUT_S}s"})
+
+
+def _unusable(scheduler, exc):
+    return SchedulerError(f"--scheduler = {scheduler!r}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s "
+                          f"({type(exc).__name__}: {' '.join(str(exc).split())[:120]}); start one with "
+                          "'dask scheduler' and 'dask worker ADDRESS'")
 
 
 def _client(workers, scheduler):
-    """A Dask client (and the LocalCluster it owns, or None)."""
+    """A Dask client (and the LocalCluster it owns, or None).
+
+    Raises
+    ------
+    SchedulerError
+        No scheduler answering at ``scheduler`` within :data:`CONNECT_TIMEOUT_S`:
+        nothing listening, a server that accepts and stays silent, or one that
+        speaks another protocol (Dask then reads garbage as a frame length and
+        fails to allocate exabytes).
+    """
+    _configure_dask()
     from dask.distributed import Client, LocalCluster
 
     if scheduler is not None:
         try:
             return Client(scheduler, timeout=CONNECT_TIMEOUT_S), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise SchedulerError(f"--scheduler = {scheduler!r}: no Dask scheduler reachable within "
-                                 f"{CONNECT_TIMEOUT_S} s ({type(exc).__name__}: {exc}); start one with "
-                                 "'dask scheduler' and 'dask worker ADDRESS'") from None
+        except (OSError, TimeoutError, ValueError, MemoryError, EOFError, TypeError) as exc:
+            raise _unusable(scheduler, exc) from None
+        except Exception as exc:  # noqa: BLE001 - msgpack/pickle errors of a foreign protocol
+            if type(exc).__module__.split(".")[0] in ("msgpack", "distributed", "pickle", "_pickle", "tornado"):
+                raise _unusable(scheduler, exc) from None
+            raise
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+    try:
+        return Client(cluster), cluster
+    except BaseException:
+        cluster.close(timeout=CLOSE_TIMEOUT_S)
+        raise
+
+
+def _close(client, cluster):
+    """Close the client and its cluster within :data:`CLOSE_TIMEOUT_S` each, whatever state they are in."""
+    for thing in (client, cluster):
+        if thing is None:
+            continue
+        try:
+            thing.close(timeout=CLOSE_TIMEOUT_S)
+        except Exception:  # noqa: BLE001 - a lost scheduler cannot be closed; the error already said so
+            pass
+
+
+def _lost(scheduler, what):
+    where = f"--scheduler = {scheduler!r}" if scheduler is not None else "--workers"
+    return SchedulerError(f"{where}: {what}; finished chunks are kept in the store, run the same command "
+                          "again to resume")
+
+
+def _in_flight(client):
+    try:
+        threads = sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values())
+    except Exception:  # noqa: BLE001 - the first wait will report a lost scheduler
+        threads = 0
+    return max(MIN_IN_FLIGHT, IN_FLIGHT_PER_WORKER * threads)
+
+
+def _n_workers(client):
+    return len(client.scheduler_info().get("workers", {}))
 
 
 def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True):
@@ -59,8 +256,8 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
     Parameters
     ----------
     spec : campaigns.jobs.CampaignSpec
-    chunks : list of (int, int)
-        All chunks of the campaign; stored ones are skipped.
+    chunks : Chunks or list of (int, int)
+        All chunks of the campaign; stored ones are skipped (read lazily).
     store : campaigns.store.Store
     workers : int or None
         ``1``: in-process; ``None``: one Dask worker process per core.
@@ -77,41 +274,102 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
     Raises
     ------
     SchedulerError
-        Unreachable scheduler.
+        Unreachable scheduler, lost scheduler, no workers left (finished
+        chunks stay in the store).
     KeyboardInterrupt
         Propagated after closing the cluster; stored chunks stay valid.
     """
-    todo = [c for c in chunks if not store.done(*c)]
-    if not todo:
+    bar = None
+    skipped = 0
+
+    def stored_skipped():
+        # One lazy pass: stored chunks are counted (and shown on the bar) as they are met.
+        nonlocal skipped
+        for start, stop in chunks:
+            if not store.done(start, stop):
+                yield start, stop
+            elif bar is None:
+                skipped += stop - start
+            else:
+                bar.update(stop - start)
+
+    todo = stored_skipped()
+    first = next(todo, None)
+    if first is None:
         return 0
     spec_dict = spec.to_dict()
-    total = sum(b - a for a, b in chunks)
+    total = chunks.runs if isinstance(chunks, Chunks) else sum(b - a for a, b in chunks)
     in_process = workers == 1 and scheduler is None
     # Connect before the bar appears: an unreachable scheduler is one error line.
     client, cluster = (None, None) if in_process else _client(workers, scheduler)
-    bar = tqdm(total=total, initial=total - sum(b - a for a, b in todo), unit="run", desc=spec.kind,
-               disable=not progress, dynamic_ncols=True)
+    bar = tqdm(total=total, initial=skipped, unit="run", desc=spec.kind, disable=not progress,
+               dynamic_ncols=True)
+
+    def remaining():
+        yield first
+        yield from todo
+
     try:
         if in_process:
-            for start, stop in todo:
+            done = 0
+            for start, stop in remaining():
                 store.write(start, stop, run_chunk(spec_dict, start, stop))
                 bar.update(stop - start)
-            return len(todo)
-        from dask.distributed import as_completed
-
-        # The spec (a few kB) travels inside every task rather than as scattered data: a
-        # scattered copy dies with the worker holding it, and cannot be recomputed.
-        futures = {client.submit(run_chunk, spec_dict, start, stop, pure=False,
-                                 key=f"chunk-{store.key[:12]}-{start}-{stop}"): (start, stop)
-                   for start, stop in todo}
-        for fut in as_completed(futures):
-            start, stop = futures[fut]
-            store.write(start, stop, fut.result())
-            bar.update(stop - start)
-        return len(todo)
+                done += 1
+            return done
+        return _run_dask(client, scheduler, spec_dict, store, remaining(), bar)
     finally:
         bar.close()
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        _close(client, cluster)
+
+
+def _run_dask(client, scheduler, spec_dict, store, todo, bar):
+    """Submit ``todo`` a few chunks at a time, store each result, watch the scheduler and workers."""
+    from concurrent.futures import CancelledError
+
+    from dask.distributed import wait
+
+    limit = _in_flight(client)
+    futures = {}
+    done = 0
+    no_workers_since = None
+
+    def submit():
+        for start, stop in todo:
+            # The spec (a few kB) travels inside every task rather than as scattered data: a
+            # scattered copy dies with the worker holding it, and cannot be recomputed.
+            fut = client.submit(run_chunk, spec_dict, start, stop, pure=False,
+                                key=f"chunk-{store.key[:12]}-{start}-{stop}")
+            futures[fut] = (start, stop)
+            if len(futures) >= limit:
+                return
+
+    submit()
+    try:
+        while futures:
+            try:
+                finished, _ = wait(list(futures), timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:  # nothing finished within POLL_S: look at the scheduler and workers
+                finished = ()
+            for fut in finished:
+                start, stop = futures.pop(fut)
+                store.write(start, stop, fut.result())
+                bar.update(stop - start)
+                done += 1
+            if finished:
+                no_workers_since = None
+                submit()
+                continue
+            if client.status not in ("running", "connecting"):
+                raise _lost(scheduler, f"the connection to the scheduler was lost ({client.status})")
+            if _n_workers(client) == 0:
+                no_workers_since = no_workers_since or time.monotonic()
+                if time.monotonic() - no_workers_since > NO_WORKERS_TIMEOUT_S:
+                    raise _lost(scheduler, f"no worker left for {NO_WORKERS_TIMEOUT_S} s")
+            else:
+                no_workers_since = None
+    except (CancelledError, OSError, TimeoutError) as exc:
+        if isinstance(exc, SchedulerError):
+            raise
+        raise _lost(scheduler, f"the scheduler was lost ({type(exc).__name__})") from None
+    return done

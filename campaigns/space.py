@@ -14,7 +14,8 @@ spec                 meaning
                      (coordinates ``dtheta_i``)
 ``NAME=LO:HI``       the scenario parameter ``NAME`` uniform in ``[LO, HI]``;
                      a per-follower parameter takes one value for all
-                     followers; both ends validated like a scenario
+                     followers; both ends validated like a scenario; not
+                     ``t_s`` (:data:`FIXED_GRID`: one time grid per campaign)
 ``disturbance=K``    falsification only: the random part of section 4's
                      disturbance as ``K`` held values per follower and channel
                      (coordinates ``d1_i_m``, ``d2_i_m``), each within
@@ -42,7 +43,8 @@ from formation_model import scenario as scenario_mod
 from formation_model.disturbance import points_range
 from formation_model.scenario import FOLLOWER_PARAMS, SCALAR_PARAMS, ScenarioError
 
-__all__ = ["Dimension", "Space", "SpaceError", "parse_space", "SEED_SPEC", "parse_range"]
+__all__ = ["Dimension", "Space", "SpaceError", "parse_space", "SEED_SPEC", "parse_range", "FIXED_GRID",
+           "FIXED_GRID_RULE"]
 
 #: The spec that draws a disturbance seed per run.
 SEED_SPEC = "seed"
@@ -220,6 +222,29 @@ def _positive(name, text):
     return value
 
 
+#: Parameters a campaign may not vary: every run of a batch shares one time
+#: grid (``hybrid.simulate_batch``), fixed by the sampling time ``t_s`` and the
+#: duration. Vary them with one campaign per value (``--set t_s=...``).
+FIXED_GRID = ("t_s", "duration")
+#: The rule of a refused :data:`FIXED_GRID` name.
+FIXED_GRID_RULE = ("cannot be perturbed or swept: the runs of a campaign share one time grid; run one "
+                   "campaign per value with --set NAME=VALUE")
+
+
+def _check_shift(base, name, text, size, columns):
+    """Refuse a ``poses=M`` / ``headings=A`` whose shifted robots overflow.
+
+    A point is drawn as ``lo + u (hi - lo)``: ``2 size`` and every robot's
+    coordinate ``+- size`` must be finite numbers, else the perturbed runs
+    would be refused one by one as ``robots`` (``poses=1e308``).
+    """
+    robots = np.array(base.robots, float)[:, list(columns)]
+    with np.errstate(over="ignore", invalid="ignore"):
+        ends = np.concatenate([robots - size, robots + size, [2.0 * size]], axis=None)
+    if not np.all(np.isfinite(ends)):
+        raise SpaceError(name, text, "too large: the shifted robots' coordinates overflow")
+
+
 def check_parameter_value(base, name, value):
     """Validate one parameter value against the scenario's domain.
 
@@ -273,10 +298,12 @@ def parse_space(specs, base, *, allow_disturbance=False):
             seed = True
         elif name == "poses" and sep:
             m = _positive(name, value)
+            _check_shift(base, name, value, m, (0, 1))
             dims += [Dimension(f"dx_{i}", "poses", -m, m, (i, 0)) for i in range(n)]
             dims += [Dimension(f"dy_{i}", "poses", -m, m, (i, 1)) for i in range(n)]
         elif name == "headings" and sep:
             a = _positive(name, value)
+            _check_shift(base, name, value, a, (2,))
             dims += [Dimension(f"dtheta_{i}", "headings", -a, a, (i, 2)) for i in range(n)]
         elif name == "disturbance" and sep:
             if not allow_disturbance:
@@ -291,6 +318,8 @@ def parse_space(specs, base, *, allow_disturbance=False):
                                  f"2|chi| = {2 * abs(base.params['chi']):g} > d_max - d_min (eq. 1)")
             dims += [Dimension(f"d{c + 1}_{i}_{m}", "disturbance", lo, hi, (i, c, m))
                      for i in range(n) for c in range(2) for m in range(K)]
+        elif name in FIXED_GRID and sep:
+            raise SpaceError(name, value, FIXED_GRID_RULE)
         elif name in SCALAR_PARAMS + FOLLOWER_PARAMS and sep:
             lo, hi = parse_range(name, value)
             if not lo <= hi:

@@ -13,6 +13,16 @@ nanoseconds, so that ``0.01`` s is exact), hence ``eventually[0:30]`` means
 30 s whatever ``t_s`` is. A bound that is not a multiple of the sampling
 period is refused.
 
+**Bounded before any run** (:func:`check_formula`). rtamt keeps a buffer of
+``bound / dt`` samples per temporal operator and parses and evaluates the
+formula recursively, so a formula is refused, with one line, when a time
+bound is negative, reversed (``[5:1]``), or beyond the run (a bound longer
+than the run monitors nothing it can see, and ``1e12`` s would allocate
+terabytes); when it has more than :data:`MAX_SPEC_OPERATORS` operators or
+nests deeper than :data:`MAX_SPEC_DEPTH` (rtamt's recursion); and when it is
+not a requirement over the run's signals (an assignment ``x = 5``, several
+statements, or no signal at all).
+
 **Signals** (:func:`signal_names`): for follower ``i`` (0-based) every
 per-follower signal of :func:`formation_model.signals` as ``NAME_i``
 (``z1_0``, ``eps_f_1``, ``eps_rdv_0``, ``gamma_2``, ``d_c_0``, ``z2_1``,
@@ -53,7 +63,8 @@ import numpy as np
 from formation_model.scenario import ScenarioError
 
 __all__ = ["Requirement", "SpecError", "PER_FOLLOWER_SIGNALS", "signal_names", "compile_requirement",
-           "trace_signals", "resample_uniform", "robustness_of_trace"]
+           "trace_signals", "resample_uniform", "robustness_of_trace", "check_formula", "MAX_SPEC_OPERATORS",
+           "MAX_SPEC_DEPTH", "MAX_SPEC_CHARS"]
 
 #: Per-follower signals of ``formation_model.signals`` offered as ``NAME_i``
 #: (arrays of shape (n, n_followers)).
@@ -67,6 +78,29 @@ _NS = 10 ** 9
 #: Relative slack on a grid instant when picking the last sample at or before
 #: it: grid times ``k dt`` and stored times ``k t_s`` may differ in the last bits.
 _GRID_SLACK = 1e-9
+#: Most operators (logical, temporal, comparison, arithmetic) in a formula.
+#: rtamt's parser and monitor recurse once per operator of a chain (3000
+#: ``and`` terms overflow Python's stack); 200 nested ``always`` already do,
+#: 150 do not. A requirement of the paper's kind has a few dozen.
+MAX_SPEC_OPERATORS = 100
+#: Deepest nesting of parentheses and prefix operators (``not``, ``always``,
+#: ...) in a formula: 1000 parentheses or 500 ``not`` overflow the stack.
+MAX_SPEC_DEPTH = 32
+#: Most characters of a formula (the operators and depth are counted on it).
+MAX_SPEC_CHARS = 10_000
+#: Characters of a formula an error message quotes (the line stays readable).
+_SHOWN_CHARS = 80
+#: Seconds per time unit rtamt accepts in a bound (``[0:5s]``, ``[0:500ms]``);
+#: a bare number is seconds here (the module docstring).
+_UNITS = {"": 1.0, "s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+#: Prefix operators of rtamt's STL: each nests its operand one level deeper.
+_PREFIX = {"not", "always", "eventually", "historically", "once", "prev", "next", "rise", "fall",
+           "abs", "sqrt", "exp", "G", "F", "H", "O", "X", "!"}
+#: Infix keywords of rtamt's STL (their symbols are counted as symbol runs).
+_INFIX = {"and", "or", "implies", "iff", "xor", "until", "since", "unless", "U", "S", "precedes"}
+_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*|[0-9.]+(?:[eE][-+]?[0-9]+)?[a-z]*|[&|!<>=+*/-]+|\S")
+_BOUND = re.compile(r"\[([^\[\]]*)\]")
+_BOUND_END = re.compile(r"\s*([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?)\s*([a-z]*)\s*")
 
 
 class SpecError(ScenarioError):
@@ -86,7 +120,9 @@ class SpecError(ScenarioError):
 
     def __init__(self, formula, reason, signals):
         self.formula, self.reason, self.signals = formula, reason, tuple(signals)
-        super().__init__("--spec", formula, f"{reason}; signals: {', '.join(self.signals)}")
+        shown = formula if not isinstance(formula, str) or len(formula) <= _SHOWN_CHARS \
+            else formula[:_SHOWN_CHARS] + "..."
+        super().__init__("--spec", shown, f"{reason}; signals: {', '.join(self.signals)}")
 
 
 def signal_names(n_followers):
@@ -166,7 +202,7 @@ def _monitor(formula, variables, dt_ns):
     return _new_spec(formula, variables, dt_ns)
 
 
-def compile_requirement(formula, n_followers, dt):
+def compile_requirement(formula, n_followers, dt, horizon=None):
     """Parse and check a formula before any run.
 
     Parameters
@@ -176,6 +212,9 @@ def compile_requirement(formula, n_followers, dt):
     n_followers : int
     dt : float
         Sampling period of the monitor, the scenario's ``t_s`` [s].
+    horizon : float, optional
+        Length of the runs, the scenario's ``duration`` [s]: no time bound
+        may reach beyond it.
 
     Returns
     -------
@@ -184,8 +223,10 @@ def compile_requirement(formula, n_followers, dt):
     Raises
     ------
     SpecError
-        Syntax error (rtamt's message), unknown signal, or a time bound that
-        is not a multiple of ``dt``; the message lists the signals.
+        Syntax error (rtamt's message), unknown signal, a time bound that is
+        not a multiple of ``dt``, any refusal of :func:`check_formula`, an
+        assignment or a formula that reads no signal; the message lists the
+        signals.
     """
     import rtamt
 
@@ -194,6 +235,7 @@ def compile_requirement(formula, n_followers, dt):
         raise SpecError(formula, "empty formula", names)
     if not (dt > 0 and math.isfinite(dt)):
         raise SpecError(formula, f"sampling period {dt!r} must be > 0 s", names)
+    check_formula(formula, names, horizon)
     logger = logging.getLogger()
     level = logger.level
     # rtamt logs a warning before failing on an undeclared name; the
@@ -201,6 +243,9 @@ def compile_requirement(formula, n_followers, dt):
     logger.setLevel(logging.ERROR)
     try:
         spec = _new_spec(formula, names, int(round(dt * _NS)))
+        if len(spec.ast.specs) != 1 or spec.ast.out_var != _RTAMT_OUT:
+            raise SpecError(formula, "not a requirement over the run's signals: an assignment (NAME = ...) "
+                            "or several statements; give one formula, comparing with ==, <=, >=", names)
         used = tuple(n for n in names if n in spec.ast.vars and _mentions(formula, n))
         # Time bounds are converted (and refused if not multiples of dt)
         # only on evaluation: evaluate on two samples now.
@@ -208,11 +253,86 @@ def compile_requirement(formula, n_followers, dt):
         spec.evaluate(data)
     except KeyError as exc:
         raise SpecError(formula, f"unknown signal {exc.args[0]!r}", names) from None
+    except RecursionError:  # check_formula's limits should keep rtamt below this
+        raise SpecError(formula, f"nested too deeply for rtamt (at most {MAX_SPEC_DEPTH} levels and "
+                        f"{MAX_SPEC_OPERATORS} operators)", names) from None
     except rtamt.RTAMTException as exc:
         raise SpecError(formula, str(exc).replace("RTAMT Exception:", "").strip(), names) from None
     finally:
         logger.setLevel(level)
+    if not used:
+        raise SpecError(formula, "not a requirement over the run's signals: it reads none", names)
     return Requirement(formula, used, float(dt))
+
+
+#: The output variable rtamt gives a formula that assigns none.
+_RTAMT_OUT = "out"
+
+
+def check_formula(formula, names=(), horizon=None):
+    """Refuse, before rtamt sees it, a formula too large or with unusable time bounds.
+
+    Parameters
+    ----------
+    formula : str
+    names : sequence of str
+        The signals (listed in the error).
+    horizon : float, optional
+        Length of the run [s]; a time bound beyond it is refused.
+
+    Raises
+    ------
+    SpecError
+        More than :data:`MAX_SPEC_CHARS` characters, :data:`MAX_SPEC_OPERATORS`
+        operators or :data:`MAX_SPEC_DEPTH` levels of nesting; a time bound
+        that is not ``[LO:HI]`` of finite numbers (seconds, or with a unit
+        s, ms, us, ns), negative, reversed, or longer than ``horizon``.
+    """
+    if len(formula) > MAX_SPEC_CHARS:
+        raise SpecError(formula, f"{len(formula)} characters; at most {MAX_SPEC_CHARS}", names)
+    operators = depth = deepest = 0
+    open_prefix = []  # per parenthesis level: prefix operators waiting for their operand
+    pending = 0
+    for tok in _TOKEN.findall(_BOUND.sub(" ", formula)):
+        if tok == "(":
+            open_prefix.append(pending)
+            depth += 1 + pending
+            pending = 0
+        elif tok == ")":
+            depth -= 1 + (open_prefix.pop() if open_prefix else 0)
+        elif tok in _PREFIX:
+            operators += 1
+            pending += 1
+        elif tok in _INFIX or tok[0] in "&|!<>=+*/-":
+            operators += 1
+            pending = 0
+        else:
+            # An operand: the prefix operators before it end with it (``not not x``).
+            deepest = max(deepest, depth + pending)
+            pending = 0
+        deepest = max(deepest, depth)
+    if operators > MAX_SPEC_OPERATORS:
+        raise SpecError(formula, f"{operators} operators; at most {MAX_SPEC_OPERATORS} (rtamt recurses "
+                        "once per operator)", names)
+    if deepest > MAX_SPEC_DEPTH:
+        raise SpecError(formula, f"nested {deepest} levels deep; at most {MAX_SPEC_DEPTH} (rtamt recurses "
+                        "once per level)", names)
+    for match in _BOUND.finditer(formula):
+        parts = re.split(r"[:,]", match.group(1))
+        ends = [_BOUND_END.fullmatch(p) for p in parts]
+        if len(parts) != 2 or not all(ends) or any(e.group(2) not in _UNITS for e in ends):
+            raise SpecError(formula, f"time bound [{match.group(1)}] must be [LO:HI], numbers of seconds "
+                            "(or with a unit: s, ms, us, ns)", names)
+        lo, hi = (float(e.group(1)) * _UNITS[e.group(2)] for e in ends)
+        text = f"time bound [{match.group(1)}]"
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise SpecError(formula, f"{text} must be finite", names)
+        if lo < 0:
+            raise SpecError(formula, f"{text} is negative; bounds are delays >= 0 s", names)
+        if lo > hi:
+            raise SpecError(formula, f"{text} is reversed; must be LO <= HI", names)
+        if horizon is not None and hi > horizon * (1 + _GRID_SLACK):
+            raise SpecError(formula, f"{text} reaches beyond the run's {horizon:g} s", names)
 
 
 def _mentions(formula, name):

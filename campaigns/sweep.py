@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import time
 from pathlib import Path
 
@@ -49,12 +50,12 @@ from reports import registry
 
 from . import stats
 from .ensemble import csv_value, write_runs_csv
-from .execute import chunks_of, execute
+from .execute import check_campaign_size, chunks_of, execute
 from .jobs import CHECK_RATE, CampaignSpec, chunk_size_for, row_columns
-from .space import SpaceError, check_parameter_value, parse_range
+from .space import FIXED_GRID, FIXED_GRID_RULE, SpaceError, check_parameter_value, parse_range
 from .store import Store
 
-__all__ = ["parse_grid", "admissibility_grid", "condition_dependence", "run_sweep", "MAX_POINTS",
+__all__ = ["parse_grid", "parse_grid_specs", "admissibility_grid", "condition_dependence", "run_sweep", "MAX_POINTS",
            "MAX_RUNS", "DEPENDENCE_RULE"]
 
 #: Grid points allowed without ``--yes``: the margins of 10**6 points take
@@ -64,6 +65,45 @@ MAX_POINTS = 100_000
 #: Simulated runs (points x runs) allowed without ``--yes``: about ten
 #: minutes of sampled ``paper`` runs on two cores.
 MAX_RUNS = 2_000
+#: Bytes per grid point while a sweep is built: ~60 margin columns of float64,
+#: their text in grid.csv (~800 bytes per row measured at 10**5 points).
+GRID_BYTES_PER_POINT = 1_500
+
+
+def parse_grid_specs(texts, base):
+    """Parse ``NAME=START:STOP:COUNT`` grid specs without building any value.
+
+    Returns
+    -------
+    list of (str, float, float, int)
+        Name, start, stop and count of every axis: the grid's size is known
+        (``math.prod`` of the counts) before anything is allocated.
+
+    Raises
+    ------
+    SpaceError
+        As :func:`parse_grid`.
+    """
+    if not texts:
+        raise SpaceError("--grid", None, "at least one NAME=START:STOP:COUNT is needed")
+    out = []
+    for text in texts:
+        name, sep, value = str(text).partition("=")
+        name = name.strip()
+        if sep and name in FIXED_GRID:
+            raise SpaceError(name, value, FIXED_GRID_RULE)
+        if not sep or name not in SCALAR_PARAMS + FOLLOWER_PARAMS:
+            raise SpaceError(name or "--grid", text, "must be NAME=START:STOP:COUNT with NAME one of "
+                             + ", ".join(n for n in SCALAR_PARAMS + FOLLOWER_PARAMS if n not in FIXED_GRID))
+        if name in [n for n, *_ in out]:
+            raise SpaceError(name, text, "given twice")
+        start, stop, count = parse_range(name, value, count=3)
+        if count != int(count) or count < 1:
+            raise SpaceError(name, value, "COUNT must be an integer >= 1")
+        for end in (start, stop):
+            check_parameter_value(base, name, end)
+        out.append((name, start, stop, int(count)))
+    return out
 
 
 def parse_grid(texts, base):
@@ -84,26 +124,10 @@ def parse_grid(texts, base):
     ------
     SpaceError
         Unknown name, repeated name, malformed range, COUNT < 1, an end
-        outside the parameter's domain.
+        outside the parameter's domain, a name of
+        :data:`campaigns.space.FIXED_GRID`.
     """
-    if not texts:
-        raise SpaceError("--grid", None, "at least one NAME=START:STOP:COUNT is needed")
-    out = []
-    for text in texts:
-        name, sep, value = str(text).partition("=")
-        name = name.strip()
-        if not sep or name not in SCALAR_PARAMS + FOLLOWER_PARAMS:
-            raise SpaceError(name or "--grid", text, "must be NAME=START:STOP:COUNT with NAME one of "
-                             + ", ".join(SCALAR_PARAMS + FOLLOWER_PARAMS))
-        if name in [n for n, _ in out]:
-            raise SpaceError(name, text, "given twice")
-        start, stop, count = parse_range(name, value, count=3)
-        if count != int(count) or count < 1:
-            raise SpaceError(name, value, "COUNT must be an integer >= 1")
-        for end in (start, stop):
-            check_parameter_value(base, name, end)
-        out.append((name, np.linspace(start, stop, int(count))))
-    return out
+    return [(name, np.linspace(start, stop, count)) for name, start, stop, count in parse_grid_specs(texts, base)]
 
 
 def admissibility_grid(base, grid):
@@ -264,15 +288,20 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
         (``{"id", "equation", "meaning", "margin", "holds"}`` each, the margin
         being the same at every point), ``wall_time_s``, ``provenance``.
     """
-    grid = parse_grid(grid_texts, base)
-    points = int(np.prod([len(v) for _, v in grid]))
+    axes = parse_grid_specs(grid_texts, base)
+    # Counted before anything is built: chi=0:0.1:1e9 took 8 GB before its refusal.
+    points = math.prod(count for *_, count in axes)
     if isinstance(runs, bool) or not isinstance(runs, int) or runs < 0:
         raise SpaceError("--runs", runs, "must be an integer >= 0")
     if points > MAX_POINTS and not yes:
-        raise SpaceError("--grid", points, f"more than {MAX_POINTS} grid points need --yes")
+        raise SpaceError("--grid", points, f"more than {MAX_POINTS} grid points need --yes (about "
+                         f"{points * GRID_BYTES_PER_POINT / 1e9:.3g} GB of margins and grid.csv)")
     if points * runs > MAX_RUNS and not yes:
         raise SpaceError("--runs", runs, f"{points} points x {runs} runs = {points * runs} simulations; "
                          f"more than {MAX_RUNS} need --yes")
+    if runs:
+        check_campaign_size("--runs", points * runs, base, semantics or base.semantics, yes)
+    grid = [(name, np.linspace(start, stop, count)) for name, start, stop, count in axes]
     out = Path(out)
     t0 = time.perf_counter()
     margins, admissible, first, n_failed, min_margin = admissibility_grid(base, grid)
@@ -323,6 +352,7 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
         columns += list(fractions)
         shape = admissible.shape
         fractions = {k: f.reshape(shape) for k, f in fractions.items()}
+    store.open()  # the store is lazy (campaigns.store): a sweep without runs must still claim its folder
     _write_grid_csv(out / "grid.csv", columns, values, points)
     summary = {"kind": "sweep", "scenario": base.name, "grid": [[n, v.tolist()] for n, v in grid],
                "points": points, "admissible_points": int(admissible.sum()), "runs_per_point": runs,

@@ -291,6 +291,7 @@ def from_dict(raw, overrides=None):
     """
     _require(isinstance(raw, dict), "scenario", raw, "must be a table")
     raw = copy.deepcopy(raw)
+    _all_unknown(raw, overrides or {})
     _unknown_keys("", raw, _TOP)
     base = raw.pop("base", None)
     if base is not None:
@@ -419,6 +420,45 @@ def _unknown_keys(prefix, table, known):
         raise ScenarioError(", ".join(prefix + str(key) for key in bad),
                             {key: table[key] for key in bad} if len(bad) > 1 else table[bad[0]],
                             f"unknown key{'s' if len(bad) > 1 else ''}; known: {', '.join(known)}")
+
+
+#: Tables whose keys are known in advance, and those keys: their unknown keys
+#: are refused together, with the unknown ``--set`` names (each table's own
+#: check names only its own).
+def _known_keys():
+    return {"params": SCALAR_PARAMS + FOLLOWER_PARAMS + _COUNTS, "variants": tuple(VARIANTS),
+            "solver": tuple(SOLVER_KEYS), "disturbance": _DISTURBANCE_KEYS}
+
+
+def _all_unknown(raw, overrides):
+    """Refuse every unknown key of the known tables and every unknown ``--set`` name at once.
+
+    A TOML with ``[params] bogus`` and ``[variants] denominatr``, or a command
+    line with two misspelt ``--set``, is reported in one error naming them all
+    (the per-table checks stop at their own table).
+    """
+    bad = {key: value for key, value in raw.items() if key not in _TOP}
+    known = _known_keys()
+    for table, keys in known.items():
+        value = raw.get(table)
+        if isinstance(value, dict):
+            bad.update({f"{table}.{key}": v for key, v in value.items() if key not in keys})
+    for name, value in overrides.items():
+        try:
+            _override_target(name, value)
+        except ScenarioError:
+            bad[name] = value
+    if len(bad) < 2:
+        return  # none, or one: the check where it belongs names it with its own known keys
+    tables = sorted({name.split(".", 1)[0] for name in bad if "." in name and name.split(".", 1)[0] in known})
+    listed = "; ".join(f"{t}: {', '.join(known[t])}" for t in tables)
+    if any(key not in _TOP for key in raw):
+        listed += ("; " if listed else "") + "top level: " + ", ".join(_TOP)
+    if any(name in overrides for name in bad):
+        targets = (_TOP_OVERRIDES + ("disturbance.points",) + SCALAR_PARAMS + FOLLOWER_PARAMS + tuple(VARIANTS)
+                   + tuple(SOLVER_KEYS))
+        listed += ("; " if listed else "") + "--set: " + ", ".join(targets)
+    raise ScenarioError(", ".join(bad), bad, f"unknown keys; known: {listed}")
 
 
 def _validate(raw):

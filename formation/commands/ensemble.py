@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from campaigns.ensemble import run_ensemble
+from campaigns.execute import MAX_CAMPAIGN_RUNS
 
 from .. import common
 
@@ -58,6 +59,8 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--confidence", type=float, default=0.95, help="confidence of the intervals (default 0.95)")
     p.add_argument("--half-width", type=float, default=None, metavar="H",
                    help="stop early once every interval is narrower than 2H (Bonferroni over fixed looks)")
+    p.add_argument("--yes", action="store_true",
+                   help=f"allow more than {MAX_CAMPAIGN_RUNS} runs (refused otherwise, with an estimate)")
     add_execution_options(p)
     return p
 
@@ -70,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
                                perturb=args.perturb, seed=args.seed, confidence=args.confidence,
                                half_width=args.half_width, workers=args.workers, scheduler=args.scheduler,
                                force=args.force, progress=common.campaign_progress(args),
-                               check_rate=args.check_rate)
+                               check_rate=args.check_rate, yes=args.yes)
     except KeyboardInterrupt:
         return interrupted(NAME, args.out)
     low = [v for v in summary["verdicts"] if v["fraction"] is not None and v["fraction"] < 1]

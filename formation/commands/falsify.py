@@ -26,6 +26,8 @@ import shutil
 import sys
 from pathlib import Path
 
+from campaigns.execute import MAX_CAMPAIGN_RUNS, check_campaign_size
+
 from .. import common
 
 __all__ = ["NAME", "register", "run", "KIND", "partial_dir"]
@@ -64,6 +66,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help=f"independent trials (default {DEFAULT_TRIALS})")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the search (trial t: "
                    "SeedSequence(S).spawn(T)[t]); the disturbance seed is the scenario's")
+    p.add_argument("--yes", action="store_true",
+                   help=f"allow more than {MAX_CAMPAIGN_RUNS} simulations (budget x trials; refused otherwise, "
+                        "with an estimate)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None, metavar="W",
                        help="1: in-process; W > 1: a Dask LocalCluster of W processes (default: one per core), "
@@ -92,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
     spec = FalsifySpec(scenario_mod.to_raw(sc), sc.semantics, tuple(args.over), args.bound, args.spec,
                        args.optimizer, args.budget, args.trials, args.seed)
     Problem(spec)  # every input checked before the output folder is touched
+    check_campaign_size("--budget x --trials", spec.budget * spec.trials, sc, sc.semantics, args.yes)
     with common.output_dir(args, KIND) as tmp:
         store = Store(partial_dir(args.out), spec, force=args.force)  # StoreError: exit 2
         # A falsification lasts minutes: a bar whenever someone watches (a terminal), or on request.

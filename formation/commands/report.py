@@ -21,7 +21,7 @@ import argparse
 
 import reports
 from campaigns.ensemble import run_ensemble
-from campaigns.execute import SchedulerError
+from campaigns.execute import SchedulerError, check_campaign_size
 from formation_model.simulation import simulate_scenario
 from hybrid.jsonio import to_jsonable
 from reports.content import verdict_lines
@@ -101,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
         raise common.UsageError(f"--ensemble {runs}: must be an integer >= 0 (0: no evidence section)")
     if runs == 0 and (args.perturb is not None or args.workers is not None or args.scheduler is not None):
         raise common.UsageError("--perturb, --workers, --scheduler: only apply with --ensemble N > 0")
+    if runs:  # an ensemble of 10**9 runs is refused with its estimate, before the output folder
+        check_campaign_size("--ensemble", runs, sc, semantics, remedy="formation ensemble --yes")
     with common.output_dir(args, KIND) as tmp:
         ensemble = None
         if runs:  # first: run_ensemble refuses bad --perturb/--workers before any run or simulation

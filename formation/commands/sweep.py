@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from campaigns.sweep import MAX_POINTS, run_sweep
+from campaigns.sweep import MAX_POINTS, MAX_RUNS, run_sweep
 
 from .. import common
 from .ensemble import add_execution_options, interrupted
@@ -26,7 +26,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--runs", type=int, default=0, metavar="R", help="runs per grid point (default 0)")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="campaign seed (default 0)")
     p.add_argument("--confidence", type=float, default=0.95, help="confidence of the intervals")
-    p.add_argument("--yes", action="store_true", help=f"allow more than {MAX_POINTS} grid points")
+    p.add_argument("--yes", action="store_true", help=f"allow more than {MAX_POINTS} grid points, {MAX_RUNS} runs in all")
     add_execution_options(p)
     return p
 
