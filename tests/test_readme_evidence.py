@@ -17,26 +17,28 @@ README = (ROOT / "README.md").read_text(encoding="utf-8")
 #: (evidence folder, verdict id, robot or None, text of the README that quotes it)
 CLAIMS = [
     ("sampled", "no_contact", None, "(500/500,\n  [0.993, 1])"),
-    ("sampled", "zeno_none", "follower[0]", "486/500"),
+    ("sampled", "following_z1_le_Delta", "follower[1]", "493/494 (of 500)"),
+    ("sampled", "following_z1_le_Delta", "follower[2]", "498/498 (of 500)"),
+    ("sampled", "zeno_none", "follower[0]", "493/500"),
     ("sampled", "zeno_none", "follower[1]", "444/500"),
-    ("sampled", "zeno_none", "follower[2]", "245/500"),
+    ("sampled", "zeno_none", "follower[2]", "266/500"),
     ("sampled", "eq20_gamma_envelope", "follower[0]", "5/500"),
-    ("sampled", "eq20_gamma_envelope", "follower[1]", "157/500"),
-    ("sampled", "eq20_gamma_envelope", "follower[2]", "474/500"),
-    ("sampled", "eq11_eps_f_envelope", "follower[1]", "14/500"),
-    ("sampled", "eq11_eps_f_envelope", "follower[2]", "49/500"),
-    ("continuous", "finished", None, "**87/100 runs finish**"),
-    ("continuous", "no_contact", None, "(100/100, [0.96, 1]"),
-    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "8/100"),
-    ("continuous", "eq11_eps_f_envelope", "follower[0]", "3/100"),
-    ("continuous", "eq11_eps_f_envelope", "follower[1]", "37/100"),
-    ("continuous", "eq11_eps_f_envelope", "follower[2]", "69/100"),
-    ("continuous", "eq20_gamma_envelope", "follower[0]", "6/100"),
-    ("continuous", "eq20_gamma_envelope", "follower[1]", "51/100"),
-    ("continuous", "eq20_gamma_envelope", "follower[2]", "87/100"),
-    ("continuous", "zeno_none", "follower[0]", "95/100"),
-    ("continuous", "zeno_none", "follower[1]", "81/100"),
-    ("continuous", "zeno_none", "follower[2]", "65/100"),
+    ("sampled", "eq20_gamma_envelope", "follower[1]", "168/500"),
+    ("sampled", "eq20_gamma_envelope", "follower[2]", "480/500"),
+    ("sampled", "eq11_eps_f_envelope", "follower[1]", "5/494"),
+    ("sampled", "eq11_eps_f_envelope", "follower[2]", "55/498"),
+    ("sampled_corrected", "zeno_none", "follower[0]", "187/200"),
+    ("sampled_corrected", "zeno_none", "follower[1]", "78/200"),
+    ("sampled_corrected", "zeno_none", "follower[2]", "122/200"),
+    ("continuous", "no_contact", None, "(94/94)"),
+    ("continuous", "following_z1_le_Delta", "follower[1]", "71/71 (of 94)"),
+    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "10/94"),
+    ("continuous", "eq11_eps_f_envelope", "follower[0]", "8/94"),
+    ("continuous", "eq11_eps_f_envelope", "follower[1]", "7/71 (of 94)"),
+    ("continuous", "eq11_eps_f_envelope", "follower[2]", "73/91 (of 94)"),
+    ("continuous", "zeno_none", "follower[0]", "94/94"),
+    ("continuous", "zeno_none", "follower[1]", "90/94"),
+    ("continuous", "zeno_none", "follower[2]", "76/94"),
 ]
 
 
@@ -50,17 +52,42 @@ def _verdict(folder, vid, robot):
 def test_readme_counts_are_the_evidence(folder, vid, robot, text):
     v = _verdict(folder, vid, robot)
     assert text in README
-    assert f"{v['holds']}/{v['runs']}" in text
+    # counted over the runs where the verdict applied
+    assert f"{v['holds']}/{v['applicable']}" in text
+
+
+#: Verdicts the README calls not evaluable: (folder, verdict id)
+NOT_EVALUABLE = [("sampled", "conj5_z2"), ("sampled", "z2_le_Upsilon")]
+
+
+@pytest.mark.parametrize("folder, vid", NOT_EVALUABLE)
+def test_readme_not_evaluable_verdicts_applied_in_no_run(folder, vid):
+    for i in range(3):
+        v = _verdict(folder, vid, f"follower[{i}]")
+        assert v["applicable"] == 0 and v["fraction"] is None and v["ci"] is None
+    assert "**not evaluable** (0 of 500)" in README
+
+
+def test_readme_solution_check_counts_are_the_evidence():
+    summary = json.loads((ROOT / "docs" / "evidence" / "sampled" / "summary.json").read_text())
+    chk = summary["solution_check"]
+    assert chk["failed"] == [] and chk["rate"] == 0.1
+    assert f"the {chk['checked']} runs checked are solutions" in README
 
 
 def test_readme_statuses_and_closest_approaches_are_the_evidence():
-    """The continuous run statuses and closest approaches quoted in the README."""
+    """The continuous run statuses, solution checks and closest approaches quoted in the README."""
     rows = list(csv.DictReader((ROOT / "docs" / "evidence" / "continuous" / "runs.csv").open()))
     stalled = sum(r["status"] == "stalled" for r in rows)
-    assert f"**{stalled}/{len(rows)} end `stalled`**" in README
-    assert stalled + sum(r["status"] == "finished" for r in rows) == len(rows)
+    finished = sum(r["status"] == "finished" for r in rows)
+    assert f"**{finished}/{len(rows)} runs finish, {stalled}/{len(rows)} end `stalled`**" in README
+    assert stalled + finished == len(rows)
+    checked = [r for r in rows if r["solution_ok"]]
+    failed = [r for r in checked if r["solution_ok"] == "false"]
+    assert len(checked) == 6 and len(failed) == 6
+    assert f"picked {len(checked)} of the\n  100 runs" in README and f"none of the {len(checked)} is a solution" in README
     lam = 0.5
     at_lambda = sum(abs(float(r["min_separation"]) - lam) < 1e-12 for r in rows)
     assert f"in {at_lambda}/{len(rows)} runs" in README
     closest = sorted((float(r["min_separation"]), r["run"]) for r in rows)
-    assert f"{closest[0][0] * 1e3:.2f} mm, run {closest[0][1]}" in README
+    assert f"the smallest {closest[0][0]:.2f} m (run {closest[0][1]})" in README
