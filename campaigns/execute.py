@@ -41,6 +41,9 @@ __all__ = ["Chunks", "chunks_of", "execute", "SchedulerError", "CONNECT_TIMEOUT_
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up: a reachable
 #: scheduler answers in milliseconds; an unreachable one must fail fast.
 CONNECT_TIMEOUT_S = 5
+#: Seconds beyond :data:`CONNECT_TIMEOUT_S` given to Dask to report its own
+#: connection error before the attempt is abandoned.
+CONNECT_GRACE_S = 1
 #: Seconds a connection to the scheduler may stay silent mid-campaign
 #: (Dask's ``distributed.comm.timeouts.tcp``, 30 s by default): the scheduler
 #: answers the client's heartbeats every few seconds; Dask needs at least 11 s (it
@@ -188,6 +191,37 @@ def _unusable(scheduler, exc):
                           "'dask scheduler' and 'dask worker ADDRESS'")
 
 
+def _connect(Client, scheduler):
+    """``Client(scheduler)`` within :data:`CONNECT_TIMEOUT_S`, whatever answers at the address.
+
+    Dask's own timeout does not cover a peer that accepts the connection and
+    never answers the handshake (the client waited as long as the peer kept
+    the socket open), so the connection is made in a thread that is given up
+    at the deadline.
+    """
+    import threading
+
+    result = {}
+
+    def connect():
+        try:
+            result["client"] = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+            result["error"] = exc
+
+    thread = threading.Thread(target=connect, name="formation-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT_S + CONNECT_GRACE_S)
+    if "client" in result:
+        return result["client"]
+    exc = result.get("error", TimeoutError(f"no answer within {CONNECT_TIMEOUT_S} s"))
+    if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+        raise exc
+    # Any failure to connect is the address's: nothing listening (OSError), a silent peer
+    # (TimeoutError), another protocol (ValueError, MemoryError of a garbage frame length, ...).
+    raise _unusable(scheduler, exc) from None
+
+
 def _client(workers, scheduler):
     """A Dask client (and the LocalCluster it owns, or None).
 
@@ -203,21 +237,20 @@ def _client(workers, scheduler):
     from dask.distributed import Client, LocalCluster
 
     if scheduler is not None:
-        try:
-            return Client(scheduler, timeout=CONNECT_TIMEOUT_S), None
-        except (OSError, TimeoutError, ValueError, MemoryError, EOFError, TypeError) as exc:
-            raise _unusable(scheduler, exc) from None
-        except Exception as exc:  # noqa: BLE001 - msgpack/pickle errors of a foreign protocol
-            if type(exc).__module__.split(".")[0] in ("msgpack", "distributed", "pickle", "_pickle", "tornado"):
-                raise _unusable(scheduler, exc) from None
-            raise
+        return _connect(Client, scheduler), None
+    from distributed.deploy.spec import SpecCluster
+
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    before = set(SpecCluster._instances)
     try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)
         return Client(cluster), cluster
     except BaseException:
-        cluster.close(timeout=CLOSE_TIMEOUT_S)
+        # Ctrl-C during start-up: the half-built cluster is not ours to name yet, but Dask's
+        # atexit hook would close it and print a traceback (a worker still in Status.init).
+        for half_built in set(SpecCluster._instances) - before:
+            _close(None, half_built)
         raise
 
 
@@ -228,8 +261,14 @@ def _close(client, cluster):
             continue
         try:
             thing.close(timeout=CLOSE_TIMEOUT_S)
-        except Exception:  # noqa: BLE001 - a lost scheduler cannot be closed; the error already said so
+        except BaseException:  # noqa: BLE001 - a lost scheduler, a second Ctrl-C: the first error says it
             pass
+    if cluster is not None:
+        from distributed.deploy.spec import SpecCluster
+
+        # Closed or not, it is done with: Dask's atexit hook must not close it again (and print
+        # "Exception ignored in atexit callback" with a traceback after our one line).
+        SpecCluster._instances.discard(cluster)
 
 
 def _lost(scheduler, what):
