@@ -25,7 +25,8 @@ def test_all_unknown_keys_reported_at_once(tmp_path):
     path.write_text('base = "paper"\ncolour = "red"\nsize = 3\n[params]\nKf = 1.0\nrhof = 2.0\nK_f = 3.0\n')
     with pytest.raises(ScenarioError) as info:
         scenario.load(path)
-    assert info.value.field == "colour, size"
+    # every unknown key of every table at once (issue 17)
+    assert info.value.field == "colour, size, params.Kf, params.rhof"
     path.write_text('base = "paper"\n[params]\nKf = 1.0\nrhof = 2.0\nK_f = 3.0\n')
     with pytest.raises(ScenarioError) as info:
         scenario.load(path)
