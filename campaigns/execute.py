@@ -348,6 +348,13 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
         yield first
         yield from todo
 
+    # A lost scheduler is reported in one line (_run_dask); the client's own
+    # reconnect attempts, while running and while closing, would first log a
+    # traceback of every refused connection to stderr.
+    client_log = logging.getLogger("distributed.client")
+    level = client_log.level
+    if not in_process:
+        client_log.setLevel(logging.CRITICAL)
     try:
         if in_process:
             done = 0
@@ -360,6 +367,7 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
     finally:
         bar.close()
         _close(client, cluster)
+        client_log.setLevel(level)
 
 
 def _run_dask(client, scheduler, spec_dict, store, todo, bar):
