@@ -71,6 +71,18 @@ def _fractions_figure(verdicts, folder):
     return _save(fig, folder, "verdict_fractions")
 
 
+#: Bins of a margin histogram.
+MARGIN_BINS = 20
+
+
+def _margin_bins(m):
+    """:data:`MARGIN_BINS`, or one bin when the margins span only a few ulps
+    (numpy cannot cut 20 finite bins out of ``[0.5, 0.5 + 1e-16]``: the
+    closest approach at ``lambda`` itself, located as an event, in many runs)."""
+    lo, hi = float(np.min(m)), float(np.max(m))
+    return MARGIN_BINS if hi - lo > 1e-9 * max(1.0, abs(lo), abs(hi)) else 1
+
+
 def _margin_figure(rows, n_followers, bound_ids, folder):
     shown = [b for b in bound_ids if any(r.get(f"{b}_{i}_margin") is not None for r in rows
                                          for i in range(n_followers))]
@@ -83,7 +95,7 @@ def _margin_figure(rows, n_followers, bound_ids, folder):
         for i in range(n_followers):
             m = [r[f"{b}_{i}_margin"] for r in rows if r.get(f"{b}_{i}_margin") is not None]
             if m:
-                ax.hist(m, bins=20, alpha=0.5, label=f"follower[{i}]")
+                ax.hist(m, bins=_margin_bins(m), alpha=0.5, label=f"follower[{i}]")
         ax.axvline(0.0, color="red", lw=1, label="bound (margin 0)")
         ax.set_title(b, fontsize=8)
         ax.set_xlabel("margin (bound - signal)", fontsize=7)
