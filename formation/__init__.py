@@ -14,7 +14,7 @@ work, and the one mapping of domain errors to exit statuses:
 It is the only package that may import all the others (``hybrid``,
 ``formation_model``, ``proofs``, ``reports``, ``campaigns``); none of them
 imports it. ``formation`` (console script) and ``python -m formation`` both
-call :func:`formation.cli.main`.
+call :func:`formation.entry.main`, which imports :mod:`formation.cli` (a Ctrl-C while importing is exit 130 and one line) and runs :func:`formation.cli.main`.
 
 Adding a subcommand: write ``formation/commands/NAME.py`` exposing ``NAME``,
 ``register(subparsers)`` and ``run(args)`` (see :mod:`formation.commands`),
@@ -22,6 +22,14 @@ using the shared helpers of :mod:`formation.common`, and add the module to
 :data:`formation.commands.COMMANDS`.
 """
 
-from .cli import build_parser, main
-
 __all__ = ["build_parser", "main"]
+
+
+def __getattr__(name):
+    # formation.cli imports the whole toolkit (seconds): the console script
+    # imports this package first, and formation.entry must be the one to import
+    # it, so that a Ctrl-C meanwhile is exit 130 and one line
+    if name in __all__:
+        from . import cli
+        return getattr(cli, name)
+    raise AttributeError(f"module 'formation' has no attribute {name!r}")
