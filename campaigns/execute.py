@@ -25,6 +25,7 @@ closed), and a cluster left without workers for :data:`NO_WORKERS_TIMEOUT_S`.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import time
@@ -35,7 +36,7 @@ from tqdm import tqdm
 from .jobs import run_chunk
 from .space import SpaceError
 
-__all__ = ["Chunks", "chunks_of", "execute", "SchedulerError", "CONNECT_TIMEOUT_S", "HEARTBEAT_TIMEOUT_S",
+__all__ = ["Chunks", "chunks_of", "execute", "run_tasks", "dask_session", "SchedulerError", "CONNECT_TIMEOUT_S", "HEARTBEAT_TIMEOUT_S",
            "NO_WORKERS_TIMEOUT_S", "MAX_CAMPAIGN_RUNS", "check_campaign_size", "estimate_campaign"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up: a reachable
@@ -254,6 +255,23 @@ def _client(workers, scheduler):
         raise
 
 
+@contextlib.contextmanager
+def dask_session(workers, scheduler):
+    """A Dask client for a campaign (:func:`_client`), closed on the way out
+    (:func:`_close`), with the client's reconnect tracebacks kept off stderr
+    (a lost scheduler is one line from :func:`run_tasks`)."""
+    client, cluster = _client(workers, scheduler)
+    # after the client: importing distributed (in _client) configures its loggers
+    client_log = logging.getLogger("distributed.client")
+    level = client_log.level
+    client_log.setLevel(logging.CRITICAL)
+    try:
+        yield client
+    finally:
+        _close(client, cluster)
+        client_log.setLevel(level)
+
+
 def _close(client, cluster):
     """Close the client and its cluster within :data:`CLOSE_TIMEOUT_S` each, whatever state they are in."""
     for thing in (client, cluster):
@@ -371,7 +389,49 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
 
 
 def _run_dask(client, scheduler, spec_dict, store, todo, bar):
-    """Submit ``todo`` a few chunks at a time, store each result, watch the scheduler and workers."""
+    """The chunks of ``todo`` on Dask, each stored as it finishes (:func:`run_tasks`)."""
+    def tasks():
+        for start, stop in todo:
+            # The spec (a few kB) travels inside every task rather than as scattered data: a
+            # scattered copy dies with the worker holding it, and cannot be recomputed.
+            yield f"chunk-{store.key[:12]}-{start}-{stop}", run_chunk, (spec_dict, start, stop), (start, stop)
+
+    def finished(chunk, rows):
+        store.write(*chunk, rows)
+        bar.update(chunk[1] - chunk[0])
+    return run_tasks(client, scheduler, tasks(), finished)
+
+
+def run_tasks(client, scheduler, tasks, finished):
+    """Run tasks on Dask a few at a time, watching the scheduler and the workers.
+
+    The one Dask loop of campaigns (ensemble and sweep chunks, falsification
+    trials): at most :func:`_in_flight` tasks are submitted at once (a
+    campaign of 10**9 runs lists no more than that), results are handed to
+    ``finished`` as they complete, and every :data:`POLL_S` without a result
+    the client's connection and the worker count are looked at.
+
+    Parameters
+    ----------
+    client : distributed.Client
+    scheduler : str or None
+        The address, for the messages.
+    tasks : iterator of (key, fn, args, tag)
+        ``fn(*args)`` is submitted under ``key``.
+    finished : callable
+        ``finished(tag, result)``, in completion order.
+
+    Returns
+    -------
+    int
+        Number of tasks run.
+
+    Raises
+    ------
+    SchedulerError
+        The scheduler lost, or no worker for :data:`NO_WORKERS_TIMEOUT_S`:
+        one line; what ``finished`` stored is kept.
+    """
     from concurrent.futures import CancelledError
 
     from dask.distributed import wait
@@ -382,12 +442,8 @@ def _run_dask(client, scheduler, spec_dict, store, todo, bar):
     no_workers_since = None
 
     def submit():
-        for start, stop in todo:
-            # The spec (a few kB) travels inside every task rather than as scattered data: a
-            # scattered copy dies with the worker holding it, and cannot be recomputed.
-            fut = client.submit(run_chunk, spec_dict, start, stop, pure=False,
-                                key=f"chunk-{store.key[:12]}-{start}-{stop}")
-            futures[fut] = (start, stop)
+        for key, fn, args, tag in tasks:
+            futures[client.submit(fn, *args, pure=False, key=key)] = tag
             if len(futures) >= limit:
                 return
 
@@ -395,15 +451,13 @@ def _run_dask(client, scheduler, spec_dict, store, todo, bar):
     try:
         while futures:
             try:
-                finished, _ = wait(list(futures), timeout=POLL_S, return_when="FIRST_COMPLETED")
+                ready, _ = wait(list(futures), timeout=POLL_S, return_when="FIRST_COMPLETED")
             except TimeoutError:  # nothing finished within POLL_S: look at the scheduler and workers
-                finished = ()
-            for fut in finished:
-                start, stop = futures.pop(fut)
-                store.write(start, stop, fut.result())
-                bar.update(stop - start)
+                ready = ()
+            for fut in ready:
+                finished(futures.pop(fut), fut.result())
                 done += 1
-            if finished:
+            if ready:
                 no_workers_since = None
                 submit()
                 continue

@@ -436,21 +436,15 @@ def run_falsification(spec, store=None, *, workers=1, scheduler=None, progress=F
                 bar.update(spec.budget - sum(done))
                 finish(t, doc)
         elif todo:
-            from dask.distributed import as_completed
+            from .execute import dask_session, run_tasks
 
-            from .execute import _client
-
-            client, cluster = _client(workers, scheduler)
-            try:
-                futures = {client.submit(run_trial, spec_dict, t, pure=False,
-                                         key=f"trial-{spec.key()[:12]}-{t}"): t for t in todo}
-                for fut in as_completed(futures):
-                    finish(futures[fut], fut.result())
-                    bar.update(spec.budget)
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+            def finished(t, doc):
+                finish(t, doc)
+                bar.update(spec.budget)
+            tasks = ((f"trial-{spec.key()[:12]}-{t}", run_trial, (spec_dict, t), t) for t in todo)
+            # the campaigns' one Dask loop: a lost scheduler or no workers left is one line
+            with dask_session(workers, scheduler) as client:
+                run_tasks(client, scheduler, tasks, finished)
     finally:
         bar.close()
     return FalsificationResult(spec, [results[t] for t in range(spec.trials)], problem, len(todo))

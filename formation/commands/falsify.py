@@ -87,6 +87,7 @@ def partial_dir(out) -> Path:
 
 def run(args: argparse.Namespace) -> int:
     """Falsify into ``args.out``; 1 when falsified, 0 when not."""
+    from campaigns.execute import SchedulerError
     from campaigns.falsify import FalsifyError, FalsifySpec, Problem, run_falsification
     from campaigns.store import Store
     from formation_model import scenario as scenario_mod
@@ -109,6 +110,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"formation falsify: finished trials are kept in {partial_dir(args.out)}/; the same "
                   "command resumes from them", file=sys.stderr)
             raise
+        except SchedulerError as exc:
+            # bad or lost --scheduler: the error of the campaign, not of the output folder
+            raise common.UsageError(f"{exc} (in {partial_dir(args.out)}/)") from None
         doc = write_outputs(result, tmp)
     shutil.rmtree(partial_dir(args.out), ignore_errors=True)
     rate = doc["falsification_rate"]
