@@ -6,9 +6,10 @@ inside some import. Here it ends as a Ctrl-C during a command does: exit
 status 130 and one line (:func:`formation.cli.main` handles the rest).
 """
 
+import os
 import sys
 
-__all__ = ["main", "EXIT_INTERRUPTED"]
+__all__ = ["main", "script", "EXIT_INTERRUPTED"]
 
 #: 128 + SIGINT, as :data:`formation.cli.EXIT_INTERRUPTED` (not imported: it is what may be interrupted).
 EXIT_INTERRUPTED = 130
@@ -22,3 +23,21 @@ def main() -> int:
         print("formation: interrupted while starting; nothing was done", file=sys.stderr)
         return EXIT_INTERRUPTED
     return run()
+
+
+def script() -> int:
+    """The console script and ``python -m formation``: :func:`main`, and after
+    an interrupt an exit without the interpreter's finalization.
+
+    Everything of the command is already closed or removed then (its outputs
+    by their context managers, Dask clusters by the campaigns); but a Ctrl-C
+    that landed inside numba's LLVM bindings (loading the compiled kernels)
+    leaves their finalizers raising at shutdown, a traceback after the one
+    line of the interrupt.
+    """
+    code = main()
+    if code == EXIT_INTERRUPTED:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code

@@ -173,9 +173,10 @@ def test_keyboard_interrupt_in_process(monkeypatch, tmp_path, capsys):
 
 
 def _start_and_wait_for_the_simulation(out):
-    # Without numba: a signal that lands while numba loads its compiled kernels
-    # leaves llvmlite's finalizers printing at exit, whenever the sleep below
-    # ends on a loaded machine; these tests are about the outputs, not numba.
+    # Without numba, so that where the signal lands does not depend on the
+    # state of numba's cache (formation.entry.script exits without the
+    # finalizers that a signal inside numba's LLVM bindings would leave
+    # raising); these tests are about the outputs.
     env = {**os.environ, "FORMATION_NUMBA": "0"}
     proc = subprocess.Popen([sys.executable, "-m", "formation", "simulate", "paper", "--semantics", "continuous",
                              "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
