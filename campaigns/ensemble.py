@@ -111,7 +111,7 @@ def solution_check_summary(spec, rows):
     residuals = [r["solution_residual"] for r in done if r.get("solution_residual") is not None]
     return {"rate": spec.check_rate, "factor": CHECK_FACTOR if spec.semantics == "continuous" else None,
             "checked": len(done), "checked_runs": [r["run"] for r in done],
-            "failed": [r["run"] for r in done if r["solution_ok"] is False],
+            "failed": stats.solution_failed(rows),
             "worst_residual": max(residuals) if residuals else None,
             "rule": ("a random subset of runs (each run independently with probability rate, from the "
                      "campaign seed) is checked by formation_model.verify_trace (hybrid.check_solution): "

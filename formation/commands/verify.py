@@ -20,7 +20,7 @@ import hybrid
 
 from .. import common
 
-__all__ = ["NAME", "register", "run", "verify_trace"]
+__all__ = ["NAME", "register", "run"]
 
 NAME = "verify"
 #: Segments and violations listed in the text output.
@@ -42,17 +42,12 @@ def register(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def verify_trace(trace, factor=hybrid.verify.DEFAULT_FACTOR) -> hybrid.SolutionCheck:
-    """:func:`formation_model.verify_trace`: the trace checked against its rebuilt system."""
-    return formation_model.verify_trace(trace, factor=factor)
-
-
 def run(args: argparse.Namespace) -> int:
     """Check ``args.target``; 1 when it is not a solution."""
     if not (args.factor > 0 and args.factor < float("inf")):
         raise common.UsageError(f"--factor: {args.factor!r}: must be a finite number > 0")
     trace = common.load_trace(args.target)
-    check = verify_trace(trace, factor=args.factor)
+    check = formation_model.verify_trace(trace, factor=args.factor)
     if args.json:
         common.print_json(check.to_dict())
     else:

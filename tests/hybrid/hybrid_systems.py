@@ -17,6 +17,16 @@ def temperature(t, x, p):
     return x[0]
 
 
+def bouncing_ball():
+    """Bouncing ball: fall under gravity, impact resets v -> -e v (params ``g``, ``e``)."""
+    return hybrid.Automaton(
+        "ball",
+        locations=[hybrid.Location("fly", flow=lambda t, x, p: [x[1], -p["g"]])],
+        edges=[hybrid.Edge("fly", "fly", name="bounce",
+                           guard=hybrid.below(position, 0.0) & hybrid.below(velocity, 0.0),
+                           reset=lambda t, x, p: [0.0, -p["e"] * x[1]])])
+
+
 def thermostat(low=18.0, high=22.0, name="th"):
     """Heater off: x' = -x; on: x' = 30 - x; hysteresis between low and high."""
     return hybrid.Automaton(name, [

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import hybrid
-from hybrid_systems import position, relay, thermostat, velocity
+from hybrid_systems import bouncing_ball, relay, thermostat
 
 G, E = 9.81, 0.8
 
@@ -32,12 +32,7 @@ def kinds(check):
 
 @pytest.fixture(scope="module")
 def ball_system():
-    return hybrid.Automaton(
-        "ball",
-        locations=[hybrid.Location("fly", flow=lambda t, x, p: [x[1], -p["g"]])],
-        edges=[hybrid.Edge("fly", "fly", name="bounce",
-                           guard=hybrid.below(position, 0.0) & hybrid.below(velocity, 0.0),
-                           reset=lambda t, x, p: [0.0, -p["e"] * x[1]])])
+    return bouncing_ball()
 
 
 @pytest.fixture(scope="module")
