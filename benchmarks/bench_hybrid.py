@@ -133,7 +133,7 @@ def plain_loop(x0, p):
     on = np.zeros(N_AGENTS, dtype=bool)
     low, high = p["low"], p["high"]
     n_sw = 0
-    for k in range(int(round(T_END / TS))):
+    for _ in range(int(round(T_END / TS))):
         for i in range(N_AGENTS):
             if not on[i] and x[i] <= low:
                 on[i], n_sw = True, n_sw + 1

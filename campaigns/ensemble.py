@@ -42,7 +42,8 @@ from .store import Store
 #: are written (it is written last, once the others are complete).
 OUTPUTS = ("campaign.json", "runs.csv", "summary.json", "report.html", "report.md", "figures")
 
-__all__ = ["run_ensemble", "ensemble_spec", "check_rate_of", "solution_check_summary", "check_ensemble_args", "write_runs_csv", "csv_value"]
+__all__ = ["run_ensemble", "ensemble_spec", "check_rate_of", "solution_check_summary", "check_ensemble_args",
+           "write_runs_csv", "csv_value"]
 
 
 def check_ensemble_args(runs, confidence, half_width, workers):

@@ -36,7 +36,8 @@ from tqdm import tqdm
 from .jobs import run_chunk
 from .space import SpaceError
 
-__all__ = ["Chunks", "chunks_of", "execute", "run_tasks", "dask_session", "SchedulerError", "CONNECT_TIMEOUT_S", "HEARTBEAT_TIMEOUT_S",
+__all__ = ["Chunks", "chunks_of", "execute", "run_tasks", "dask_session", "SchedulerError", "CONNECT_TIMEOUT_S",
+           "HEARTBEAT_TIMEOUT_S",
            "NO_WORKERS_TIMEOUT_S", "MAX_CAMPAIGN_RUNS", "check_campaign_size", "estimate_campaign"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up: a reachable

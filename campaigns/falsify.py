@@ -48,7 +48,8 @@ from .stl import compile_requirement, robustness_of_trace
 
 __all__ = ["FalsifyError", "Objective", "parse_objective", "FalsifySpec", "Problem", "TrialResult",
            "simulate_runs", "run_trial", "run_falsification", "FalsificationResult", "summarize",
-           "history_csv", "validation_csv", "falsifying_scenario", "robustness_figure", "report_markdown", "trial_seeds", "SPEC_VERSION"]
+           "history_csv", "validation_csv", "falsifying_scenario", "robustness_figure", "report_markdown",
+           "trial_seeds", "SPEC_VERSION"]
 
 #: Version of the spec layout (part of the store key).
 SPEC_VERSION = 1

@@ -39,7 +39,8 @@ from reports import registry
 from .space import parse_space
 
 __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns", "upgrade_rows",
-           "chunk_size_for", "checked", "check_row", "SPEC_VERSION", "CHECK_RATE", "CHECK_FACTOR", "CHECK_STREAM", "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
+           "chunk_size_for", "checked", "check_row", "SPEC_VERSION", "CHECK_RATE", "CHECK_FACTOR", "CHECK_STREAM",
+           "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
 
 #: Version of the spec and row layout; part of the store key, so a store
 #: written by an older layout is never mixed with new rows. Version 2: the
@@ -224,7 +225,8 @@ def row_columns(spec):
     base, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
     probe = _row_layout(base)
     grid = [name for name, _ in spec.grid]
-    return ["run", "seed", *grid, *space.names, "status", "solution_ok", "solution_residual", "solution_violations", *probe, "min_separation", "wall_time_s"]
+    return ["run", "seed", *grid, *space.names, "status", "solution_ok", "solution_residual", "solution_violations",
+            *probe, "min_separation", "wall_time_s"]
 
 
 def _row_layout(base):

@@ -58,6 +58,6 @@ ts = 0.01
 traces = hybrid.simulate_batch(system, np.full((len(set_points), 1), 20.0), "off", (0.0, 5.0),
                                params=[{"low": lo, "high": hi} for lo, hi in set_points],
                                semantics=hybrid.Sampled(ts=ts))
-for (lo, hi), tr in zip(set_points, traces):
+for (lo, _hi), tr in zip(set_points, traces):
     print(f"sampled first heat low={lo:g} [s]: simulated {tr.events[0].t:.12g} "
           f"closed_form {math.log(20.0 / lo):.12g} ts {ts:g}")

@@ -13,8 +13,8 @@ and ``gamma_i = theta_i - (gamma_bar_i + pi)`` wrapped to ``[-pi, pi)``:
 ``rho_ca`` takes the smallest value the paper allows (``rho_ca >= v_max (1 +
 d_max)/d_ci``). As ``d_ci -> 0`` (participants symmetric about the robot, or
 the last one fading out) that value is unbounded, so ``omega_i`` is
-saturated at ``+-omega_max``, the followers' angular speed bound of section 2. The output of eq. 3 is ``z_2i = max(0, (1 + Lambda_i)/(1 +
-d_ci) - 1)``.
+saturated at ``+-omega_max``, the followers' angular speed bound of section 2.
+The output of eq. 3 is ``z_2i = max(0, (1 + Lambda_i)/(1 + d_ci) - 1)``.
 
 Discontinuity surfaces of the ``avoidance`` location: ``sin(gamma_i)`` for
 ``sign(gamma_i)`` (zero at ``gamma_i = 0`` and, repelling, at ``+-pi``) and

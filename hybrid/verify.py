@@ -508,7 +508,8 @@ def _check_sampled(system, trace, cb, sem, viol, rel, owners):
                 viol.add("zoh", t[a], None, f"regular sample {a}: jump count or modes differ from the held ones")
             if r > 1.0:
                 agent = _owner(system, owners, comp)
-                viol.add("zoh", t[a], agent, f"regular sample {a}: differs from the hold step from t={float(t[p])!r} by "
+                viol.add("zoh", t[a], agent, f"regular sample {a}: differs from the hold step from "
+                                             f"t={float(t[p])!r} by "
                                              f"{abs(float(x[a][comp]) - float(ref[comp])):.3g} at x[{comp}] "
                                              f"(residual {r:.3g} zoh_tol (1 + |x|))")
             if cur is None or cur["j"] != int(j[a]):

@@ -104,7 +104,7 @@ class _Search:
             width = 1 if (self.shared or key not in _PER_FOLLOWER) else n
             self.layout.append((key, lo, hi, scale, width))
         self.bounds = []
-        for key, lo, hi, scale, width in self.layout:
+        for _key, lo, hi, scale, width in self.layout:
             b = (np.log10(lo), np.log10(hi)) if scale == "log" else (lo, hi)
             self.bounds += [b] * width
 
@@ -112,7 +112,7 @@ class _Search:
         """Population ``(dim, P)`` -> (scalars, followers) overrides."""
         scalars, followers, j = {}, {}, 0
         n = self.vp["n_followers"]
-        for key, lo, hi, scale, width in self.layout:
+        for key, _lo, _hi, scale, width in self.layout:
             block = X[j:j + width]
             j += width
             val = 10.0 ** block if scale == "log" else block

@@ -308,7 +308,8 @@ def check_deadline(
             viol_ts.append(float(t[after[0]]))
         starts.append(a)
         ends.append(b)
-    detail = f"{skipped} interval(s) ended before their deadline without reaching the condition (undecided)" if skipped else ""
+    detail = (f"{skipped} interval(s) ended before their deadline without reaching the condition (undecided)"
+              if skipped else "")
     if not margins:
         return BoundResult(None, None, None, None, None, None, 0, 0.0, kind="deadline", detail=detail)
     k = int(np.argmin(margins))

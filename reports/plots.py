@@ -102,7 +102,7 @@ def paths_plot(data: dict):
     obs = data["obstacles"]
     if len(obs):
         ax.plot(obs[:, 0], obs[:, 1], "kX", ms=10, label="obstacle")
-    for s_i, snap in enumerate(data["snapshots"]):
+    for snap in data["snapshots"]:
         for k in range(1, len(labels)):
             c = follower_color(k - 1)
             ax.add_patch(Circle((snap["x"][k], snap["y"][k]), snap["lambda"][k - 1],
@@ -149,7 +149,8 @@ def distances_plot(data: dict):
         ax.axhline(data["Delta"][i], color=c, ls="--", lw=1.0, label=rf"$\Delta_i$ {lab} = {data['Delta'][i]:.3g} m")
     lam = np.unique(np.round(data["lambda"], 12))
     for j, lv in enumerate(lam):
-        ax.axhline(lv, color="k", lw=1.2, label=rf"$\lambda$ = {lv:.3g} m (avoidance below)" if j == 0 or len(lam) > 1 else None)
+        ax.axhline(lv, color="k", lw=1.2,
+                   label=rf"$\lambda$ = {lv:.3g} m (avoidance below)" if j == 0 or len(lam) > 1 else None)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"distance to the leader $z_{1i}$ [m]")
     ax.set_title(r"Fig. 2 - distances to the leader, $\Delta_i$ levels (dashed) and $\lambda$ (black)")
@@ -176,7 +177,7 @@ def mode_timeline_plot(data: dict):
     ax = fig.subplots()
     t0, t1 = data["t_range"]
     span = max(t1 - t0, 1e-12)
-    for i, lab in enumerate(data["labels"]):
+    for i in range(len(data["labels"])):
         row = n - 1 - i
         for a, b, m in data["segments"][i]:
             # A visit at one instant only still gets a visible sliver.
@@ -317,7 +318,7 @@ def switching_plot(data: dict):
     if not edges:
         a1.text(0.5, 0.5, "no switch", ha="center", va="center", transform=a1.transAxes, color="0.4")
     any_dwell = False
-    for i, lab in enumerate(labels):
+    for i in range(len(labels)):
         d = data["dwell"][i]
         d = d[d > 0]
         if d.size:

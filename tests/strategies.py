@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 from hypothesis import strategies as st
 
 from formation_model.scenario import COINCIDENT_FRACTION, SOLVER_RANGES, from_dict, toml_text

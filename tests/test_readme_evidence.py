@@ -85,7 +85,8 @@ def test_readme_statuses_and_closest_approaches_are_the_evidence():
     checked = [r for r in rows if r["solution_ok"]]
     failed = [r for r in checked if r["solution_ok"] == "false"]
     assert len(checked) == 6 and len(failed) == 6
-    assert f"picked {len(checked)} of the\n  100 runs" in README and f"none of the {len(checked)} is a solution" in README
+    assert f"picked {len(checked)} of the\n  100 runs" in README
+    assert f"none of the {len(checked)} is a solution" in README
     lam = 0.5
     at_lambda = sum(abs(float(r["min_separation"]) - lam) < 1e-12 for r in rows)
     assert f"in {at_lambda}/{len(rows)} runs" in README

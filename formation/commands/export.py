@@ -18,7 +18,8 @@ def register(subparsers) -> argparse.ArgumentParser:
                                           "'formation simulate FILE.toml' reproduces the run bit for bit on "
                                           "the same machine.")
     p.add_argument("dir", metavar="DIR", help="folder of 'formation ensemble' or 'formation sweep'")
-    p.add_argument("--run", dest="run_index", type=int, required=True, metavar="K", help="run index (column 'run' of runs.csv)")
+    p.add_argument("--run", dest="run_index", type=int, required=True, metavar="K",
+                   help="run index (column 'run' of runs.csv)")
     p.add_argument("--out", required=True, metavar="FILE.toml",
                    help="scenario file to write; never a file of the campaign; inside the campaign folder or "
                         "over a file that is not an exported scenario only with --force")

@@ -234,7 +234,7 @@ def test_all_surfaces_equal_the_surface_functions(omega):
     for model in (FormationModel(recs[0]), FormationModel(recs)):
         locations = build_automaton(model).locations
         n = model.n
-        for trial in range(20):
+        for _ in range(20):
             x = model.initial_state() + rng.normal(scale=1.0, size=model.initial_state().shape)
             modes = rng.integers(0, 3, (model.B, n) if model.batched else n)
             t = float(rng.uniform(0, 60))

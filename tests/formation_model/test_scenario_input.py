@@ -1,6 +1,5 @@
 """Bad and borderline scenario input (issue 11): one clear ScenarioError, or a warning."""
 
-import numpy as np
 import pytest
 
 from formation_model import scenario

@@ -102,6 +102,8 @@ def test_family_of_one_copy_with_array_functions():
         hybrid.Location("off", surfaces=[lambda t, x, p: x - 19.0]), hybrid.Location("on")],
         [hybrid.Edge("off", "on", hybrid.below(lambda t, x, p: x, np.array([18.0])), name="heat")],
         copies=1)
-    flow = lambda t, x, p, modes, sigma: np.where(modes == 1, 30.0 - x, -x)
+    def flow(t, x, p, modes, sigma):
+        return np.where(modes == 1, 30.0 - x, -x)
+
     tr = hybrid.simulate(hybrid.System(fam, flow=flow), [20.0], "off", (0.0, 0.2))
     assert tr.events[0].t == pytest.approx(math.log(20 / 18), rel=1e-8)

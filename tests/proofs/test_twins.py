@@ -105,7 +105,10 @@ def test_numeric_control_laws_equal_the_sympy_laws(variants):
         s_c = float(rng.choice((-1.0, 1.0)))
         c = rng.uniform(0.0, 1.0)
         z1 = rng.uniform(0.5, 5.0)
-        arr = lambda x: np.array([x], dtype=float)
+
+        def arr(x):
+            return np.array([x], dtype=float)
+
         # eq. 10 (turning) and eq. 12 (sliding on eps_f = 0, z_1i beyond delta_tilde: zeta = 1)
         _, omega = following_control(arr(eps), arr(sgn), arr(s_c), arr(z1), arr(v_hat), arr(omega_hat),
                                      delta=arr(0.1), delta_tilde=arr(0.2), variant=variants["denominator"], **num)

@@ -19,8 +19,8 @@ import hybrid
 from reports.build import build_report
 from reports.verdicts import validate_verdicts
 
-FIGURES = {"fig0_verdict_matrix", "fig1_paths", "fig2_distances", "fig3_modes", "fig4_orientation", "fig5_z2", "fig6_switching",
-           "fig7_automaton"}
+FIGURES = {"fig0_verdict_matrix", "fig1_paths", "fig2_distances", "fig3_modes", "fig4_orientation", "fig5_z2",
+           "fig6_switching", "fig7_automaton"}
 
 # One follower starts inside the following zone (z1 = 0.6 m < delta = 0.8 m,
 # outside lambda = 0.5 m) heading 1 rad off the leader, which drives straight
