@@ -1,4 +1,4 @@
-"""The ``formation`` command line: the top layer of the toolkit (DESIGN.md sections 1 and 6).
+"""The ``formation`` command line: the top layer of the toolkit (docs/design.md §1 and §13).
 
 This package owns the argument parser, every subcommand, the loading of a
 scenario (once per command), the checks of the output location before any
@@ -14,7 +14,9 @@ work, and the one mapping of domain errors to exit statuses:
 It is the only package that may import all the others (``hybrid``,
 ``formation_model``, ``proofs``, ``reports``, ``campaigns``); none of them
 imports it. ``formation`` (console script) and ``python -m formation`` both
-call :func:`formation.entry.main`, which imports :mod:`formation.cli` (a Ctrl-C while importing is exit 130 and one line) and runs :func:`formation.cli.main`.
+call :func:`formation.entry.script`, whose :func:`formation.entry.main` imports
+:mod:`formation.cli` (a Ctrl-C while importing is exit 130 and one line) and
+runs :func:`formation.cli.main`.
 
 Adding a subcommand: write ``formation/commands/NAME.py`` exposing ``NAME``,
 ``register(subparsers)`` and ``run(args)`` (see :mod:`formation.commands`),
