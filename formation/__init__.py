@@ -1,4 +1,4 @@
-"""The ``formation`` command line: the top layer of the toolkit (docs/design.md §1 and §13).
+"""The ``formation`` command line: the top layer of the toolkit (docs/design.md §1 and §12).
 
 This package owns the argument parser, every subcommand, the loading of a
 scenario (once per command), the checks of the output location before any
