@@ -33,7 +33,6 @@ from collections.abc import Sequence
 
 from tqdm import tqdm
 
-from .jobs import run_chunk
 from .space import SpaceError
 
 __all__ = ["Chunks", "chunks_of", "execute", "run_tasks", "dask_session", "SchedulerError", "CONNECT_TIMEOUT_S",
@@ -374,6 +373,10 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
     level = client_log.level
     if not in_process:
         client_log.setLevel(logging.CRITICAL)
+    # campaigns.jobs (the model, the registry, sympy through proofs) loads when a chunk runs, not when
+    # the command line imports this module for its limits (issue 19)
+    from .jobs import run_chunk
+
     try:
         if in_process:
             done = 0
@@ -391,6 +394,8 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
 
 def _run_dask(client, scheduler, spec_dict, store, todo, bar):
     """The chunks of ``todo`` on Dask, each stored as it finishes (:func:`run_tasks`)."""
+    from .jobs import run_chunk
+
     def tasks():
         for start, stop in todo:
             # The spec (a few kB) travels inside every task rather than as scattered data: a

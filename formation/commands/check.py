@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-import proofs
-
 from .. import common
 
 __all__ = ["NAME", "register", "run", "write_check"]
@@ -27,6 +25,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Check ``args.scenario``; 0 when every admissibility condition holds, else 1."""
+    import proofs
+
     sc = common.load_scenario(args)
     return write_check(proofs.check(sc.params, sc.variants), args.json)
 

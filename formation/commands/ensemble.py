@@ -5,16 +5,18 @@ from __future__ import annotations
 import argparse
 import sys
 
-from campaigns.ensemble import run_ensemble
-from campaigns.execute import MAX_CAMPAIGN_RUNS
+from campaigns.execute import MAX_CAMPAIGN_RUNS, SchedulerError
+from campaigns.rare import MAX_LEVELS
 
 from .. import common
 
-__all__ = ["NAME", "register", "run", "add_execution_options", "interrupted"]
+__all__ = ["NAME", "register", "run", "add_execution_options", "interrupted", "run_rare_event"]
 
 NAME = "ensemble"
 #: Exit status of an interrupted campaign (128 + SIGINT).
 EXIT_INTERRUPTED = 130
+#: Value of a bare ``--rare``: the objective is the formula of ``--spec``.
+RARE_SPEC = ""
 
 
 def add_execution_options(p: argparse.ArgumentParser) -> None:
@@ -61,12 +63,24 @@ def register(subparsers) -> argparse.ArgumentParser:
                    help="stop early once every interval is narrower than 2H (Bonferroni over fixed looks)")
     p.add_argument("--yes", action="store_true",
                    help=f"allow more than {MAX_CAMPAIGN_RUNS} runs (refused otherwise, with an estimate)")
+    rare = p.add_argument_group("rare events (docs/rare-events.md; needs the 'rare' extra)")
+    rare.add_argument("--rare", nargs="?", const=RARE_SPEC, default=None, metavar="BOUND[:FOLLOWER]",
+                      help="estimate P(robustness < L) by subset simulation, for a bound of the registry "
+                           "(0-based follower; the minimum over followers without it) or, with --spec, a "
+                           "formula; --runs is then the samples per level and --perturb takes poses=M, "
+                           "headings=A, NAME=LO:HI, disturbance=K (not seed)")
+    rare.add_argument("--spec", default=None, metavar="FORMULA", help="the STL formula of --rare")
+    rare.add_argument("--level", type=float, default=0.0, metavar="L", help="the level L (default 0: a violation)")
+    rare.add_argument("--max-levels", type=int, default=MAX_LEVELS, metavar="K",
+                      help=f"most intermediate levels before stopping with a bound (default {MAX_LEVELS})")
     add_execution_options(p)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the ensemble; 0 when done (verdict fractions are findings, not failures)."""
+    from campaigns.ensemble import run_ensemble
+
     base = common.load_scenario(args)
     try:
         summary = run_ensemble(base, runs=args.runs, out=args.out, semantics=args.semantics,
@@ -91,4 +105,45 @@ def run(args: argparse.Namespace) -> int:
     for v in low:
         print(f"  {v['id']} {v['robot'] or ''}: {v['holds']}/{v['applicable']} (of {v['runs']}) = "
               f"{v['fraction']:.3f} [{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]")
+    return 0
+
+
+def run_rare_event(args: argparse.Namespace) -> int:
+    """``--rare``: P(robustness < L) by subset simulation (campaigns.rare); 0 when done."""
+    from campaigns.rare import run_rare
+
+    if args.spec is None and args.rare in (None, RARE_SPEC):
+        raise common.UsageError("--rare needs BOUND[:FOLLOWER] or --spec FORMULA")
+    if args.spec is not None and args.rare not in (None, RARE_SPEC):
+        raise common.UsageError(f"--rare = {args.rare!r} and --spec: give one objective, a bound or a formula")
+    if args.spec is not None and args.rare is None:
+        raise common.UsageError("--spec is the formula of --rare: write --rare --spec FORMULA")
+    if args.half_width is not None:
+        raise common.UsageError("--half-width does not apply to --rare (subset simulation has its own "
+                                "coefficient of variation)")
+    base = common.load_scenario(args)
+    bound = None if args.spec is not None else args.rare
+    try:
+        summary = run_rare(base, out=args.out, runs=args.runs, level=args.level, bound=bound, spec=args.spec,
+                           perturb=args.perturb, semantics=args.semantics, seed=args.seed,
+                           max_levels=args.max_levels, confidence=args.confidence, workers=args.workers,
+                           scheduler=args.scheduler, force=args.force, progress=common.campaign_progress(args),
+                           check_rate=args.check_rate, yes=args.yes)
+    except KeyboardInterrupt:
+        return interrupted(NAME, args.out)
+    except SchedulerError as exc:
+        raise common.UsageError(str(exc)) from None
+    r = summary["rare"]
+    what = f"P({summary['objective']['text']} robustness < {summary['level']:g})"
+    if r["reached"]:
+        print(f"{what} = {r['probability']:.3g}, cv {r['cv']:.2g} (correlated-levels bound "
+              f"{r['cv_upper']:.2g}), {summary['confidence']:g} interval [{r['interval'][0]:.3g}, "
+              f"{r['interval'][1]:.3g}]; {r['simulations']} simulations, {len(r['levels'])} levels")
+    else:
+        print(f"{what} <= {r['bound']:.3g}; {r['simulations']} simulations, {len(r['levels'])} levels")
+    for m in summary["messages"]:
+        print(f"  {m}")
+    runs = [f["run"] for f in r["failing"]]
+    print(f"  most likely failing runs {', '.join(map(str, runs))} (formation export {args.out} --run K "
+          f"--out FILE.toml); wrote {args.out}/summary.json, runs.csv, report.html")
     return 0

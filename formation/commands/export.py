@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-from campaigns.export import export_run
 
 __all__ = ["NAME", "register", "run"]
 
@@ -31,6 +30,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Export the run; 0 when written."""
+    from campaigns.export import export_run
+
     path = export_run(args.dir, args.run_index, args.out, force=args.force)
     print(f"wrote {path}")
     return 0

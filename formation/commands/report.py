@@ -19,12 +19,8 @@ from __future__ import annotations
 
 import argparse
 
-import reports
-from campaigns.ensemble import run_ensemble
-from campaigns.execute import SchedulerError, check_campaign_size
 from formation_model.simulation import simulate_scenario
 from hybrid.jsonio import to_jsonable
-from reports.content import verdict_lines
 
 from .. import common
 
@@ -90,6 +86,11 @@ def _reused_trace(args, sc):
 
 def run(args: argparse.Namespace) -> int:
     """Write the report of ``args.scenario`` to ``args.out``; 0 once it is written."""
+    import reports
+    from campaigns.ensemble import run_ensemble
+    from campaigns.execute import SchedulerError, check_campaign_size
+    from reports.content import verdict_lines
+
     sc = common.load_scenario(args)
     est = common.check_budget(sc, args.max_trace_mb)
     progress = common.wants_progress(est, args)

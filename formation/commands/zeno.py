@@ -16,8 +16,6 @@ import argparse
 from pathlib import Path
 
 from formation_model.simulation import simulate_scenario
-from reports.build import supervisor_automaton, switching_document
-from reports.content import fmt
 
 from .. import common
 
@@ -51,6 +49,8 @@ def is_trace_target(target: str) -> bool:
 def zeno_document(trace) -> dict:
     """The switching document of a trace (:func:`reports.build.switching_document`)
     with the run's ``run_status`` and ``run_message``."""
+    from reports.build import supervisor_automaton, switching_document
+
     rep = switching_document(trace, supervisor_automaton(trace.params))
     rep["run_status"] = trace.status
     rep["run_message"] = trace.message
@@ -81,6 +81,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_tables(doc: dict) -> None:
+    from reports.content import fmt
+
     print(f"run status: {doc['run_status']} ({doc['run_message']})")
     print(f"overall verdict: {doc['verdict']}; accumulation time: {fmt(doc['accumulation_time'])} s; "
           f"chattering dwell threshold {fmt(doc['dwell'])} s")
