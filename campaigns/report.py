@@ -30,16 +30,21 @@ DPI = 90
 
 
 def _figure(nrows=1, ncols=1, figsize=(6, 4), squeeze=True):
-    """A ``matplotlib.figure.Figure`` and its axes (no pyplot, no backend selected)."""
+    """A ``matplotlib.figure.Figure`` and its axes (no pyplot, no backend selected).
+
+    The constrained layout places labels while the figure is drawn for
+    saving, in that one pass: ``tight_layout`` plus ``bbox_inches="tight"``
+    laid every text out three times, most of a report's seconds (issue 19).
+    """
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize)
+    fig = Figure(figsize=figsize, layout="constrained")
     return fig, fig.subplots(nrows, ncols, squeeze=squeeze)
 
 
 def _save(fig, folder, name):
     path = Path(folder) / f"{name}.png"
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    fig.savefig(path, dpi=DPI)
     return path
 
 
@@ -47,9 +52,7 @@ def _matrix_figure(verdicts, folder):
     """The verdict matrix of :mod:`reports.matrix` (the report opens with it)."""
     fig = verdict_matrix_plot(verdict_matrix_data(verdicts),
                               title="runs where the verdict holds / runs where it applied (of runs counted)")
-    path = Path(folder) / "verdict_matrix.png"
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
-    return path
+    return _save(fig, folder, "verdict_matrix")
 
 
 def _fractions_figure(verdicts, folder):
@@ -95,14 +98,15 @@ def _margin_figure(rows, n_followers, bound_ids, folder):
         for i in range(n_followers):
             m = [r[f"{b}_{i}_margin"] for r in rows if r.get(f"{b}_{i}_margin") is not None]
             if m:
-                ax.hist(m, bins=_margin_bins(m), alpha=0.5, label=f"follower[{i}]")
+                # one filled outline per histogram (ax.hist draws a patch per bin)
+                counts, edges = np.histogram(m, bins=_margin_bins(m))
+                ax.stairs(counts, edges, fill=True, alpha=0.5, label=f"follower[{i}]")
         ax.axvline(0.0, color="red", lw=1, label="bound (margin 0)")
         ax.set_title(b, fontsize=8)
         ax.set_xlabel("margin (bound - signal)", fontsize=7)
     for ax in list(axes.flat)[len(shown):]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=6)
-    fig.tight_layout()
     return _save(fig, folder, "margins")
 
 

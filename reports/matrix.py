@@ -197,7 +197,8 @@ def verdict_matrix_plot(data: dict, title: str = "Verdict matrix"):
     from matplotlib.patches import Rectangle
 
     nr, nc = len(data["rows"]), len(data["columns"])
-    fig = Figure(figsize=(2.0 + 1.5 * max(nc, 1), 0.9 + 0.42 * max(nr, 1)))
+    # constrained layout: the labels are placed in the drawing pass that saves the figure
+    fig = Figure(figsize=(2.0 + 1.5 * max(nc, 1), 0.9 + 0.42 * max(nr, 1)), layout="constrained")
     ax = fig.subplots()
     cmap = colormaps["RdYlGn"].with_extremes(bad="0.85")
     frac = np.ma.masked_invalid(data["fraction"])
@@ -220,5 +221,4 @@ def verdict_matrix_plot(data: dict, title: str = "Verdict matrix"):
     cb = fig.colorbar(im, ax=ax, fraction=0.04, pad=0.02)
     cb.set_label("fraction of the runs where it applied in which it holds", fontsize=8)
     ax.set_title(title, fontsize=10)
-    fig.tight_layout()
     return fig
