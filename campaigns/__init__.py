@@ -1,10 +1,14 @@
-"""Campaigns: many runs of a scenario (DESIGN.md section 9).
+"""Campaigns: many runs of a scenario (docs/design.md §11).
 
-Ensembles with Clopper-Pearson intervals (:mod:`campaigns.ensemble`),
-admissibility and behaviour sweeps (:mod:`campaigns.sweep`), perturbation
-spaces (:mod:`campaigns.space`), the per-run job (:mod:`campaigns.jobs`),
-execution on Dask (:mod:`campaigns.execute`) and the resumable chunk store
-(:mod:`campaigns.store`). ``campaigns`` imports ``hybrid``,
+Ensembles with Clopper-Pearson intervals (:mod:`campaigns.ensemble`,
+statistics in :mod:`campaigns.stats`), admissibility and behaviour sweeps
+(:mod:`campaigns.sweep`), falsification of a bound or an STL requirement
+(:mod:`campaigns.falsify`, :mod:`campaigns.stl`, :mod:`campaigns.optimizers`),
+perturbation spaces (:mod:`campaigns.space`), the spec and the per-run job
+(:mod:`campaigns.jobs`), execution in-process or on Dask
+(:mod:`campaigns.execute`), the resumable chunk store (:mod:`campaigns.store`),
+campaign reports (:mod:`campaigns.report`) and one run exported as a scenario
+(:mod:`campaigns.export`). ``campaigns`` imports ``hybrid``,
 ``formation_model``, ``proofs`` and ``reports``; nothing below imports it.
 """
 

@@ -14,7 +14,7 @@ Outputs in ``out``: ``campaign.json`` (spec, store key, provenance),
 
 References
 ----------
-DESIGN.md section 9; issue 12 (machine-readable contract).
+docs/design.md §11; issue 12 (machine-readable contract).
 """
 
 from __future__ import annotations

@@ -16,8 +16,9 @@ falsification rate over the trials and the mean and median number of
 simulations of the falsified trials (a trial's count includes its
 falsifying simulation).
 
-Every simulation goes through :func:`simulate_runs`, the one seam where the
-batched sampled-data simulation will plug in.
+Every simulation goes through :func:`simulate_runs`: sampled-data runs in one
+batched simulation (:func:`formation_model.simulate_batch`, each trace
+bit-identical to the run alone), continuous-time runs one at a time.
 
 References
 ----------

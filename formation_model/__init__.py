@@ -3,8 +3,10 @@
 Robots with input disturbances (eq. 1), a leader on a predefined path, the
 homogeneous differentiator of section 3.1, the controllers U1 (eq. 10-12),
 U2 (eq. 13-16) and U3 (eq. 19), and the supervisor of eq. 7-8 as one
-``hybrid`` automaton family; scenarios (built-in ``paper`` or TOML) and the
-``formation`` command line.
+``hybrid`` automaton family; scenarios (built-in ``paper`` or TOML), their
+simulation in either semantics (one run, or a batch of sampled runs), the
+paper's signals over a trace and the check that a trace is a solution. The
+command line is the ``formation`` package, on top of this one.
 
 >>> from formation_model import scenario, simulate_scenario, signals
 >>> sc = scenario.load("paper", overrides={"duration": 5.0})

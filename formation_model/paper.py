@@ -32,7 +32,7 @@ Values the paper leaves open, chosen here:
   pi/4``).
 - ``k = 0.25``: section 3.4 needs ``cos(k pi) > (M - 2)/(M - 1)``, which for
   up to ``M = 4`` participants means ``k < 0.27``; its request of ``k`` close
-  to 1 contradicts this (DESIGN.md section 3), and the condition that is
+  to 1 contradicts this (docs/design.md §9), and the condition that is
   actually used in the argument wins.
 - ``eta_bar = 0.05`` (m/s, rad/s): bound on the differentiator error after
   its transient.

@@ -2,7 +2,7 @@
 
 Each key names one place; its values are the readings offered. The chosen
 variants are part of every scenario and recorded in every trace, so that no
-reading is picked silently (DESIGN.md section 3).
+reading is picked silently (docs/design.md §9).
 
 ``denominator`` (eq. 10, 12, 13, 16, 19)
     ``literal``: divide by ``1 - d_min`` and take
@@ -53,8 +53,8 @@ reading is picked silently (DESIGN.md section 3).
 
 References
 ----------
-Guerra et al. 2015, eq. (8), (10), (12)-(14), (16), (19), Lemma 2; DESIGN.md
-section 3.
+Guerra et al. 2015, eq. (8), (10), (12)-(14), (16), (19), Lemma 2; docs/design.md
+§9.
 """
 
 __all__ = ["VARIANTS", "check_variants"]

@@ -9,7 +9,7 @@ leaves either the previous file or the new one, never a truncated mixture.
 
 Folders: a command's outputs form a set (``trace.npz`` with its
 ``summary.json``; a report's pages, figures and verdicts) and must appear
-together or not at all (DESIGN.md section 6).  `atomic_output_dir` checks the
+together or not at all (docs/design.md §12).  `atomic_output_dir` checks the
 destination *before* any work (`check_output_dir`), hands the caller a
 temporary sibling folder to write into, and moves it into place only when the
 body has finished::

@@ -1,6 +1,6 @@
 """Parameters of a batch of runs, and chunks of runs.
 
-In batched sampled-data simulation (`simulate_batch`, DESIGN §10) the
+In batched sampled-data simulation (`simulate_batch`, docs/design.md §5) the
 callbacks of a ``System(..., batched=True)`` receive the parameters of all
 runs still active as one `BatchParams`: a read-only mapping whose values are
 the runs' values stacked along a leading axis.

@@ -1,7 +1,7 @@
 """The simulation drivers: validate the input, then run one semantics.
 
 `simulate` runs one run; `simulate_batch` runs a batch of independent runs
-of one declaration in sampled-data semantics (DESIGN §10). A sampled
+of one declaration in sampled-data semantics (docs/design.md §5). A sampled
 `simulate` is a batch of one: the same code path.
 """
 

@@ -35,7 +35,7 @@ from .conditions import margins, namespace
 
 __all__ = ["FREE", "RANGES", "Feasibility", "feasibility"]
 
-#: parameters the paper leaves open (DESIGN.md section 3)
+#: parameters the paper leaves open (docs/design.md §9)
 FREE = ("K_rdv", "kappa", "k", "lambda", "Lambda", "delta", "delta_tilde", "eta_bar",
         "omega_max")
 

@@ -49,7 +49,7 @@ VARIANTS = {
 #: so that ``check(params)`` without variants checks what the simulator runs;
 #: used for keys missing from a variants dict and recorded in every result,
 #: so the choice is never silent.  ``proofs`` may not import
-#: ``formation_model`` (DESIGN section 1): tests/proofs/test_twins.py holds
+#: ``formation_model`` (docs/design.md §1): tests/proofs/test_twins.py holds
 #: this table and :data:`VARIANTS` equal to the simulator's.
 DEFAULT_VARIANTS = {"denominator": "literal", "rendezvous_omega": "eq14",
                     "eta_v": "bound", "avoidance_exit": "corrected"}

@@ -78,7 +78,7 @@ class Tolerances:
     angle : float
         On angle envelopes [rad].  In sampled semantics this is the
         semantics' ``surface_tol``, the tolerance that stands for
-        ``eps_f = 0`` there (DESIGN.md section 2).
+        ``eps_f = 0`` there (docs/design.md §3, sampled-data time).
     distance : float
         On distances and on ``z_2i`` [m or -].
     """

@@ -5,7 +5,7 @@ comes from, where it applies (a supervisor mode, the whole ``run``, or the
 ``parameters``), the signal, the bound as text, the units, one line of
 meaning, and an ``evaluate`` function that checks it for one follower.
 Reports, figures, ensembles and falsification read this one table
-(DESIGN.md section 5); adding a bound means adding one small function and
+(docs/design.md §10); adding a bound means adding one small function and
 one entry of :data:`BOUNDS`.
 
 The one function campaigns call per run is :func:`evaluate_trace`::

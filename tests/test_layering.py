@@ -1,4 +1,4 @@
-"""The dependency direction of DESIGN.md section 1, enforced from the imports.
+"""The dependency direction of docs/design.md §1, enforced from the imports.
 
 ``hybrid`` imports none of the project's packages; ``formation_model`` and
 ``proofs`` import ``hybrid`` only; ``reports`` imports those three;

@@ -1,4 +1,4 @@
-"""Campaigns count only runs that are solutions of the model (DESIGN.md section 11).
+"""Campaigns count only runs that are solutions of the model (docs/design.md §11).
 
 A stated random subset of runs is checked with ``formation_model.verify_trace``
 (``hybrid.check_solution``); a run that fails is left out of every verdict.

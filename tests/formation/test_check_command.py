@@ -16,7 +16,7 @@ def test_exit_1_and_contradictions_on_section4():
     out = io.StringIO()
     assert write_check(proofs.check(section4(), CORRECTED), False, out) == 1
     text = out.getvalue()
-    # section 4 gives rho_rdv = 0.1 < rho_1 = 2 and lambda = 0.5 < t_ca v_max (DESIGN.md section 3).
+    # section 4 gives rho_rdv = 0.1 < rho_1 = 2 and lambda = 0.5 < t_ca v_max (docs/design.md §9).
     assert "rho_rdv_eq13" in text and "NOT feasible" in text
     assert "lambda_gt_tca_vmax[0]" in text
 
@@ -35,7 +35,7 @@ def test_unusable_parameters_raise_for_the_cli():
 
 
 def test_parameter_error_maps_to_exit_2(monkeypatch, capsys):
-    # DESIGN.md section 6: ParameterError is documented as exit 2.
+    # docs/design.md §12: ParameterError is documented as exit 2.
     def refuse(params, variants):
         raise ParameterError("K_f", -1.0, "must be > 0")
 

@@ -11,7 +11,7 @@ from proofs_cases import admissible
 
 
 def _cli(argv):
-    from formation.cli import main  # the command line package on top (DESIGN section 1)
+    from formation.cli import main  # the command line package on top (docs/design.md §1)
     out = io.StringIO()
     with redirect_stdout(out):
         code = main(argv)

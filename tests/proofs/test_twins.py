@@ -1,6 +1,6 @@
 """Twins held together: the simulator's numeric formulas and tables against proofs' sympy ones.
 
-``formation_model`` and ``proofs`` may not import each other (DESIGN section 1), so the
+``formation_model`` and ``proofs`` may not import each other (docs/design.md §1 and §8), so the
 variant table, ``T_f_bar``, ``Delta``, ``rho_0``, the denominator and the control laws
 exist in both; these tests hold each pair equal at seeded random points.
 """
