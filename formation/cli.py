@@ -5,10 +5,23 @@
     formation simulate SCENARIO [--semantics continuous|sampled] [--duration T] [--seed S]
                                 [--set NAME=VALUE ...] --out DIR [--force] [--max-trace-mb MB]
     formation check    SCENARIO [--set NAME=VALUE ...] [--json]
-    formation report   SCENARIO [--semantics ...] [--set NAME=VALUE ...] [--trace DIR] --out DIR
+    formation report   SCENARIO [--semantics ...] [--set NAME=VALUE ...] [--trace DIR] [--ensemble N]
+                                [--perturb SPEC ...] [--workers W | --scheduler ADDR] --out DIR [--force]
     formation zeno     DIR|TRACE.npz|SCENARIO [--json] [--semantics ...] [--set NAME=VALUE ...]
+    formation falsify  SCENARIO (--bound ID[:FOLLOWER] | --spec FORMULA) [--over SPEC ...]
+                                [--optimizer random|de|cma] [--budget N] [--trials T] [--seed S]
+                                [--workers W | --scheduler ADDR] --out DIR [--force]
+    formation ensemble SCENARIO --runs N [--perturb SPEC ...] [--seed S] [--check-rate R]
+                                [--confidence C] [--half-width H] [--workers W | --scheduler ADDR]
+                                --out DIR [--force]
+    formation sweep    SCENARIO --grid NAME=START:STOP:COUNT ... [--runs R] [--seed S]
+                                [--workers W | --scheduler ADDR] --out DIR [--force]
+    formation export   DIR --run K --out FILE.toml [--force]
+    formation verify   DIR|TRACE.npz [--factor F] [--json]
 
-(and the commands other modules of :mod:`formation.commands` register).
+One module of :mod:`formation.commands` per command (``COMMANDS``, in this
+order); ``formation COMMAND --help`` gives every option. ``falsify``,
+``ensemble`` and ``sweep`` also take ``--yes`` (above their run limit).
 
 Exit statuses: 0 success; 1 a verdict failed; 2 bad input or an unusable
 output location, with one line ``formation CMD: error: MESSAGE`` on stderr;
