@@ -15,6 +15,7 @@ onto an existing file that is not a scenario written by the tool, only with
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import re
@@ -22,7 +23,8 @@ from pathlib import Path
 
 from formation_model import scenario as scenario_mod
 
-from .jobs import CampaignSpec, scenario_of_run
+from .jobs import EXPLICIT_POINT_KINDS, CampaignSpec, scenario_of_run
+from .space import parse_space
 from .store import StoreError
 
 __all__ = ["export_run", "load_spec", "check_export_path"]
@@ -72,6 +74,20 @@ def _run_indices(campaign_dir):
     except (ValueError, UnicodeDecodeError):
         raise StoreError("DIR", str(campaign_dir), f"{path} is not a runs table (its first column is not "
                          "run indices); it was not written by formation ensemble/sweep") from None
+
+
+def _given_point(campaign_dir, spec, k):
+    """The point of run ``k`` from ``runs.csv`` when the campaign's points were given
+    (:data:`campaigns.jobs.EXPLICIT_POINT_KINDS`: rare events, sensitivity), else ``None``."""
+    if spec.kind not in EXPLICIT_POINT_KINDS:
+        return None
+    base = scenario_mod.from_dict(spec.scenario, {"semantics": spec.semantics})
+    names = parse_space(spec.perturb, base, allow_disturbance=True).names
+    with open(Path(campaign_dir) / "runs.csv", encoding="utf-8", newline="") as fh:
+        for row in csv.DictReader(fh):
+            if int(row["run"]) == k:
+                return [float(row[n]) for n in names]
+    return None
 
 
 def _written_scenario(path: Path) -> bool:
@@ -172,7 +188,7 @@ def export_run(campaign_dir, k, out, force=False):
     check_export_path(campaign_dir, out, force)
     where = Path(campaign_dir) / "campaign.json"
     try:
-        sc = scenario_of_run(spec, k).scenario
+        sc = scenario_of_run(spec, k, _given_point(campaign_dir, spec, k)).scenario
         sc = scenario_mod.with_overrides(sc, {"semantics": spec.semantics})
     except scenario_mod.ScenarioError as exc:  # the spec's scenario, not the user's: name the file
         raise StoreError("DIR", str(campaign_dir), f"{where}: the scenario of run {k} is invalid ({exc})") from None

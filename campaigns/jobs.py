@@ -39,7 +39,8 @@ from reports import registry
 from .space import parse_space
 
 __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns", "upgrade_rows",
-           "chunk_size_for", "checked", "check_row", "SPEC_VERSION", "CHECK_RATE", "CHECK_FACTOR", "CHECK_STREAM",
+           "chunk_size_for", "checked", "check_row", "EXPLICIT_POINT_KINDS",
+           "SPEC_VERSION", "CHECK_RATE", "CHECK_FACTOR", "CHECK_STREAM",
            "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
 
 #: Version of the spec and row layout; part of the store key, so a store
@@ -85,6 +86,11 @@ CHUNK_SAMPLES = 2000
 BATCH_RUNS = 32
 #: Most runs per chunk: bounds the work lost when a chunk is interrupted.
 MAX_CHUNK_RUNS = 64
+#: Campaign kinds whose run points are given by the caller (:func:`run_chunk`'s
+#: ``points``: subset simulation, Saltelli samples; docs/rare-events.md), not drawn
+#: from the run's stream; their spaces may hold ``disturbance=K`` coordinates
+#: (the limit state must be a function of the point).
+EXPLICIT_POINT_KINDS = ("rare", "sensitivity")
 
 
 @dataclass(frozen=True)
@@ -195,10 +201,10 @@ def _base(spec_json, p):
     base = scenario_mod.from_dict(spec.scenario, {"semantics": spec.semantics})
     if spec.grid:
         base = scenario_mod.with_overrides(base, spec.grid_values(p))
-    return base, parse_space(spec.perturb, base)
+    return base, parse_space(spec.perturb, base, allow_disturbance=spec.kind in EXPLICIT_POINT_KINDS)
 
 
-def scenario_of_run(spec, k):
+def scenario_of_run(spec, k, point=None):
     """The scenario of run ``k`` of a campaign.
 
     Parameters
@@ -206,6 +212,9 @@ def scenario_of_run(spec, k):
     spec : CampaignSpec
     k : int
         Run index (sweeps: ``point * runs_per_point + r``).
+    point : array_like, optional
+        The run's perturbation point, given by the caller
+        (:data:`EXPLICIT_POINT_KINDS`); default: drawn from the run's stream.
 
     Returns
     -------
@@ -215,7 +224,7 @@ def scenario_of_run(spec, k):
     base, space = _base(json.dumps(spec.to_dict(), sort_keys=True), p)
     rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(k,)))
     seed = int(rng.integers(SEED_LIMIT)) if space.seed else int(base.seed)
-    point = space.sample(rng)
+    point = space.sample(rng) if point is None else np.asarray(point, float)
     sc = space.apply(base, point, seed=seed) if (space.dimension or space.seed) else base
     return RunRecord(k, seed, point, spec.grid_values(p) if spec.grid else {}, sc)
 
@@ -330,7 +339,7 @@ def check_row(trace):
             "solution_violations": counts}
 
 
-def run_chunk(spec_dict, start, stop):
+def run_chunk(spec_dict, start, stop, points=None, extra=None):
     """Simulate runs ``start .. stop-1`` of a campaign and reduce each to a row.
 
     The one function through which campaigns simulate (a Dask task, or a
@@ -345,6 +354,12 @@ def run_chunk(spec_dict, start, stop):
         :meth:`CampaignSpec.to_dict` (plain data, cheap to ship to workers).
     start, stop : int
         Run indices.
+    points : array_like, shape (stop - start, dimension), optional
+        The runs' perturbation points (:data:`EXPLICIT_POINT_KINDS`); default:
+        drawn from each run's stream (:func:`scenario_of_run`).
+    extra : callable, optional
+        ``extra(trace) -> dict`` of further columns of a row (picklable: a
+        Dask task), e.g. an STL robustness (campaigns.rare).
 
     Returns
     -------
@@ -356,12 +371,15 @@ def run_chunk(spec_dict, start, stop):
     """
     spec = CampaignSpec.from_dict(copy.deepcopy(spec_dict))
     _, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
-    records = [scenario_of_run(spec, k) for k in range(start, stop)]
+    given = [None] * (stop - start) if points is None else np.asarray(points, float).reshape(stop - start, -1)
+    records = [scenario_of_run(spec, k, point) for k, point in zip(range(start, stop), given)]
     t0 = time.perf_counter()
     check = {r.run: checked(spec, r.run) for r in records}
 
     def reduce(trace, run):
         row = reduce_trace(trace)
+        if extra is not None:
+            row.update(extra(trace))
         if check[run]:
             row.update(check_row(trace))
         return row

@@ -18,7 +18,7 @@ Contract of a command module (add it to `COMMANDS`, one line):
    paths): never pass them the ``argparse.Namespace``.
 """
 
-from . import check, ensemble, export, falsify, report, simulate, sweep, verify, zeno
+from . import check, ensemble, export, falsify, report, sensitivity, simulate, sweep, verify, zeno
 
 __all__ = ["COMMANDS"]
 
@@ -33,4 +33,5 @@ COMMANDS = [
     sweep,
     export,
     verify,
+    sensitivity,
 ]

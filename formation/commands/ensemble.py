@@ -6,7 +6,6 @@ import argparse
 import sys
 
 from campaigns.execute import MAX_CAMPAIGN_RUNS, SchedulerError
-from campaigns.rare import MAX_LEVELS
 
 from .. import common
 
@@ -71,14 +70,17 @@ def register(subparsers) -> argparse.ArgumentParser:
                            "headings=A, NAME=LO:HI, disturbance=K (not seed)")
     rare.add_argument("--spec", default=None, metavar="FORMULA", help="the STL formula of --rare")
     rare.add_argument("--level", type=float, default=0.0, metavar="L", help="the level L (default 0: a violation)")
-    rare.add_argument("--max-levels", type=int, default=MAX_LEVELS, metavar="K",
-                      help=f"most intermediate levels before stopping with a bound (default {MAX_LEVELS})")
+    rare.add_argument("--max-levels", type=int, default=None, metavar="K",
+                      help="most intermediate levels before stopping with a bound (default "
+                           "campaigns.rare.MAX_LEVELS, 1e-12 at p0 = 0.1)")
     add_execution_options(p)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the ensemble; 0 when done (verdict fractions are findings, not failures)."""
+    if args.rare is not None or args.spec is not None:
+        return run_rare_event(args)
     from campaigns.ensemble import run_ensemble
 
     base = common.load_scenario(args)
@@ -110,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_rare_event(args: argparse.Namespace) -> int:
     """``--rare``: P(robustness < L) by subset simulation (campaigns.rare); 0 when done."""
-    from campaigns.rare import run_rare
+    from campaigns.rare import MAX_LEVELS, run_rare
 
     if args.spec is None and args.rare in (None, RARE_SPEC):
         raise common.UsageError("--rare needs BOUND[:FOLLOWER] or --spec FORMULA")
@@ -123,10 +125,11 @@ def run_rare_event(args: argparse.Namespace) -> int:
                                 "coefficient of variation)")
     base = common.load_scenario(args)
     bound = None if args.spec is not None else args.rare
+    max_levels = MAX_LEVELS if args.max_levels is None else args.max_levels
     try:
         summary = run_rare(base, out=args.out, runs=args.runs, level=args.level, bound=bound, spec=args.spec,
                            perturb=args.perturb, semantics=args.semantics, seed=args.seed,
-                           max_levels=args.max_levels, confidence=args.confidence, workers=args.workers,
+                           max_levels=max_levels, confidence=args.confidence, workers=args.workers,
                            scheduler=args.scheduler, force=args.force, progress=common.campaign_progress(args),
                            check_rate=args.check_rate, yes=args.yes)
     except KeyboardInterrupt:
