@@ -50,6 +50,15 @@ both:
   each within the Zeno dwell of the previous, end the run as ``'stalled'``
   naming the surface: its side cannot be decided there. The trace counts
   the corrections (``stats['side_corrections']``).
+- **Probes** (continuous). ``solve_ivp`` looks for events only by the
+  signs of the event functions at its step nodes, and its step is set by
+  the state's error control alone: a surface that is a steep function of a
+  smooth state can cross zero and come back inside one step. Every watched
+  function is also evaluated, on the step's interpolant, at the sample
+  times (``t_eval``) that fall strictly inside a step; the first sign change
+  between two probes that the nodes did not see is located there (Brent's
+  method on the interpolant) and handled as the solver's own event. No
+  crossing is missed at the resolution of the stored samples.
 - **Breaks** (continuous). A system's ``breaks(p)`` are instants where its
   flow jumps in time (an input held over intervals changes). The solver
   never steps over one: it stops there and restarts, and the stages of a
@@ -77,6 +86,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from .automaton import pick
 from .batch import BatchParams
@@ -241,6 +251,7 @@ class _Run:
         self.nfev = 0
         self.nstep = 0
         self.nevents = 0
+        self.nprobed = 0
         self.rec_t, self.rec_j, self.rec_x, self.rec_m = [], [], [], []
         self.events = []
         self.sliding = []
@@ -357,7 +368,7 @@ class _Run:
         return Trace(t=t, j=j, x=x, modes=np.asarray(modes).reshape(-1, sys.n_agents),
                      agents=sys.labels, location_names=[ag.automaton.location_names for ag in sys.agents],
                      events=self.events, sliding=self.sliding,
-                     stats={"nfev": self.nfev, "nstep": self.nstep, "nevents": self.nevents,
+                     stats={"nfev": self.nfev, "nstep": self.nstep, "nevents": self.nevents, "probed_events": self.nprobed,
                             "njumps": self.j, "side_corrections": self.side_corrections,
                             "wall_time_s": wall},
                      params=to_jsonable(self.p), semantics=self.sem.to_dict(), status=self.status,
@@ -662,17 +673,24 @@ class _Continuous:
                 r.nstep += max(0, sol.t.size - 1)
                 if sol.status == -1:
                     raise _Stop("solver_failed", f"solve_ivp failed at t={float(sol.t[-1])!r}: {sol.message}")
-                self._store(sol, t, t_eval)
-                t_new, x_new = float(sol.t[-1]), sol.y[:, -1].copy()
+                missed = _probe(sol, t, fns, t_eval)
+                if missed is None:
+                    t_new, x_new = float(sol.t[-1]), sol.y[:, -1].copy()
+                    fired = [n for n, te in enumerate(sol.t_events) if te.size] if sol.status == 1 else []
+                else:
+                    t_new, fired = missed
+                    x_new = sol.sol(t_new)
+                    r.nprobed += 1
+                self._store(sol, t, t_eval, t_new, x_new)
                 self.progress.update(t_new - r.t0, t_new, f", nfev={r.nfev}")
-                if sol.status == 0:
+                if not fired:
                     if t_bound >= r.t1:
                         return
                     # a break of the flow in time: restart there, nothing discrete changes
                     t, x, first_step = t_new, x_new, None
                     continue
                 r.nevents += 1
-                hit = [watched[n] for n, te in enumerate(sol.t_events) if te.size]
+                hit = [watched[n] for n in fired]
                 stalls = self._count_stall(stalls, t, t_new, hit)
                 before = self._discrete_state()
                 self._kept = set()
@@ -849,17 +867,86 @@ class _Continuous:
             r.check_zeno(changed, t)
         return x
 
-    def _store(self, sol, t_start, t_eval):
+    def _store(self, sol, t_start, t_eval, t_end, x_end):
+        """Record the samples of ``sol`` in ``(t_start, t_end)`` and the end
+        state (``t_end`` is the solver's last node, or a probed event before it)."""
         r = self.r
         if t_eval is None:
             for tt, yy in zip(sol.t[1:], sol.y.T[1:]):
                 r.record(float(tt), yy)
             return
-        t_end = float(sol.t[-1])
         inside = t_eval[(t_eval > t_start) & (t_eval < t_end)]
         for tt in inside:
             r.record(float(tt), sol.sol(tt))
-        r.record(t_end, sol.y[:, -1])
+        r.record(t_end, x_end)
+
+
+def _probe(sol, t_start, fns, t_eval):
+    """The first event of ``fns`` that the solver's nodes did not see (module
+    docstring, Probes).
+
+    Parameters
+    ----------
+    sol : OdeResult
+        A ``solve_ivp`` result with its dense output.
+    t_start : float
+        Start of the integration (the functions are disarmed there).
+    fns : list of callable
+        The segment's event functions, with ``direction`` as ``solve_ivp``
+        reads it.
+    t_eval : ndarray or None
+        Sample times; probes are those strictly inside a solver step.
+
+    Returns
+    -------
+    (t, [n]) or None
+        The located instant and the index of the function that fires there,
+        or None when every sign change is at a node (then ``sol``'s own
+        event, if any, stands).
+    """
+    if t_eval is None or not fns or sol.t.size < 2:
+        return None
+    nodes = sol.t
+    t_end = float(nodes[-1])
+    probes = t_eval[(t_eval > t_start) & (t_eval < t_end)]
+    probes = probes[~np.isin(probes, nodes)]
+    if probes.size == 0:
+        return None
+    # each probe with the nodes of its step: the pairs the solver never compared
+    step = np.searchsorted(nodes, probes)
+    steps = np.unique(step)
+    ts = np.union1d(probes, np.concatenate([nodes[steps - 1], nodes[steps]]))
+    ys = sol.sol(ts)
+    # a pair of consecutive points inside one step with a probe among them;
+    # (node, node) pairs were compared by the solver itself
+    inner = ~np.isin(ts, nodes)
+    same_step = np.searchsorted(nodes, ts[:-1], side="right") >= np.searchsorted(nodes, ts[1:], side="left")
+    unseen = same_step & (inner[:-1] | inner[1:])
+    best = None
+    for n, fn in enumerate(fns):
+        g = np.array([fn(float(tt), ys[:, k]) for k, tt in enumerate(ts)])
+        up = (g[:-1] <= 0) & (g[1:] >= 0)
+        down = (g[:-1] >= 0) & (g[1:] <= 0)
+        mask = {1: up, -1: down}.get(fn.direction, up | down)
+        cand = np.flatnonzero(mask & unseen & (g[:-1] != 0))
+        if cand.size == 0:
+            continue
+        k = int(cand[0])
+        a, b = float(ts[k]), float(ts[k + 1])
+        if best is not None and a >= best[0]:
+            continue
+        root = _brent(fn, sol.sol, a, b)
+        if root < t_end and (best is None or root < best[0]):
+            best = (root, [n])
+    return best
+
+
+def _brent(fn, interp, a, b):
+    """Root of ``fn(t, interp(t))`` in ``[a, b]`` (a sign change there), to
+    the precision ``solve_ivp`` locates its own events with."""
+    if fn(b, interp(b)) == 0.0:
+        return b
+    return brentq(lambda tt: fn(tt, interp(tt)), a, b, xtol=4 * np.finfo(float).eps)
 
 
 def _side_function(g, side, band):
