@@ -191,3 +191,21 @@ def test_yes_goes_on_above_the_estimate():
     assert res.verdict == "feasible" and res.paving.boxes < 100
     inside = [lf.bounds[0] for lf in res.paving.leaves if lf.cls == "inside"]
     assert max(hi for _, hi in inside) <= 0.5
+
+
+def test_a_held_interval_makes_inside_hold_for_all_its_values():
+    # eta_bar in [0, 0.1] held whole: eq. 13's line moves between offsets 1.0 (eta_bar = 0) and 1.4 (0.1)
+    free = {"rho_1": (0.0, 4.0), "rho_rdv": (0.0, 4.0), "eta_bar": (0.0, 0.1)}
+    res = C.certify(VP, VARIANTS, free, held=("eta_bar",), resolution=1e-2, conditions=["rho_rdv_eq13"],
+                    stop_at_witness=False, report_conditions=False)
+    lo_c, hi_c = eq13_offset(dict(PAPER, eta_bar=0.0)), eq13_offset(dict(PAPER, eta_bar=0.1))
+    assert (lo_c, hi_c) == pytest.approx((1.0, 1.4))
+    counts = res.paving.counts()
+    assert counts["inside"] and counts["outside"]
+    for leaf in res.paving.leaves:
+        (x0, x1), (y0, y1), held = leaf.bounds
+        assert held == (0.0, 0.1)                     # never bisected
+        if leaf.cls == "inside":
+            assert y0 - x1 > hi_c
+        elif leaf.cls == "outside":
+            assert y1 - x0 <= lo_c
