@@ -51,7 +51,7 @@ def test_a_tampered_split_is_caught():
     c = eq13_offset(PAPER)
     # move an outside leaf's upper rho_rdv end above the line: refit the tree and the recorded bounds together
     tampered = copy.deepcopy(doc)
-    for trail, leaf in _leaves(tampered["tree"]):
+    for trail, leaf in _leaves(tampered["tree"]):  # noqa: B007 (trail is read after the break)
         (x0, x1), (y0, y1) = leaf["bounds"]
         if leaf["class"] == "outside" and y1 - x0 < c < y1 + 0.5 - x0 and y1 + 0.5 <= 4.0:
             leaf["bounds"][1][1] = y1 + 0.5
