@@ -18,7 +18,7 @@ is read instead of simulated; one that holds other points is refused
 
 References
 ----------
-docs/rare-events.md (the contract); DESIGN.md section 9 (chunks, store).
+docs/rare-events.md (the contract); docs/design.md §11 (chunks, store).
 """
 
 from __future__ import annotations
