@@ -52,26 +52,33 @@ the file gives a scenario with the same :meth:`Scenario.record`), and a
 perturbed copy of a scenario is made with :func:`with_overrides`, which
 validates it like any scenario.
 
+The module holds the schema and its validation. Reading and writing TOML
+text is :mod:`formation_model.scenario_toml`, where the robots start (random
+placement, the placement rules) :mod:`formation_model.placement`, and the
+error with its checking primitives :mod:`formation_model.scenario_checks`;
+their public names are importable from here too.
+
 References
 ----------
 Guerra et al. 2015, sections 2-4; docs/interfaces.md (parameter keys).
 """
 
 import copy
-import json
 import math
 import tomllib
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from hybrid.atomic import atomic_write_text
 
+from . import scenario_toml
 from .disturbance import disturbance_range, points_range
 from .leader import LeaderPath
 from .paper import paper_scenario
+from .placement import COINCIDENT_FRACTION, check_placement, parse_robots
+from .scenario_checks import RULE_RTOL, ScenarioError, _array, _le, _number, _require, _unknown_keys
+from .scenario_toml import toml_text
 from .variants import VARIANTS, check_variants
 
 __all__ = ["Scenario", "ScenarioError", "load", "from_dict", "parse_override", "toml_text", "T_f_bar",
@@ -95,19 +102,6 @@ _DISTURBANCE_KEYS = ("points",)
 #: Top-level entries ``--set`` may replace as a whole.
 _TOP_OVERRIDES = ("seed", "duration", "semantics", "robots", "obstacles")
 _SEMANTICS = ("continuous", "sampled")
-#: Relative tolerance of the ordering rules (``a <= b``): decimal inputs such as
-#: ``chi = 0.2, rand_amp = 0.1, d_max = 0.3`` meet their rule exactly, but
-#: ``0.2 + 0.1 > 0.3`` in binary floating point by one ulp (2e-16 relative);
-#: 1e-12 is far above a few ulps of round-off and far below any physical
-#: significance of the parameters.
-RULE_RTOL = 1e-12
-#: Two robots (or a robot and an obstacle) closer than this fraction of the
-#: safety radius ``lambda`` are one point for the model: the avoidance gain
-#: ``rho_ca = v_max (1 + d_max)/d_c`` of eq. 19 is then above 1000 times its
-#: value at ``lambda``, and the bearing between them is not physically
-#: defined. Such placements are refused; closer than ``lambda`` they are only
-#: warned about (:attr:`Scenario.warnings`).
-COINCIDENT_FRACTION = 1e-3
 #: Sane ranges of the solver options: ``(low, high, why)``. ``rtol`` below
 #: 100 eps is raised silently by scipy's ``solve_ivp``; above 1e-2 the error
 #: control no longer resolves the hysteresis bands (0.2 m in ``paper``).
@@ -118,24 +112,6 @@ COINCIDENT_FRACTION = 1e-3
 SOLVER_RANGES = {"rtol": (100 * 2.220446049250313e-16, 1e-2, "scipy floor 100 eps .. 1e-2"),
                  "atol": (0.0, 1e-2, "0 < atol <= 1e-2 (m, rad)"),
                  "surface_tol": (0.0, 0.1, "0 <= surface_tol <= 0.1 (rad)")}
-
-
-class ScenarioError(ValueError):
-    """An invalid scenario.
-
-    Attributes
-    ----------
-    field : str
-        Dotted name of the offending entry (``params.lambda``).
-    value : object
-        The value found.
-    rule : str
-        The rule it breaks.
-    """
-
-    def __init__(self, field, value, rule):
-        self.field, self.value, self.rule = field, value, rule
-        super().__init__(f"{field} = {value!r}: {rule}")
 
 
 def T_f_bar(K_f, rho_f):
@@ -255,21 +231,7 @@ def load(source, overrides=None):
     if str(source) == "paper":
         raw = paper_scenario()
     else:
-        path = Path(source)
-        try:
-            with open(path, "rb") as fh:
-                raw = tomllib.load(fh)
-        except FileNotFoundError:
-            raise ScenarioError("scenario", str(source), "must be 'paper' or an existing TOML file") from None
-        except IsADirectoryError:
-            raise ScenarioError("scenario", str(source), "is a folder; give 'paper' or a TOML file") from None
-        except UnicodeDecodeError:
-            raise ScenarioError("scenario", str(source), "is not a TOML file (not UTF-8 text)") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError("scenario", str(source), f"is not valid TOML: {exc}") from None
-        except OSError as exc:
-            raise ScenarioError("scenario", str(source), f"cannot be read: {exc.strerror or exc}") from None
-        raw.setdefault("name", path.stem)
+        raw = scenario_toml.read(source)
     return from_dict(raw, overrides)
 
 
@@ -380,48 +342,6 @@ def _apply_overrides(raw, overrides):
 # -- validation ------------------------------------------------------------------------------
 
 
-def _number(fieldname, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(fieldname, value, "must be a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ScenarioError(fieldname, value, "must be finite")
-    return value
-
-
-def _array(fieldname, value, cols):
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ScenarioError(fieldname, value, f"must be a list of [{cols} numbers] rows") from None
-    if arr.size == 0:
-        return arr.reshape(0, cols)
-    if arr.ndim != 2 or arr.shape[1] != cols:
-        raise ScenarioError(fieldname, value, f"must be a list of rows of {cols} numbers")
-    if not np.all(np.isfinite(arr)):
-        raise ScenarioError(fieldname, value, "must be finite")
-    return arr
-
-
-def _require(cond, fieldname, value, rule):
-    if not cond:
-        raise ScenarioError(fieldname, value, rule)
-
-
-def _le(a, b):
-    """``a <= b`` up to :data:`RULE_RTOL` (a value that meets a rule exactly in decimal passes)."""
-    return a <= b + RULE_RTOL * max(abs(a), abs(b))
-
-
-def _unknown_keys(prefix, table, known):
-    """Refuse every unknown key of ``table`` at once, naming each."""
-    bad = [key for key in table if key not in known]
-    if bad:
-        raise ScenarioError(", ".join(prefix + str(key) for key in bad),
-                            {key: table[key] for key in bad} if len(bad) > 1 else table[bad[0]],
-                            f"unknown key{'s' if len(bad) > 1 else ''}; known: {', '.join(known)}")
-
-
 #: Tables whose keys are known in advance, and those keys: their unknown keys
 #: are refused together, with the unknown ``--set`` names (each table's own
 #: check names only its own).
@@ -479,14 +399,14 @@ def _validate(raw):
         raise ScenarioError(*problem)
     solver = _validate_solver(raw["solver"])
     _require(isinstance(raw["params"], dict), "params", raw["params"], "must be a table")
-    robots = _robots(raw["robots"], raw["params"])
+    robots = parse_robots(raw["robots"], raw["params"])
     n = len(robots)
     _require(n >= 1, "robots", raw["robots"], "at least one follower is needed")
     obstacles = _array("obstacles", raw["obstacles"], 2)
     points = _disturbance_points(raw.get("disturbance", {}), n)
     params = _validate_params(raw["params"], n, len(obstacles), points, variants)
     leader = _leader(raw["leader"], params)
-    warnings = _check_placement(leader, robots, obstacles, params["lambda"], duration)
+    warnings = check_placement(leader, robots, obstacles, params["lambda"], duration)
     return Scenario(name, params, dict(variants), int(seed), duration, raw["semantics"], leader,
                     robots, obstacles, solver, points, warnings)
 
@@ -644,45 +564,6 @@ def _check_points(points, p):
                             f"chi*sin(t) + point stays in [d_min, d_max] (eq. 1; nothing is clipped)")
 
 
-def _robots(value, params):
-    if isinstance(value, dict):
-        _unknown_keys("robots.", value, ("random", "r_min", "r_max", "placement_seed"))
-        count = value.get("random")
-        _require(isinstance(count, int) and not isinstance(count, bool) and count >= 1, "robots.random",
-                 count, "must be an integer >= 1 (number of followers)")
-        r_min = _number("robots.r_min", value.get("r_min", 1.5))
-        r_max = _number("robots.r_max", value.get("r_max", 3.0))
-        _require(0 < r_min < r_max, "robots.r_max", r_max, f"must satisfy 0 < r_min ({r_min}) < r_max")
-        seed = value.get("placement_seed", 0)
-        _require(isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0, "robots.placement_seed", seed,
-                 "must be an integer >= 0")
-        return _random_placement(count, r_min, r_max, seed, params)
-    return _array("robots", value, 3)
-
-
-def _random_placement(count, r_min, r_max, seed, params):
-    """Followers uniform in an annulus around the origin, headings uniform.
-
-    Draws closer than the largest ``Lambda`` to an earlier robot are redrawn,
-    so that a random placement does not start in avoidance.
-    """
-    lam = params.get("Lambda", 0.0)
-    sep = max(lam) if isinstance(lam, list) else float(lam)
-    rng = np.random.default_rng(seed)
-    pts = [np.zeros(2)]
-    out = []
-    for _ in range(1000 * count):
-        r, a, th = rng.uniform(r_min, r_max), rng.uniform(-math.pi, math.pi), rng.uniform(-math.pi, math.pi)
-        q = np.array([r * math.cos(a), r * math.sin(a)])
-        if all(np.hypot(*(q - o)) > sep for o in pts):
-            pts.append(q)
-            out.append((q[0], q[1], th))
-            if len(out) == count:
-                return np.array(out)
-    raise ScenarioError("robots.random", count, f"cannot place {count} followers in the annulus "
-                        f"[{r_min}, {r_max}] m at least {sep} m apart")
-
-
 def _leader(value, params):
     _require(isinstance(value, dict), "leader", value, "must be a table")
     if "waypoints" in value:
@@ -714,80 +595,6 @@ def _leader(value, params):
         _require(_le(abs(w), params["omega_L_max"]), f"leader.segments[{m}]", seg[m].tolist(),
                  f"|omega_L| must be <= omega_L_max = {params['omega_L_max']}")
     return LeaderPath(start, seg)
-
-
-def _check_placement(leader, robots, obstacles, lam, duration):
-    """Refuse coincident starts; return warnings for starts within ``lambda``.
-
-    Robots (leader included) and obstacles closer than
-    :data:`COINCIDENT_FRACTION` times the safety radius of the pair (the
-    follower's ``lambda_i``, the smaller one for two followers, the smallest
-    for the leader and an obstacle) are refused; closer than that radius they
-    start inside the avoidance zone and are reported. Two obstacles at one
-    place are harmless and not checked.
-
-    Returns
-    -------
-    list of str
-        One line per placement within ``lambda``, and per obstacle within
-        ``min(lambda)`` of the leader's path (the leader does not avoid).
-    """
-    pts = np.vstack(([leader.start[:2]], robots[:, :2], obstacles))
-    names = ["leader"] + [f"robots[{i}]" for i in range(len(robots))] + \
-        [f"obstacles[{j}]" for j in range(len(obstacles))]
-    lam = np.asarray(lam, dtype=float)
-    # safety radius of each point: the follower's own; min(lambda) for the leader and obstacles
-    own = np.concatenate(([lam.min()], lam, np.full(len(obstacles), np.inf)))
-    radius = np.minimum(own[:, None], own[None, :])
-    n_r = 1 + len(robots)
-    radius[n_r:, n_r:] = np.nan          # obstacle pairs: not checked
-    radius[0, n_r:] = radius[n_r:, 0] = lam.min()
-    d = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
-    warnings = []
-    for a, b in zip(*np.triu_indices(len(pts), 1)):
-        r = radius[a, b]
-        if np.isnan(r):
-            continue
-        _require(d[a, b] > COINCIDENT_FRACTION * r, names[b], pts[b].tolist(),
-                 f"starts on top of {names[a]}: {d[a, b]:.3g} m apart, less than {COINCIDENT_FRACTION:g} "
-                 f"lambda = {COINCIDENT_FRACTION * r:.3g} m (positions must differ)")
-        if d[a, b] < r:
-            warnings.append(f"{names[b]} starts {d[a, b]:.3g} m from {names[a]}, within lambda = {r:g} m "
-                            "(the run starts in avoidance)")
-    warnings += _leader_path_warnings(leader, obstacles, lam.min(), duration)
-    return warnings
-
-
-#: The leader's path is sampled every ``lambda / LEADER_PATH_SAMPLES_PER_LAMBDA``
-#: metres for the obstacle warning, then the closest approach is refined
-#: between the neighbouring samples (``scipy.optimize.minimize_scalar``).
-LEADER_PATH_SAMPLES_PER_LAMBDA = 20
-#: At most this many samples (long paths are sampled more coarsely).
-LEADER_PATH_MAX_SAMPLES = 100_000
-
-
-def _leader_path_warnings(leader, obstacles, lam_min, duration):
-    """Obstacles within ``lam_min`` of the leader's path over ``[0, duration]``."""
-    if len(obstacles) == 0:
-        return []
-    horizon = min(duration, leader.duration)
-    n = int(min(LEADER_PATH_MAX_SAMPLES,
-                math.ceil(horizon * leader.v_max * LEADER_PATH_SAMPLES_PER_LAMBDA / lam_min) + 2))
-    t = np.linspace(0.0, horizon, n)
-    xy = leader.states(t)[:, :2]
-    out = []
-    for j, ob in enumerate(obstacles):
-        dist = np.hypot(*(xy - ob).T)
-        m = int(np.argmin(dist))
-        # refine the closest approach between the neighbouring samples
-        lo, hi = t[max(m - 1, 0)], t[min(m + 1, n - 1)]
-        best = minimize_scalar(lambda s: math.hypot(*(leader.state(s)[:2] - ob)), bounds=(lo, hi),
-                               method="bounded", options={"xatol": 1e-9})
-        t_c, d_c = (best.x, best.fun) if best.fun < dist[m] else (t[m], dist[m])
-        if d_c < lam_min:
-            out.append(f"obstacles[{j}] lies {d_c:.3g} m from the leader's path at t = {t_c:.4g} s, "
-                       f"within lambda = {lam_min:g} m (the leader does not avoid obstacles)")
-    return out
 
 
 # -- writing and perturbing -------------------------------------------------------------------
@@ -823,58 +630,6 @@ def to_raw(sc):
     if sc.disturbance_points is not None:
         raw["disturbance"] = {"points": sc.disturbance_points.tolist()}
     return raw
-
-
-def _toml_value(value, nonfinite=False):
-    """One TOML value: finite floats by ``repr`` (shortest round-trip), strings as basic strings;
-    NaN and infinities as TOML's ``nan``/``inf`` only when ``nonfinite``."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            if not nonfinite:
-                raise ValueError(f"cannot write the non-finite number {value!r} in a scenario")
-            return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
-        return repr(value)
-    if isinstance(value, str):
-        # A JSON string without \u escapes of astral characters is a valid TOML basic string.
-        return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v, nonfinite) for v in value) + "]"
-    raise TypeError(f"cannot write {type(value).__name__} {value!r} as TOML")
-
-
-def toml_text(raw, header=None, *, nonfinite=False):
-    """TOML text of a raw scenario dict: its dict values as tables (one level deep).
-
-    Parameters
-    ----------
-    raw : dict
-        The TOML schema of a scenario file; not validated, so that tests can
-        write what the loader must refuse.
-    header : str, optional
-        A comment line put first.
-    nonfinite : bool
-        Write NaN and infinities as TOML's ``nan``/``inf`` (they are refused
-        by the loader) instead of raising ``ValueError``.
-
-    Returns
-    -------
-    str
-    """
-    lines = [] if header is None else [f"# {header}"]
-    tables = []
-    for key, value in raw.items():
-        if isinstance(value, dict):
-            tables.append((key, value))
-        else:
-            lines.append(f"{key} = {_toml_value(value, nonfinite)}")
-    for key, table in tables:
-        lines.append(f"\n[{key}]")
-        lines.extend(f"{k} = {_toml_value(v, nonfinite)}" for k, v in table.items())
-    return "\n".join(lines) + "\n"
 
 
 def to_toml(sc):
