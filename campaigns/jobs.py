@@ -5,7 +5,8 @@
 its :meth:`~CampaignSpec.key` names the result store. :func:`run_chunk` is
 the one place where campaigns simulate: it builds the scenario of every run
 index (:func:`scenario_of_run`), simulates it, and reduces the trace to a row
-(:func:`reduce_trace`) before the next run, so memory stays bounded.
+(:func:`reduce_trace`; a sampled chunk's traces together, :mod:`campaigns.monitor`),
+so memory stays bounded by one chunk.
 
 Determinism: run ``k`` draws its randomness (disturbance seed, perturbation
 point) from ``numpy.random.SeedSequence(campaign_seed, spawn_key=(k,))``,
@@ -32,10 +33,11 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 import hybrid
-from formation_model import (LOCATIONS, scenario as scenario_mod, signals, simulate_batch, simulate_scenario,
+from formation_model import (scenario as scenario_mod, signals, simulate_batch, simulate_scenario,
                              verify_trace)
 from reports import registry
 
+from . import monitor
 from .space import parse_space
 
 __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns", "upgrade_rows",
@@ -273,26 +275,8 @@ def reduce_trace(trace):
         run [m].
     """
     sig = signals(trace)
-    checks = registry.evaluate_trace(trace, signals=sig)
-    zeno = hybrid.analyze_switching(trace)
-    labels = list(trace.agents)
-    index = {lab: i for i, lab in enumerate(labels)}
-    # solution_ok: not checked here yet (a solution check of the trace will set it).
-    row = {"status": trace.status, "solution_ok": None, "solution_residual": None, "solution_violations": None}
-    modes = np.asarray(trace.modes)
-    for i, lab in enumerate(labels):
-        agent = zeno.agents[lab]
-        row[f"final_mode_{i}"] = LOCATIONS[modes[-1, i]]
-        row[f"switches_{i}"] = int(agent.switches)
-        row[f"zeno_{i}"] = agent.verdict
-    for c in checks:
-        i = index[c.robot]
-        row[f"{c.id}_{i}_applied"] = c.holds is not None
-        row[f"{c.id}_{i}_holds"] = c.holds
-        row[f"{c.id}_{i}_margin"] = None if c.margin is None else float(c.margin)
-    clearance = np.asarray(sig["clearance"], float)
-    row["min_separation"] = float(np.min(clearance)) if clearance.size else None
-    return row
+    # solution_ok: not checked here (check_row sets it for the runs checked picks).
+    return monitor.row_of(trace, registry.evaluate_trace(trace, signals=sig), sig["clearance"])
 
 
 def upgrade_rows(rows):
@@ -345,8 +329,9 @@ def run_chunk(spec_dict, start, stop, points=None, extra=None):
     The one function through which campaigns simulate (a Dask task, or a
     call in-process with ``--workers 1``). Sampled runs go through
     :func:`formation_model.simulate_batch` (one vectorized pass for the
-    chunk, each trace bit-identical to the run alone, reduced as soon as it
-    is built); continuous runs one after the other.
+    chunk, each trace bit-identical to the run alone) and are reduced
+    together by :func:`campaigns.monitor.reduce_chunk`; continuous runs one
+    after the other, each reduced by :func:`reduce_trace`.
 
     Parameters
     ----------
@@ -384,9 +369,16 @@ def run_chunk(spec_dict, start, stop, points=None, extra=None):
             row.update(check_row(trace))
         return row
     if spec.semantics == "sampled":
-        run_of = {id(r.scenario): r.run for r in records}
-        verdicts = simulate_batch([r.scenario for r in records],
-                                  reduce=lambda trace, sc: reduce(trace, run_of[id(sc)]), chunk_size=len(records))
+        # The chunk's traces are reduced together (campaigns.monitor: the signals of all its runs
+        # in one pass, the rows of reduce_trace value for value); checked ones are checked first.
+        traces = simulate_batch([r.scenario for r in records], chunk_size=len(records))
+        verdicts = monitor.reduce_chunk(traces)
+        for rec, trace, row in zip(records, traces, verdicts):
+            if extra is not None:
+                row.update(extra(trace))
+            if check[rec.run]:
+                row.update(check_row(trace))
+        del traces
         times = [(time.perf_counter() - t0) / len(records)] * len(records)
     else:
         verdicts, times = [], []

@@ -129,6 +129,25 @@ def interval_bounds(iv) -> tuple[float, float]:
     return float(start), float(end)
 
 
+def _windows(t):
+    """``window(a, b)``: the indices of the samples of ``t`` in ``[a, b]``, in order.
+
+    On a hybrid time axis the samples of a closed interval are one
+    contiguous run, found by bisection (``searchsorted``) instead of a mask
+    over the whole trace per interval: the same samples in the same order,
+    in ``O(log n)`` (a run reduces 30-odd bounds x visits, issue 19). An
+    unordered axis gets the mask.
+    """
+    if t.size < 2 or not np.any(t[1:] < t[:-1]):
+        def window(a, b):
+            lo = int(np.searchsorted(t, a, side="left"))
+            return np.arange(lo, max(lo, int(np.searchsorted(t, b, side="right"))))
+    else:
+        def window(a, b):
+            return np.flatnonzero((t >= a) & (t <= b))
+    return window
+
+
 def interval_mask(t, intervals) -> np.ndarray:
     """Boolean mask of the samples lying in any of the closed intervals.
 
@@ -201,13 +220,16 @@ def check_upper_bound(
         raise ValueError(f"value has shape {value.shape}, t has {t.shape}")
     if not callable(bound):
         bound_arr = np.broadcast_to(np.asarray(bound, dtype=float), t.shape)
-    keep = np.ones(t.shape, bool) if valid is None else np.asarray(valid, dtype=bool)
+    keep = None if valid is None else np.asarray(valid, dtype=bool)
+    window = _windows(t)
     ts_all, m_all = [], []
     starts, ends = [], []
     for iv in intervals:
         a, b = interval_bounds(iv)
-        sel = (t >= a) & (t <= b) & keep
-        if not sel.any():
+        sel = window(a, b)
+        if keep is not None:
+            sel = sel[keep[sel]]
+        if not sel.size:
             continue
         ts = t[sel]
         if callable(bound):
@@ -289,10 +311,11 @@ def check_deadline(
     durations = np.broadcast_to(np.asarray(durations, dtype=float), (len(ivs),))
     margins, worst_ts, viol_ts, starts, ends = [], [], [], [], []
     skipped = 0
+    window = _windows(t)
     for iv, dur in zip(ivs, durations):
         a, b = interval_bounds(iv)
         deadline = a + float(dur)
-        sel = np.flatnonzero((t >= a) & (t <= b))
+        sel = window(a, b)
         hit = sel[reached[sel]] if sel.size else sel
         if hit.size:
             tr = float(t[hit[0]])
