@@ -185,7 +185,7 @@ def subset_probability(func, distribution, level, *, samples, seed, p0=CONDITION
     chains = int(round(samples * p0))
     inverse = distribution.getInverseIsoProbabilisticTransformation()
     labels = {}
-    history_u, history_g = [], []
+    history_g = []
 
     def g_sample(U):
         U = np.asarray(U, float).reshape(-1, d)
@@ -197,7 +197,6 @@ def subset_probability(func, distribution, level, *, samples, seed, p0=CONDITION
         # OpenTURNS takes no infinity: a run that cannot violate the requirement gets a robustness
         # above every finite one (it is never below a level nor chosen as one before the finite ones).
         g = np.where(np.isposinf(g), np.finfo(float).max, g)
-        history_u.append(U)
         history_g.append(g)
         return g.reshape(-1, 1)
 
@@ -214,38 +213,51 @@ def subset_probability(func, distribution, level, *, samples, seed, p0=CONDITION
     algo.setKeepSample(True)
     try:
         algo.run()
-        gave_up = False
-    except RuntimeError as exc:
+    except RuntimeError as exc:  # max_levels levels without reaching L: the populations say the rest
         if "too small" not in str(exc):
             raise
-        gave_up = True
     levels = [float(v) for v in algo.getThresholdPerStep()]
     probs = [float(v) for v in algo.getProbabilityEstimatePerStep()]
     gammas = [float(v) for v in algo.getGammaPerStep()]
-    # The last population: the last N points the chains (or the first Monte Carlo step) produced.
-    last_u = np.concatenate(history_u)[-samples:]
-    last_g = np.concatenate(history_g)[-samples:]
+    # The estimate is made here from the kept populations (chain states, a refused move repeating
+    # the state; not the proposals evaluated): OpenTURNS' bookkeeping of its last step is not to be
+    # trusted (with few chains it runs a population it then does not record, or records a
+    # "level" whose conditional fraction is below p0: docs/rare-events.md). Population P (the
+    # last kept) is conditioned on g < gamma_{P-1}; P(g < L) is P(g < gamma_{P-1}) times the
+    # fraction m / N of it below L.
+    populations = int(algo.getStepsNumber())
+    last_u = np.asarray(algo.getInputSample(populations - 1, algo.BOTH), float).reshape(-1, d)
+    last_g = np.asarray(algo.getOutputSample(populations - 1, algo.BOTH), float).reshape(-1)
     below = last_g < level
-    reached = bool(not gave_up and levels and levels[-1] <= level and below.any())
-    # Au-Beck per level: delta_1^2 = (1-p1)/(p1 N), then (1-pj)/(pj N) (1 + gamma_j).
-    cond = [probs[0]] + [probs[j] / probs[j - 1] if probs[j - 1] > 0 else 0.0 for j in range(1, len(probs))]
+    m = int(below.sum())
+    levels = levels[:populations - 1]
+    before = probs[populations - 2] if populations > 1 else 1.0
+    reached = m > 0
+    # Au-Beck: delta_j^2 = (1 - c_j) / (c_j N) (1 + gamma_j), c_j the conditional fraction of level j,
+    # gamma_j the correlation of its chains (0 for the first, independent population).
+    cond = [probs[0] if populations > 1 else m / len(last_g)]
+    cond += [probs[j] / probs[j - 1] for j in range(1, populations - 1)]
+    if populations > 1:
+        cond.append(m / len(last_g))
     deltas = [math.sqrt((1 - c) / (c * samples) * (1 + (gammas[j] if 0 < j < len(gammas) else 0.0)))
-              if c > 0 else math.inf for j, c in enumerate(cond)]
+              for j, c in enumerate(cond) if c > 0]
     z = float(norm.ppf(0.5 + confidence / 2))
     bound = None
     if reached:
-        p = float(algo.getResult().getProbabilityEstimate())
-        cv = float(algo.getResult().getCoefficientOfVariation())
+        p = before * m / len(last_g)
+        levels.append(float(level))
+        probs = probs[:populations - 1] + [p]
+        cv = float(math.sqrt(sum(x * x for x in deltas)))
         cv_upper = float(sum(deltas))
         s = math.sqrt(math.log1p(cv_upper ** 2))
         interval = (p * math.exp(-z * s), p * math.exp(z * s))
     else:
-        # P(g < L) = P(g < gamma_{k-1}) P(g < L | g < gamma_{k-1}); the last population samples the
-        # condition, and none (or few) of it is below L: the Clopper-Pearson bound of that fraction.
-        p = probs[-2] if len(probs) > 1 else 1.0
-        bound = p * stats.clopper_pearson(int(below.sum()), len(last_g), confidence)[1]
-        cv = float(math.sqrt(sum(x * x for x in deltas[:-1])))
-        cv_upper = float(sum(deltas[:-1]))
+        # None of the last population is below L: the Clopper-Pearson bound of that fraction.
+        p = before
+        bound = before * stats.clopper_pearson(0, len(last_g), confidence)[1]
+        probs = probs[:populations - 1]
+        cv = float(math.sqrt(sum(x * x for x in deltas)))
+        cv_upper = float(sum(deltas))
         interval = (0.0, bound)
     # Most likely failing points: highest standard normal density among the distinct points below L
     # (a chain repeats a point whose move was refused); not reached: the lowest robustness.
@@ -373,7 +385,8 @@ def _check_args(runs, level, p0, max_levels, confidence):
 
 def plain_mc_runs(p, cv):
     """Runs plain Monte Carlo needs for coefficient of variation ``cv`` at ``p``: ``(1 - p) / (p cv^2)``."""
-    return math.inf if p <= 0 or cv <= 0 else math.ceil((1 - p) / (p * cv * cv))
+    # round-off of cv^2 must not turn N into N + 1 (a plain Monte Carlo estimate gives back its N)
+    return math.inf if p <= 0 or cv <= 0 else math.ceil((1 - p) / (p * cv * cv) * (1 - 1e-12))
 
 
 def run_rare(base, *, out, runs, level=0.0, bound=None, spec=None, perturb=(), semantics=None, seed=0,
@@ -501,9 +514,9 @@ def _messages(result, level, runs, max_levels):
     """What a reader must be told besides the numbers (docs/rare-events.md, bad input)."""
     out = []
     if not result.reached:
-        last = result.levels[-1] if result.levels else None
-        out.append(f"level {level:g} not reached: no intermediate population of {runs} runs went below it "
-                   f"after {len(result.levels)} levels (lowest level {last:.6g}); P(robustness < {level:g}) <= "
+        lowest = f"lowest level {result.levels[-1]:.6g}" if result.levels else "no intermediate level"
+        out.append(f"level {level:g} not reached: no population of {runs} runs went below it after "
+                   f"{len(result.levels)} intermediate levels ({lowest}); P(robustness < {level:g}) <= "
                    f"{result.bound:.3g} (the estimate of the last level times the Clopper-Pearson bound of its "
                    f"population), stopped there")
     else:

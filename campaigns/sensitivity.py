@@ -32,6 +32,7 @@ import json
 import math
 import shutil
 import time
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -55,6 +56,9 @@ __all__ = ["SensitivitySpec", "groups_of", "base_samples", "sobol_indices", "run
 #: most of [0, 1] (the linear test function of tests/campaigns/test_sensitivity.py: half-widths
 #: ~0.3 at N = 8, ~0.15 at 32).
 MIN_BASE_SAMPLES = 16
+#: Relative spread below which an output is one constant (a parameter-level bound: the same
+#: value up to the last bits of the arithmetic in every run), not decomposed.
+CONSTANT_RTOL = 1e-12
 #: Bootstrap resamples of every interval (SALib's default).
 RESAMPLES = 100
 #: Outputs beside the store.
@@ -122,8 +126,12 @@ def sobol_indices(problem, Y, *, confidence=0.95, seed=0, resamples=RESAMPLES):
     """
     _, analyze = need_salib()
     Y = np.asarray(Y, float)
-    res = analyze.analyze(problem, Y, calc_second_order=False, num_resamples=resamples, conf_level=confidence,
-                          print_to_console=False, seed=seed)
+    with warnings.catch_warnings():
+        # SALib warns when a bootstrap resample is constant (a switch count); the interval says it.
+        # Its bootstrap ignores a seed of 0 (``if seed:``) and draws from the global state: seed + 1.
+        warnings.simplefilter("ignore", UserWarning)
+        res = analyze.analyze(problem, Y, calc_second_order=False, num_resamples=resamples,
+                              conf_level=confidence, print_to_console=False, seed=seed + 1)
     groups = list(dict.fromkeys(problem.get("groups") or problem["names"]))
     return {"groups": groups, **{k: [float(v) for v in res[k]] for k in ("S1", "S1_conf", "ST", "ST_conf")},
             "variance": float(np.var(Y))}
@@ -235,8 +243,8 @@ def run_sensitivity(base, *, out, runs, perturb, semantics=None, seed=0, confide
     indices = []
     for name, bid, robot, Y, note in _outputs(rows, base.n_followers):
         entry = {"output": name, "id": bid, "robot": robot, "evaluable": False, "note": note}
-        if Y is not None and np.var(Y) == 0:
-            entry["note"] = f"the same value {Y[0]:.6g} in every run: no variance to decompose"
+        if Y is not None and np.ptp(Y) <= CONSTANT_RTOL * max(1.0, float(np.max(np.abs(Y)))):
+            entry["note"] = f"the same value {Y[0]:.6g} in every run (to round-off): no variance to decompose"
         elif Y is not None:
             entry.update(evaluable=True, **sobol_indices(problem, Y, confidence=confidence, seed=seed))
         indices.append(entry)
