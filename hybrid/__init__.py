@@ -15,6 +15,7 @@ from .automaton import Agent, Automaton, DeclarationError, Edge, Location, Syste
 from .batch import BatchParams, chunks
 from .engine import rk4_step
 from .guards import Atom, Guard, above, below
+from .memo import Memo as Memo  # one cache for model callbacks (hybrid/memo.py)
 from .semantics import Continuous, Sampled
 from .simulate import simulate, simulate_batch
 from .trace import STATUSES, Event, SlidingInterval, Trace, TraceFormatError
