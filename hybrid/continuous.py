@@ -234,7 +234,7 @@ class _Continuous:
                     g = _member(s, r.p, ag.copy, memos, id(s))
                     fns.append(self._disarmed(g, t0, x0, f0, (i, jj)))
                     watched.append(_Watched("surface", i, slot=jj, stall_key=(i, jj)))
-                    # the side invariant (module docstring, Sides): positive
+                    # the side invariant (hybrid/engine.py, Sides): positive
                     # while the state is on side sigma or within the band of
                     # the surface, so it is armed at every segment start
                     side = float(r.sigma[i, jj])
@@ -304,7 +304,7 @@ class _Continuous:
                 self.assert_sides(t, x)
                 # the solver's step at the root (from its last node): the
                 # first step of the restart after a second idle stop of a
-                # surface that kept its side (module docstring, Idle stops)
+                # surface that kept its side (hybrid/engine.py, Idle stops)
                 last = float(sol.t[-1] - sol.t[-2]) if sol.t.size > 1 else 0.0
                 first_step = self.watch.idle_stop(self._discrete_state() != before, t_prev, t, hit, kept, last)
         finally:
@@ -376,8 +376,8 @@ class _Continuous:
     def _on_surface(self, t, x, i, jj):
         """Decide surface ``jj`` of agent ``i`` at its event; return whether
         it kept its side (no crossing where a root was located: a graze, or
-        the solver's interpolant did not resolve the surface, module
-        docstring, Idle stops)."""
+        the solver's interpolant did not resolve the surface:
+        ``hybrid/engine.py``, Idle stops)."""
         r = self.r
         side = r.sigma[i, jj]
         v = self.sys.surface_values(t, x, r.p, i, r.modes[i])[jj]
@@ -407,8 +407,8 @@ class _Continuous:
     def assert_sides(self, t, x):
         """Set the side of every surface away from zero (``|s| > event_tol``)
         that is not slid on to the sign of the surface (the side invariant,
-        module docstring): after exits, failed sliding attempts, resets and
-        every other stop, a side is a fact, not an assumption."""
+        ``hybrid/engine.py``, Sides): after exits, failed sliding attempts,
+        resets and every other stop, a side is a fact, not an assumption."""
         if self.sem.sliding != "filippov" or not self.sys.n_slots:
             return
         r = self.r
@@ -455,8 +455,8 @@ class _Continuous:
 
 
 def _probe(sol, t_start, fns, t_eval):
-    """The first event of ``fns`` that the solver's nodes did not see (module
-    docstring, Probes).
+    """The first event of ``fns`` that the solver's nodes did not see
+    (``hybrid/engine.py``, Probes).
 
     Parameters
     ----------

@@ -1,8 +1,13 @@
 """Execution of a `System` under `Continuous` or `Sampled` semantics.
 
 The drivers `simulate` and `simulate_batch` (in ``simulate.py``) validate the
-input and call `run_continuous` or `run_sampled`. Discrete semantics shared by
-both:
+input and call `run_continuous` (``continuous.py``) or `run_sampled`
+(``sampled.py``), both importable from here. This module holds what the two
+share, the record of one run (`_Run`: its samples, the urgent edges of
+`_Run.fire`, its end), and the rules below with their constants; the rules
+that end a run making no progress (Stalls, Idle stops, Side flips, Crawl,
+Work budget, and the sliding exits) are the methods of one `Watchdog`
+(``watchdog.py``), one method per rule, named as the rule. The rules:
 
 - **Urgent edges.** At an instant, agents are swept in index order; each
   agent fires its enabled edge of highest priority (ties: declaration
@@ -12,44 +17,47 @@ both:
 - **Initial mode.** Guards true at ``t0`` are taken at once, by the same
   sweeps.
 - **Crossings only.** In continuous time an atom is watched as an event of
-  ``solve_ivp`` only while its agent is in the edge's source location, and
-  an atom sitting at zero at the start of a segment (for instance right after
-  a reset) is disarmed until it leaves zero: the event function reports the
-  sign it takes just after the start, so a crossing inside ``(t0, t1]`` of
-  the segment is needed to fire (the rule of Drake's simulator). An event
-  function that stops the integration again without time passing (a
-  tangency) must next cross a band of ``event_tol``; `MAX_STALLS` stops in a
-  row without progress end the run as ``'stalled'``, naming the events.
-- **Idle stops.** A stop that changes nothing (no edge fired, no surface
-  side or sliding set changed), within the Zeno dwell of the previous stop,
-  is idle. A surface event that keeps the side the motion was on (both
-  sides' ``ds/dt`` point away from the crossing the root stands for) is a
-  graze, or a root of the solver's interpolant that did not resolve the
-  surface (one far steeper than the state's error control sees). When the
-  same surface does it again at the next idle stop, the fresh initial step
-  of the restart spans the unresolved stretch again: the next segment starts
-  with the solver's step at that root instead. More than `MAX_IDLE_STOPS`
-  idle stops in a row end the run as ``'stalled'`` naming the surface or
-  atom and the time: a run that advances microseconds per stop ends instead
-  of crawling.
+  ``solve_ivp`` only while its agent is in the edge's source location, and an
+  atom sitting at zero at the start of a segment (for instance right after a
+  reset) is disarmed until it leaves zero: the event function reports the sign
+  it takes just after the start, so a crossing inside ``(t0, t1]`` of the
+  segment is needed to fire (the rule of Drake's simulator).
+- **Stalls** (continuous, `Watchdog.stall`). An event function that stops the
+  integration again without time passing (a tangency) must next cross a band
+  of ``event_tol``; `MAX_STALLS` stops in a row without progress end the run
+  as ``'stalled'``, naming the events.
+- **Idle stops** (continuous, `Watchdog.idle_stop`). A stop that changes
+  nothing (no edge fired, no surface side or sliding set changed), within the
+  Zeno dwell of the previous stop, is idle. A surface event that keeps the
+  side the motion was on (both sides' ``ds/dt`` point away from the crossing
+  the root stands for) is a graze, or a root of the solver's interpolant that
+  did not resolve the surface (one far steeper than the state's error control
+  sees). When the same surface does it again at the next idle stop, the fresh
+  initial step of the restart spans the unresolved stretch again: the next
+  segment starts with the solver's step at that root instead. More than
+  `MAX_IDLE_STOPS` idle stops in a row end the run as ``'stalled'`` naming the
+  surface or atom and the time: a run that advances microseconds per stop ends
+  instead of crawling.
 - **Sliding** (``sliding='filippov'``). At a surface crossing both sides'
   ``ds/dt`` decide: crossing, or sliding with the equivalent ``sigma`` until
   it leaves ``[-1, 1]`` (itself an event); after such an exit the motion
   continues on the side it left on and does not re-enter sliding at the same
-  instant. A surface function that jumps across zero is crossed.
+  instant (`Watchdog.sliding_exit`, `Watchdog.just_exited`). A surface
+  function that jumps across zero is crossed.
 - **Sides** (``sliding='filippov'``). A side is a fact, not an assumption:
-  after every stop (crossing, sliding exit, failed sliding attempt, reset)
-  the side of every surface farther than ``event_tol`` from zero that is not
-  slid on is the sign of the surface; at zero it is decided by the side
-  rates (where the motion goes), as at a crossing. While integrating, each
-  such surface is also watched by its side function ``sigma_j s_j +
-  SIDE_BAND event_tol``: should a side decided at the surface carry the state
-  to the other side (an equivalent value outside ``[-1, 1]``, a tangent
-  exit), the side becomes the sign of the surface where the state leaves the
-  band. More than `MAX_SIDE_FLIPS` such corrections of one surface in a row,
-  each within the Zeno dwell of the previous, end the run as ``'stalled'``
-  naming the surface: its side cannot be decided there. The trace counts
-  the corrections (``stats['side_corrections']``).
+  after every stop (crossing, sliding exit, failed sliding attempt, reset) the
+  side of every surface farther than ``event_tol`` from zero that is not slid
+  on is the sign of the surface; at zero it is decided by the side rates
+  (where the motion goes), as at a crossing. While integrating, each such
+  surface is also watched by its side function ``sigma_j s_j + SIDE_BAND
+  event_tol``: should a side decided at the surface carry the state to the
+  other side (an equivalent value outside ``[-1, 1]``, a tangent exit), the
+  side becomes the sign of the surface where the state leaves the band. The
+  trace counts the corrections (``stats['side_corrections']``).
+- **Side flips** (`Watchdog.side_flip`). More than `MAX_SIDE_FLIPS` side
+  corrections of one surface in a row, each within the Zeno dwell of the
+  previous, end the run as ``'stalled'`` naming the surface: its side cannot
+  be decided there.
 - **Probes** (continuous). ``solve_ivp`` looks for events only by the
   signs of the event functions at its step nodes, and its step is set by
   the state's error control alone: a surface that is a steep function of a
@@ -65,20 +73,21 @@ both:
   piece that land on its closing break evaluate the flow `BREAK_LEFT`
   (relative) before it, the left limit of the held input, so each piece
   integrates one smooth flow.
-- **Crawl** (continuous). More than ``max_crawl_evals`` right-hand-side
-  evaluations while simulated time advances by less than ``CRAWL_RTOL *
-  max(1, |t|)`` end the run as ``'stalled'``, naming the sliding set: the
-  solver's step collapsed (an equivalent control that jumps between
-  evaluations, say, where a surface function is ill-conditioned), and the
-  run would otherwise crawl for hours before the work budget ends it.
-- **Work budget** (continuous). More than ``max_nfev_per_second`` right-hand
-  side evaluations per simulated second (after `NFEV_GRACE_S`) end the run
-  as ``'solver_failed'``: a solver that crawls (huge gains, stiffness) ends
-  instead of running for hours.
+- **Crawl** (continuous, `Watchdog.crawl`). More than ``max_crawl_evals``
+  right-hand-side evaluations while simulated time advances by less than
+  ``CRAWL_RTOL * max(1, |t|)`` end the run as ``'stalled'``, naming the
+  sliding set: the solver's step collapsed (an equivalent control that jumps
+  between evaluations, say, where a surface function is ill-conditioned), and
+  the run would otherwise crawl for hours before the work budget ends it.
+- **Work budget** (continuous, `Watchdog.work_budget`). More than
+  ``max_nfev_per_second`` right-hand side evaluations per simulated second
+  (after `NFEV_GRACE_S`) end the run as ``'solver_failed'``: a solver that
+  crawls (huge gains, stiffness) ends instead of running for hours.
 - **Batches** (sampled). Runs of one declaration advance together, one
   evaluation of each callback for all active runs at each sample (batched
-  systems) or one per run (single-run callbacks). A run that ends is
-  compacted out; the others go on. A single run is a batch of one.
+  systems) or one per run (single-run callbacks): two strategies of one
+  interface (``sampled._Callbacks``). A run that ends is compacted out; the
+  others go on. A single run is a batch of one.
 """
 
 import time as _time

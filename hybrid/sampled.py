@@ -32,7 +32,6 @@ class _SampledRun(_Run):
         super().__init__(*args)
         self.k = 0              # index of the current regular sample
         self.after = []
-        self.n_regular = 0      # regular samples stored
 
     def record(self, t, x):
         self.rec_t.append(t)
