@@ -244,7 +244,9 @@ def _client(workers, scheduler):
     n = workers or os.cpu_count() or 1
     before = set(SpecCluster._instances)
     try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        # The scheduler serves HTTP whatever dashboard_address says (None: the default :8787, and a
+        # UserWarning on stderr when another cluster of this machine holds it): a free local port.
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
                                silence_logs=logging.ERROR)
         return Client(cluster), cluster
     except BaseException:

@@ -29,13 +29,14 @@ __all__ = ["NAME", "register", "run", "KIND", "record_mismatch", "DEFAULT_ENSEMB
 NAME = "report"
 #: Kind recorded in the output folder's marker (:data:`hybrid.atomic.MARKER`).
 KIND = "report"
-#: Runs of the evidence ensemble by default, per semantics: they keep
-#: ``formation report paper`` with its install under the README's 2 minutes on
-#: a 2-core machine. Perturbed continuous runs of ``paper`` took 7-56 s there
-#: (35 of 40; one took 5 min, two more than 10 min), a sampled one in a batch
-#: well under a second; four runs give wide intervals, which the report shows:
-#: ``--ensemble N`` asks for more, ``--semantics sampled`` gets 100 in seconds.
-DEFAULT_ENSEMBLE_RUNS = {"continuous": 4, "sampled": 100}
+#: Runs of the evidence ensemble by default, per semantics: enough for the
+#: report to decide (issue 19). A verdict that holds in all ``n`` runs has the
+#: 95 % Clopper-Pearson interval ``[0.025**(1/n), 1]``, of width <= 0.1 from
+#: ``n = 36`` (``ln 0.025 / ln 0.9 = 35.01``); sampled runs are cheap enough
+#: for 1000 (width 0.0037). Four runs gave ``[0.40, 1]``, which decides
+#: nothing. What the continuous default costs on 2 cores is in the README
+#: ("Known limits"): perturbed continuous runs of ``paper`` take 4-17 s each.
+DEFAULT_ENSEMBLE_RUNS = {"continuous": 36, "sampled": 1000}
 #: Perturbations of the evidence ensemble by default: a disturbance seed per
 #: run and initial positions uniform within +-0.1 m (campaigns.space specs).
 DEFAULT_PERTURB = ("seed", "poses=0.1")
