@@ -53,6 +53,8 @@ VERSION = 1
 PRECISION = 128
 #: interval evaluations allowed per claim (a leaf and one condition) when the re-check bisects
 PIECES = 4096
+#: the re-check stops after this many unconfirmed claims (each costs up to PIECES evaluations)
+MAX_FAILURES = 20
 
 
 class CertificateError(ValueError):
@@ -217,10 +219,12 @@ class Verification:
         (boundary leaves claim nothing and are only counted).
     verdict : str
         The certificate's verdict.
+    stopped : bool
+        The re-check stopped at ``max_failures`` unconfirmed claims.
     """
 
     def __init__(self, verdict):
-        self.failures, self.verdict = [], verdict
+        self.failures, self.verdict, self.stopped = [], verdict, False
         self.checked = {"outside": 0, "inside": 0, "boundary": 0, "witness": 0}
 
     @property
@@ -247,13 +251,17 @@ def _margins(doc, path):
     return vp, out
 
 
-def verify(path_or_doc, path="certificate"):
+def verify(path_or_doc, path="certificate", max_failures=MAX_FAILURES):
     """Re-check every claim of a certificate with ``mpmath.iv``.
 
     Parameters
     ----------
     path_or_doc : str, path-like or dict
         The file (read by :func:`load`) or its document.
+    path : str
+        The name used in messages when a document is given.
+    max_failures : int
+        Stop after this many unconfirmed claims (``Verification.stopped``).
 
     Returns
     -------
@@ -347,6 +355,9 @@ def verify(path_or_doc, path="certificate"):
         return True, None
 
     def walk(node, box, trail):
+        if len(res.failures) >= max_failures:
+            res.stopped = True
+            return
         if not isinstance(node, dict):
             raise CertificateError(f"{path}: tree node {trail} is not an object")
         if "split" in node:

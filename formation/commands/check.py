@@ -142,11 +142,10 @@ def verify_certificate(path) -> int:
     if res.ok:
         print(f"{path}: verified with mpmath.iv ({checked}); verdict {res.verdict} confirmed")
         return 0
-    print(f"{path}: NOT verified: {len(res.failures)} claim(s) not confirmed ({checked})")
-    for line in res.failures[:20]:
+    print(f"{path}: NOT verified: {len(res.failures)} claim(s) not confirmed ({checked})"
+          + ("; stopped there" if res.stopped else ""))
+    for line in res.failures:
         print(f"  {line}")
-    if len(res.failures) > 20:
-        print(f"  ... and {len(res.failures) - 20} more")
     return 1
 
 

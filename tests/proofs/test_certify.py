@@ -162,20 +162,26 @@ def test_the_box_limit_stops_the_bisection_and_says_so():
     assert sum(paving.fractions().values()) == pytest.approx(1.0)   # the leaves still cover the box
 
 
-def test_translation_is_enclosing_at_random_points():
-    # codac's enclosure over a box contains the numeric twin at points of it (every condition)
+@pytest.mark.parametrize("variants", [{}, {"denominator": "corrected", "eta_v": "zero"}])
+def test_translation_is_enclosing_at_random_points(variants):
+    # codac's enclosure over a box contains the numeric twin at points of it (every condition; the corrected
+    # reading brings Min into the bracket and a product rho_0)
     rng = np.random.default_rng(0)
-    free = {"k": (0.05, 0.95), "lambda": (0.1, 5.0), "eta_bar": (0.0, 0.5), "kappa": (0.1, 0.9)}
-    variables, instances, _ = C.build_problem(VP, VARIANTS, free)
+    variants = validate_variants(variants)
+    free = {"k": (0.05, 0.95), "lambda": (0.1, 5.0), "eta_bar": (0.0, 0.5), "kappa": (0.1, 0.9),
+            "omega_max": (1.0, 100.0), "d_max": (0.0, 0.5)}
+    variables, instances, _ = C.build_problem(VP, variants, free)
     paving = C.pave(variables, instances, VP, 1.0, max_boxes=1)
     import codac
     box = codac.IntervalVector([codac.Interval(v.lo, v.hi) for v in variables])
+    points = []
+    for _ in range(20):
+        params = C.witness_params(VP, variables, [rng.uniform(v.lo, v.hi) for v in variables])
+        points.append({cnd.id: cnd.margin for cnd in check(params, variants, lemmas=False,
+                                                             feasibility=False).conditions})
     for inst in instances:
         enc = inst._fn(box)
-        for _ in range(20):
-            x = [rng.uniform(v.lo, v.hi) for v in variables]
-            params = C.witness_params(VP, variables, x)
-            margins = {cnd.id: cnd.margin for cnd in check(params, lemmas=False, feasibility=False).conditions}
+        for margins in points:
             assert enc.lb() - 1e-12 <= margins[inst.id] <= enc.ub() + 1e-12, inst.id
     assert paving.boxes == 1
 
