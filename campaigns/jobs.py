@@ -16,7 +16,7 @@ worker or the completion order.
 
 References
 ----------
-DESIGN.md section 9; Guerra et al. 2015 (the bounds, via
+docs/design.md §11; Guerra et al. 2015 (the bounds, via
 :mod:`reports.registry`).
 """
 
@@ -53,7 +53,7 @@ __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_
 #: :func:`upgrade_rows` may still lack ``BOUND_i_applied`` (derived exactly).
 SPEC_VERSION = 2
 #: Default fraction of runs whose trace is checked to be a solution of the
-#: model (``formation_model.verify_trace``; DESIGN.md section 11), by
+#: model (``formation_model.verify_trace``; docs/design.md §6 and §11), by
 #: semantics. The check costs more than a run: a sampled ``paper`` run in a
 #: batch takes ~0.1 s of a worker and its check ~1.5 s (every sample re-derived
 #: with the plain plant); a continuous run takes 5-20 s and its check 1-4x that
@@ -77,8 +77,8 @@ SEED_LIMIT = 2 ** 31
 #: Samples of simulated work per chunk (continuous runs, and the floor for
 #: sampled ones). A sampled ``paper`` run advances about 5 000 samples per
 #: second on this machine (reduction included), so 2 000 samples are ~0.4 s:
-#: far above Dask's ~1 ms per task (DESIGN.md section 9 asks for >= 100 ms
-#: per job).
+#: far above Dask's ~1 ms per task, so scheduling stays cheap (a job of at
+#: least ~100 ms, docs/design.md §11).
 CHUNK_SAMPLES = 2000
 #: Runs per chunk in sampled semantics at least: they share one vectorized
 #: batch (formation_model.simulate_batch). Measured per worker on a 2-core
