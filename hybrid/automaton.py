@@ -19,6 +19,12 @@ Rules of the extension contract (what the engine assumes of callbacks):
    both at every instant, sampled semantics holds ``u`` between samples.
 4. ``reset(t, x, p) -> x+`` (``reset(t, x, p, k)`` for copy ``k`` of a family).
 5. Callbacks never modify ``x`` or ``p`` in place.
+6. States may be recognised by array identity: at one evaluation point the
+   engine hands every callback the same array, and it never writes into an
+   array it has handed out (a new state is a new array), so a callback may
+   remember work for ``(t, x)`` by ``x is x_prev and t == t_prev``
+   (:class:`hybrid.Memo`). An equal state in another array (the Filippov
+   rates probe copies) is recognised only by value. docs/design.md §4.
 """
 
 import numbers
