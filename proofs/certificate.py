@@ -221,10 +221,13 @@ class Verification:
         The certificate's verdict.
     stopped : bool
         The re-check stopped at ``max_failures`` unconfirmed claims.
+    conditions : list of str
+        The conditions the claims are about (a certificate made with
+        ``--condition`` proves things about those only).
     """
 
     def __init__(self, verdict):
-        self.failures, self.verdict, self.stopped = [], verdict, False
+        self.failures, self.verdict, self.stopped, self.conditions = [], verdict, False, []
         self.checked = {"outside": 0, "inside": 0, "boundary": 0, "witness": 0}
 
     @property
@@ -303,6 +306,7 @@ def verify(path_or_doc, path="certificate", max_failures=MAX_FAILURES):
             res.failures.append(f"condition {cid}: recorded margin {c.get('margin')!r} is not proofs' "
                                 f"{str(margins[cid][0])!r}")
         listed[cid] = margins[cid]
+    res.conditions = list(listed)
 
     def evaluate(cid, encs):
         m, f, _ = margins[cid]

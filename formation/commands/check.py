@@ -140,7 +140,8 @@ def verify_certificate(path) -> int:
         raise common.UsageError(str(exc)) from None
     checked = ", ".join(f"{n} {k}" for k, n in res.checked.items())
     if res.ok:
-        print(f"{path}: verified with mpmath.iv ({checked}); verdict {res.verdict} confirmed")
+        print(f"{path}: verified with mpmath.iv ({checked}); verdict {res.verdict} confirmed for the "
+              f"{len(res.conditions)} conditions it lists")
         return 0
     print(f"{path}: NOT verified: {len(res.failures)} claim(s) not confirmed ({checked})"
           + ("; stopped there" if res.stopped else ""))
