@@ -7,8 +7,12 @@ statistics in :mod:`campaigns.stats`), admissibility and behaviour sweeps
 perturbation spaces (:mod:`campaigns.space`), the spec and the per-run job
 (:mod:`campaigns.jobs`), execution in-process or on Dask
 (:mod:`campaigns.execute`), the resumable chunk store (:mod:`campaigns.store`),
-campaign reports (:mod:`campaigns.report`) and one run exported as a scenario
-(:mod:`campaigns.export`). ``campaigns`` imports ``hybrid``,
+the chunk reduction of sampled runs (:mod:`campaigns.monitor`), campaign
+reports (:mod:`campaigns.report`), one run exported as a scenario
+(:mod:`campaigns.export`); rare-event probabilities by subset simulation
+(:mod:`campaigns.rare`) and Sobol sensitivity indices
+(:mod:`campaigns.sensitivity`), both running given points through
+:mod:`campaigns.points` (contract: docs/rare-events.md). ``campaigns`` imports ``hybrid``,
 ``formation_model``, ``proofs`` and ``reports``; nothing below imports it.
 """
 

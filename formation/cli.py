@@ -5,6 +5,8 @@
     formation simulate SCENARIO [--semantics continuous|sampled] [--duration T] [--seed S]
                                 [--set NAME=VALUE ...] --out DIR [--force] [--max-trace-mb MB]
     formation check    SCENARIO [--set NAME=VALUE ...] [--json]
+                                [--certify [--free NAME=LO:HI ...] [--condition ID] [--resolution EPS] [--out DIR]]
+    formation check    --verify-certificate FILE
     formation report   SCENARIO [--semantics ...] [--set NAME=VALUE ...] [--trace DIR] [--ensemble N]
                                 [--perturb SPEC ...] [--workers W | --scheduler ADDR] --out DIR [--force]
     formation zeno     DIR|TRACE.npz|SCENARIO [--json] [--semantics ...] [--set NAME=VALUE ...]
@@ -12,16 +14,21 @@
                                 [--optimizer random|de|cma] [--budget N] [--trials T] [--seed S]
                                 [--workers W | --scheduler ADDR] --out DIR [--force]
     formation ensemble SCENARIO --runs N [--perturb SPEC ...] [--seed S] [--check-rate R]
-                                [--confidence C] [--half-width H] [--workers W | --scheduler ADDR]
+                                [--confidence C] [--half-width H]
+                                [--rare [BOUND[:FOLLOWER]] [--spec FORMULA] [--level L] [--max-levels K]]
+                                [--workers W | --scheduler ADDR]
                                 --out DIR [--force]
-    formation sweep    SCENARIO --grid NAME=START:STOP:COUNT ... [--runs R] [--seed S]
+    formation sweep    SCENARIO (--grid NAME=START:STOP:COUNT ... [--runs R] [--seed S]
+                                | --pave NAME=LO:HI ... [--free NAME=LO:HI ...] [--condition ID] [--resolution EPS])
                                 [--workers W | --scheduler ADDR] --out DIR [--force]
     formation export   DIR --run K --out FILE.toml [--force]
     formation verify   DIR|TRACE.npz [--factor F] [--json]
+    formation sensitivity SCENARIO --perturb SPEC ... --runs N [--seed S] [--confidence C]
+                                [--workers W | --scheduler ADDR] --out DIR [--force]
 
 One module of :mod:`formation.commands` per command (``COMMANDS``, in this
-order); ``formation COMMAND --help`` gives every option. ``falsify``,
-``ensemble`` and ``sweep`` also take ``--yes`` (above their run limit).
+order); ``formation COMMAND --help`` gives every option. The campaign
+commands also take ``--yes`` (above their run limit).
 
 Exit statuses: 0 success; 1 a verdict failed; 2 bad input or an unusable
 output location, with one line ``formation CMD: error: MESSAGE`` on stderr;
