@@ -36,8 +36,11 @@ Springer 2001, ch. 3 (SIVIA).  Guerra et al., IFAC MICNON 2015, sections 2-4
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import math
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,7 +52,7 @@ from .feasibility import FREE, RANGES
 from .params import ParameterError
 from .symbols import FOLLOWER, SCALAR, Delta_i
 
-__all__ = ["LibraryMissing", "Variable", "Instance", "Leaf", "Paving", "Certification", "MAX_BOXES",
+__all__ = ["LibraryMissing", "fpu_restored", "Variable", "Instance", "Leaf", "Paving", "Certification", "MAX_BOXES",
            "EXTRA", "parse_free", "build_problem", "estimate_boxes", "default_resolution",
            "check_resolution", "pave", "certify", "to_codac", "boundary_curves"]
 
@@ -69,10 +72,35 @@ class LibraryMissing(RuntimeError):
 
 def _codac():
     try:
-        import codac
+        with fpu_restored():
+            import codac
     except ImportError:
         raise LibraryMissing(f"certified admissibility needs codac: {EXTRA}") from None
     return codac
+
+
+def _libm():
+    return ctypes.CDLL(ctypes.util.find_library("m"))
+
+
+@contextmanager
+def fpu_restored():
+    """Give the floating-point rounding mode back to the caller after codac.
+
+    codac's interval arithmetic switches the processor to upward rounding
+    (``fesetround(FE_UPWARD)``) when it is imported and at every operation,
+    and leaves it so: afterwards numpy's ``1/3`` rounds up
+    (``0x1.5555555555556p-2``), and every float of the process, the
+    simulator's and the stores' checksums included, changes in its last bit.
+    Every use of codac here runs inside this context; codac sets its own mode
+    for its own operations, so nothing of its rigour depends on ours.
+    """
+    libm = _libm()
+    saved = libm.fegetround()
+    try:
+        yield
+    finally:
+        libm.fesetround(saved)
 
 
 @dataclass(frozen=True)
@@ -535,7 +563,10 @@ def default_resolution(dims):
     """The finest resolution in ``[1e-3, 1]`` whose :func:`estimate_boxes` is within :data:`MAX_BOXES`."""
     if dims <= 1:
         return 1e-3
-    return min(1.0, max(1e-3, (MAX_BOXES / (2.0 * dims)) ** (-1.0 / (dims - 1))))
+    eps = min(1.0, max(1e-3, (MAX_BOXES / (2.0 * dims)) ** (-1.0 / (dims - 1))))
+    while estimate_boxes(dims, eps) > MAX_BOXES:   # the power rounds either way in its last bits
+        eps = math.nextafter(eps, 2.0)
+    return eps
 
 
 def check_resolution(resolution, dims, yes):
@@ -593,6 +624,11 @@ def pave(variables, instances, vp, resolution, *, max_boxes=MAX_BOXES, stop_at_w
     -------
     Paving
     """
+    with fpu_restored():
+        return _pave(variables, instances, vp, resolution, max_boxes, stop_at_witness)
+
+
+def _pave(variables, instances, vp, resolution, max_boxes, stop_at_witness):
     c = _codac()
     t0 = time.perf_counter()
     _compile(variables, instances, vp)
@@ -732,10 +768,13 @@ def _midpoint(variables, bnds):
 def per_condition(vp, variables, instances, resolution):
     """Each condition alone over the root box: everywhere, nowhere, somewhere or undecided."""
     c = _codac()
-    root = c.IntervalVector([c.Interval(v.lo, v.hi) for v in variables] or [c.Interval(0.0)])
     out = []
     for inst in instances:
-        v, enc = _verdict(inst, root)
+        with fpu_restored():
+            if inst._fn is None:
+                _compile(variables, [inst], vp)
+            root = c.IntervalVector([c.Interval(v.lo, v.hi) for v in variables] or [c.Interval(0.0)])
+            v, enc = _verdict(inst, root)
         if v > 0:
             verdict = "everywhere"
         elif v < 0:

@@ -6,8 +6,10 @@ import json
 import pytest
 
 from formation.cli import main
+from proofs.certify import fpu_restored
 
-pytest.importorskip("codac")
+with fpu_restored():   # codac's import switches the processor to upward rounding
+    pytest.importorskip("codac")
 
 
 def test_certify_paper_is_proven_infeasible_and_its_certificate_checks(tmp_path, capsys):

@@ -9,7 +9,8 @@ from proofs import certificate as K
 from proofs import certify as C
 from proofs.params import validate, validate_variants
 
-pytest.importorskip("codac")
+with C.fpu_restored():   # codac's import switches the processor to upward rounding
+    pytest.importorskip("codac")
 
 from test_certify import PAPER, VP, VARIANTS, eq13_offset  # noqa: E402
 

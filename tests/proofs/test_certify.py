@@ -9,7 +9,8 @@ from proofs import certify as C
 from proofs.check import check
 from proofs.params import ParameterError, validate, validate_variants
 
-pytest.importorskip("codac")
+with C.fpu_restored():   # codac's import switches the processor to upward rounding
+    pytest.importorskip("codac")
 
 # section 4's values, the `paper` scenario's (formation_model/paper.py)
 PAPER = {"n_followers": 3, "n_obstacles": 2, "d_min": -0.1, "d_max": 0.2, "v_L_max": 0.5, "omega_L_max": 0.2,
@@ -173,14 +174,14 @@ def test_translation_is_enclosing_at_random_points(variants):
     variables, instances, _ = C.build_problem(VP, variants, free)
     paving = C.pave(variables, instances, VP, 1.0, max_boxes=1)
     import codac
-    box = codac.IntervalVector([codac.Interval(v.lo, v.hi) for v in variables])
     points = []
     for _ in range(20):
         params = C.witness_params(VP, variables, [rng.uniform(v.lo, v.hi) for v in variables])
         points.append({cnd.id: cnd.margin for cnd in check(params, variants, lemmas=False,
                                                              feasibility=False).conditions})
     for inst in instances:
-        enc = inst._fn(box)
+        with C.fpu_restored():
+            enc = inst._fn(codac.IntervalVector([codac.Interval(v.lo, v.hi) for v in variables]))
         for margins in points:
             assert enc.lb() - 1e-12 <= margins[inst.id] <= enc.ub() + 1e-12, inst.id
     assert paving.boxes == 1
@@ -215,3 +216,16 @@ def test_a_held_interval_makes_inside_hold_for_all_its_values():
             assert y0 - x1 > hi_c
         elif leaf.cls == "outside":
             assert y1 - x0 <= lo_c
+
+
+def test_codac_leaves_the_rounding_mode_of_the_process_as_it_was():
+    # codac rounds upward and left the processor so: numpy's 1/3 then ended in ...556, and the campaign
+    # stores that a test ran later in the same process no longer matched their checksums
+    one, three = np.float64(1.0), np.float64(3.0)
+    assert (one / three).hex() == "0x1.5555555555555p-2"     # round to nearest
+    C.certify(VP, VARIANTS, {"rho_1": (0.0, 4.0), "rho_rdv": (0.0, 4.0)}, resolution=0.1)
+    assert (one / three).hex() == "0x1.5555555555555p-2"
+    with C.fpu_restored():
+        import codac
+        assert codac.Interval(1) / codac.Interval(3) is not None
+    assert (one / three).hex() == "0x1.5555555555555p-2"
