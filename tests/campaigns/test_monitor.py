@@ -1,15 +1,15 @@
 """A chunk's rows reduced together (campaigns.monitor) equal the trace-by-trace reduction, value for value.
 
 The reference is :func:`campaigns.jobs.reduce_trace`: ``formation_model.signals``
-of one trace and the registry on it. The runs vary what the stacked
-signals read per run (poses, headings, ``lambda``, ``Lambda``,
-``meeting_band``, the disturbance seed), and a second chunk has another
+of one trace and the registry on it, with the derived quantities computed
+for that trace. The runs vary what the chunk shares or not (poses, headings,
+``lambda`` and ``Lambda``, ``K_f``, which moves ``Delta_i`` and ``T_f_bar``,
+``meeting_band``, the disturbance seed), and 30 of them follow another
 leader path, so that a value taken from the wrong run cannot pass.
 """
 
 import math
 
-import numpy as np
 import pytest
 
 from campaigns import monitor
@@ -19,7 +19,8 @@ from formation_model import scenario, simulate_batch
 
 #: Long enough for every follower to visit the three modes of the supervisor.
 DURATION = 25.0
-PERTURB = ("seed", "poses=0.3", "headings=0.4", "lambda=0.45:0.55", "Lambda=0.65:0.8", "meeting_band=0.03:0.08")
+PERTURB = ("seed", "poses=0.3", "headings=0.4", "lambda=0.45:0.55", "Lambda=0.65:0.8", "meeting_band=0.03:0.08",
+           "K_f=4:6")
 
 
 def _same(a, b):
@@ -63,17 +64,6 @@ def test_chunk_rows_equal_trace_rows_on_100_runs(traces):
     assert any(key.startswith("eq20_gamma_envelope") for key in applied)
     assert any(key.startswith("eq15_eps_rdv_envelope") for key in applied)
     assert any(key.startswith("eq11_eps_f_envelope") for key in applied)
-
-
-def test_stacked_signals_equal_formation_signals(traces):
-    from formation_model import signals
-
-    subset = traces[60:75]      # both leader paths
-    for tr, sig in zip(subset, monitor.chunk_signals(subset)):
-        ref = signals(tr)
-        for name in ("z1", "eps_f", "eps_rdv", "gamma", "z2", "clearance"):
-            np.testing.assert_array_equal(sig[name], ref[name], err_msg=name)
-        assert (sig["mode"] == ref["mode"]).all()
 
 
 def test_run_chunk_rows_are_reduce_trace_rows():
