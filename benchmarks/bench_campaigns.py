@@ -39,6 +39,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 PERTURB = ["seed", "poses=0.1"]
+#: The same as command-line options.
+PERTURB_ARGS = [a for spec in PERTURB for a in ("--perturb", spec)]
 
 
 def _cli(*args, env=None):
@@ -121,7 +123,7 @@ def main():
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        ens = ("ensemble", "paper", "--semantics", "sampled", "--runs", runs, "--perturb", *PERTURB, "--no-progress")
+        ens = ("ensemble", "paper", "--semantics", "sampled", "--runs", runs, *PERTURB_ARGS, "--no-progress")
         w1, peak1 = _cli(*ens, "--workers", 1, "--out", tmp / "w1")
         ref = _chunk_reference()
         r1 = runs / w1
@@ -148,7 +150,7 @@ def main():
         c_wall, c_whole = _simulate_wall(tmp, "continuous")
         row("single continuous run (simulate, wall_time_s) [lead]", f"{c_wall:.2f} s",
             f"whole process {c_whole:.1f} s", "<= 2 s", c_wall <= 2.0)
-        wc, _ = _cli("ensemble", "paper", "--semantics", "continuous", "--runs", k_cont, "--perturb", *PERTURB,
+        wc, _ = _cli("ensemble", "paper", "--semantics", "continuous", "--runs", k_cont, *PERTURB_ARGS,
                      "--workers", 2, "--no-progress", "--out", tmp / "cont")
         per100 = wc / k_cont * 100 / 60
         row(f"continuous ensemble, 2 workers [lead] ({k_cont} runs measured)", f"{per100:.1f} min per 100 runs",
