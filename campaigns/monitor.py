@@ -17,7 +17,7 @@ evaluate the leader's pose sample by sample (``LeaderPath.state``, the
 operands the supervisor saw) and ~7 ms recompute the clearance and the
 avoidance geometry the supervisor already computed at every sample; the
 registry ~12 ms (a formula call per mode visit and bound). What would
-remove most of it lives in the model (docs/design.md, a campaign's flow):
+remove most of it lives in the model (docs/design.md §11, a campaign's flow):
 the supervisor recording per sample what it computes anyway (clearance,
 ``gamma``, ``d_c``), and the leader's poses evaluated once per instant of a
 batch; a stacked copy of ``signals`` here measured 12-18 against 17-21 ms a
@@ -30,7 +30,7 @@ the chunk (tests/campaigns/test_monitor.py holds the rows equal to
 
 References
 ----------
-docs/design.md (a campaign's flow); Guerra et al. 2015 (the bounds, via :mod:`reports.registry`).
+docs/design.md §11 (a campaign's flow); Guerra et al. 2015 (the bounds, via :mod:`reports.registry`).
 """
 
 from __future__ import annotations
