@@ -22,60 +22,78 @@ the gate ``cos(gamma_i) - cos(k pi)`` (positive where ``|gamma_i| <= k pi``),
 entering affinely as ``v_i = v_max (1 + sigma_gate)/2`` like the rendezvous
 gate.
 
+Each formula is written once, for one follower in floats (:func:`u3`,
+:func:`surfaces`; compiled with numba, :mod:`formation_model.scalar`); the
+model calls them through the loops of :mod:`formation_model.kernels`;
+:func:`avoidance_control` is generated from :func:`u3` for arrays.
+
 References
 ----------
 Guerra et al. 2015, eq. (3), (18)-(20), Remark 4.
 """
 
+import math
+
 import numpy as np
 
-from .following import denominator
+from . import constants
+from .scalar import compiled, divide, minimum
 
-__all__ = ["avoidance_control", "z2"]
+__all__ = ["u3", "surfaces", "avoidance_control", "z2"]
 
 
-def avoidance_control(sigma_gamma, sigma_gate, d_c, *, v_max, rho_2, d_min, d_max, omega_max, variant,
-                      state_terms=None):
-    """U3 of eq. 19 for many followers.
+@compiled
+def u3(sigma_gamma, sigma_gate, d_c, v_max, rho_2, d_min, d_max, omega_max, literal):
+    """U3 of eq. 19 for one follower.
 
     Parameters
     ----------
-    sigma_gamma : ndarray, shape (n,)
+    sigma_gamma : float
         Side of ``sin(gamma_i)`` (replaces ``sign(gamma_i)``).
-    sigma_gate : ndarray, shape (n,)
+    sigma_gate : float
         Side of ``cos(gamma_i) - cos(k pi)``.
-    d_c : ndarray, shape (n,)
+    d_c : float
         Distance to the meeting point [m], ``> 0``.
-    v_max, rho_2, d_min, d_max : float or ndarray, shape (n,)
-        Per follower when the followers come from several runs of a batch.
-    omega_max : float or ndarray, shape (n,)
+    v_max, rho_2, d_min, d_max : float
+    omega_max : float
         Saturation of ``omega_i`` [rad/s].
-    variant : {'literal', 'corrected'} or ndarray of str, shape (n,)
-        The ``denominator`` variant.
-    state_terms : dict, optional
-        Scratch space shared by calls at one state and one set of
-        followers, as in :func:`formation_model.following.following_control`:
-        the gain of ``omega_i``, which does not depend on the sides, is
-        computed on the first call and reused.
+    literal : bool
+        The ``denominator`` variant is ``literal``.
 
     Returns
     -------
-    v, omega : ndarray, shape (n,)
+    v, omega : float
         [m/s], [rad/s].
 
     References
     ----------
     Guerra et al. 2015, eq. (19).
     """
-    gain = None if state_terms is None else state_terms.get("U3")
-    if gain is None:
-        with np.errstate(divide="ignore"):
-            rho_ca = v_max * (1.0 + d_max) / d_c
-        gain = np.minimum((rho_ca + rho_2) / denominator(d_min, variant), omega_max)
-        if state_terms is not None:
-            state_terms["U3"] = gain
-    v = (0.5 * v_max) * (1.0 + sigma_gate)
-    return v, -gain * sigma_gamma
+    rho_ca = divide(v_max * (1.0 + d_max), d_c)
+    gain = minimum((rho_ca + rho_2) / constants.denominator(d_min, literal), omega_max)
+    return (0.5 * v_max) * (1.0 + sigma_gate), -gain * sigma_gamma
+
+
+@compiled
+def surfaces(gamma, cos_k):
+    """The surfaces of ``avoidance`` for one follower: ``sin(gamma_i)`` and
+    the gate ``cos(gamma_i) - cos(k pi)`` of eq. 19 [rad in, - out]."""
+    return math.sin(gamma), math.cos(gamma) - cos_k
+
+
+_u3 = np.vectorize(u3, otypes=[float, float])
+
+
+def avoidance_control(sigma_gamma, sigma_gate, d_c, *, v_max, rho_2, d_min, d_max, omega_max, variant):
+    """:func:`u3` over arrays of followers (broadcast), ``variant`` the
+    ``denominator`` reading by name (one, or one per follower).
+
+    Returns
+    -------
+    v, omega : ndarray
+        [m/s], [rad/s].
+    """
+    return _u3(sigma_gamma, sigma_gate, d_c, v_max, rho_2, d_min, d_max, omega_max, np.asarray(variant) == "literal")
 
 
 def z2(d_c, Lambda):

@@ -17,60 +17,74 @@ state.
 The gains ``alpha``, ``beta`` are not given in the paper; the scenario chooses
 them.
 
+Each formula is written once (:func:`differentiator` for one channel in
+floats, compiled with numba, :mod:`formation_model.scalar`;
+:func:`leader_velocity` for floats or arrays alike); the model integrates
+them through :func:`formation_model.kernels.plant_kernel`.
+
 References
 ----------
 Guerra et al. 2015, section 3.1; Perruquetti, Floquet, Moulay, IEEE TAC
 53(1), 2008.
 """
 
+import math
+
 import numpy as np
 
-__all__ = ["differentiator_rhs", "leader_velocity_estimates"]
+from .scalar import compiled, sign
+
+__all__ = ["differentiator", "differentiator_rhs", "leader_velocity", "leader_velocity_estimates"]
 
 
-def differentiator_rhs(xi1, xi2, f, alpha, beta):
-    """Right-hand side of the differentiator (section 3.1).
+@compiled
+def differentiator(xi1, xi2, f, alpha, beta):
+    """Right-hand side of the differentiator (section 3.1), one channel of one follower.
 
     Parameters
     ----------
-    xi1, xi2 : ndarray
-        Differentiator states, e.g. of shape (3, n): rows the channels
-        ``x_L, y_L, theta_L``, columns the followers. The law is elementwise,
-        so any layout works.
-    f : ndarray
-        Measured signals ``(x_L, y_L, theta_L)`` [m, m, rad], broadcastable
-        to ``xi1`` (shape (3, 1) for the layout above).
+    xi1, xi2 : float
+        Differentiator state of the channel.
+    f : float
+        The measured signal (``x_L``, ``y_L`` or ``theta_L``) [m or rad].
     alpha, beta : float
         Gains [m^0.25/s, m^0.5/s^2 for the position channels].
 
     Returns
     -------
-    dxi1, dxi2 : ndarray, shape of ``xi1``
+    dxi1, dxi2 : float
     """
     e = xi1 - f
-    a = np.abs(e)
-    s = np.sign(e)
-    sqrt_a = np.sqrt(a)
+    s = sign(e)
+    sqrt_a = math.sqrt(abs(e))
     # |e|^0.75 = sqrt(|e|) * sqrt(sqrt(|e|)): two square roots are cheaper than a power.
-    return -alpha * s * sqrt_a * np.sqrt(sqrt_a) + xi2, -beta * s * sqrt_a
+    return -alpha * s * sqrt_a * math.sqrt(sqrt_a) + xi2, -beta * s * sqrt_a
+
+
+_differentiator = np.vectorize(differentiator, otypes=[float, float])
+
+
+def differentiator_rhs(xi1, xi2, f, alpha, beta):
+    """:func:`differentiator` over arrays (broadcast: any layout of channels and followers)."""
+    return _differentiator(xi1, xi2, f, alpha, beta)
+
+
+def leader_velocity(xi2_x, xi2_y, xi2_theta):
+    """``v_L_hat = sqrt(x_hat'^2 + y_hat'^2)`` [m/s] and ``omega_L_hat = theta_hat'``
+    [rad/s] from the differentiator outputs, floats or arrays alike
+    (``np.hypot``: libm's, compiled or not)."""
+    return np.hypot(xi2_x, xi2_y), xi2_theta
+
+
+#: :func:`leader_velocity` compiled for the kernels (the same definition).
+leader_velocity_scalar = compiled(leader_velocity)
 
 
 def leader_velocity_estimates(xi2):
-    """``v_L_hat`` and ``omega_L_hat`` from the differentiator outputs.
-
-    Parameters
-    ----------
-    xi2 : ndarray, shape (3, n)
-        Estimated derivatives ``(x_L', y_L', theta_L')``.
-
-    Returns
-    -------
-    v_L_hat, omega_L_hat : ndarray, shape (n,)
-        [m/s], [rad/s].
+    """:func:`leader_velocity` of ``xi2`` of shape ``(3, ...)`` (rows the channels).
 
     References
     ----------
-    Guerra et al. 2015, section 3.1 (``v_L_hat = sqrt(x_hat'^2 + y_hat'^2)``,
-    ``omega_L_hat = theta_hat'``).
+    Guerra et al. 2015, section 3.1.
     """
-    return np.hypot(xi2[0], xi2[1]), xi2[2]
+    return leader_velocity(xi2[0], xi2[1], xi2[2])

@@ -18,17 +18,27 @@ Below :data:`DENSE_LIMIT` robots a dense distance matrix is cheapest; above
 it ``scipy.spatial.cKDTree`` keeps the cost close to linear in the number of
 robots.
 
+Each formula is written once: :func:`wrap` and :func:`leader_relative` for
+floats and arrays alike (their ``_scalar`` twins are the same definitions
+compiled for the kernels), :func:`participation_weight` and
+:func:`meeting_bearing` for one follower, and the dense distance block
+:func:`dense_block` as one loop, all compiled with numba when it is there
+(:mod:`formation_model.scalar`).
+
 References
 ----------
 Guerra et al. 2015, eq. (2), (3), (9), sections 3.2-3.4, Remark 4.
 """
 
+import math
+
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .kernels import distance_kernel
+from .scalar import compiled, maximum, minimum
 
-__all__ = ["wrap", "leader_relative", "Neighbours", "participation_weights", "DENSE_LIMIT"]
+__all__ = ["wrap", "leader_relative", "Neighbours", "participation_weight", "participation_weights",
+           "meeting_bearing", "dense_block", "DENSE_LIMIT"]
 
 #: Number of robots up to which neighbour queries use a dense distance matrix:
 #: below it the O(N^2) numpy block beats building a cKDTree at every call.
@@ -36,30 +46,105 @@ DENSE_LIMIT = 64
 
 
 def wrap(a):
-    """Wrap angles to ``[-pi, pi)`` [rad]."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
+    """Wrap angles to ``[-pi, pi)`` [rad]: floats or arrays (numpy's ``%`` is Python's)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def leader_relative(xi, yi, x_L, y_L):
-    """Follower-to-leader geometry.
+    """Follower-to-leader geometry, of floats or arrays alike.
 
     Parameters
     ----------
-    xi, yi : ndarray, shape (n,)
+    xi, yi : float or ndarray, shape (n,)
         Follower positions [m].
-    x_L, y_L : float
+    x_L, y_L : float or ndarray
         Leader position [m].
 
     Returns
     -------
-    z1 : ndarray, shape (n,)
+    z1 : float or ndarray, shape (n,)
         Distance to the leader, eq. (2) [m].
-    alpha : ndarray, shape (n,)
+    alpha : float or ndarray, shape (n,)
         Bearing of the leader seen from the follower [rad].
     """
     dx = x_L - xi
     dy = y_L - yi
     return np.hypot(dx, dy), np.arctan2(dy, dx)
+
+
+#: :func:`wrap` and :func:`leader_relative` compiled for the kernels (the same definitions).
+wrap_scalar, leader_relative_scalar = compiled(wrap), compiled(leader_relative)
+
+
+@compiled
+def participation_weight(d, radius, band):
+    """Weight in the meeting point of section 3.4 of a robot or obstacle at
+    distance ``d`` [m] (see :meth:`Neighbours.meeting_points`): ``clip((radius
+    - d)/band, 0, 1)``, or ``d <= radius`` as 0/1 when ``band = 0``."""
+    if band > 0:
+        return minimum(maximum((radius - d) / band, 0.0), 1.0)
+    return 1.0 if d <= radius else 0.0
+
+
+@compiled
+def meeting_bearing(cx, cy, xi, yi, theta):
+    """``gamma_i`` [rad] and ``d_ci`` [m] of follower ``i`` at ``(xi, yi)``,
+    heading ``theta``, for the meeting point ``(cx, cy)`` (section 3.4):
+    ``gamma_i = theta_i - (atan2(y_c - y_i, x_c - x_i) + pi)`` wrapped."""
+    rx, ry = cx - xi, cy - yi
+    return wrap_scalar(theta - (np.arctan2(ry, rx) + math.pi)), np.hypot(rx, ry)
+
+
+@compiled
+def _weights(d, radius, band, out):
+    for k in range(d.shape[0]):
+        out[k] = participation_weight(d[k], radius[k], band[k])
+
+
+@compiled
+def dense_block(P, obstacles):
+    """Squared distances and clearance of every follower, within each run.
+
+    ``dx*dx + dy*dy`` with ``dx`` the follower's coordinate minus the
+    other's, for every robot (leader first) and then every obstacle; the
+    clearance is the smallest over the others (the follower's own column
+    excluded), NaN propagating as in ``np.minimum``, then its square root.
+
+    Parameters
+    ----------
+    P : ndarray, shape (B, N, 2)
+        Robot positions, row 0 the leader [m].
+    obstacles : ndarray, shape (1, n_o, 2) or (B, n_o, 2)
+        [m]
+
+    Returns
+    -------
+    sq : ndarray, shape (B, N - 1, N + n_o)
+        [m^2]; the follower's own column (``i + 1``) is 0.
+    clear : ndarray, shape (B, N - 1)
+        [m]
+    """
+    B, N = P.shape[0], P.shape[1]
+    n_o = obstacles.shape[1]
+    shared = obstacles.shape[0] == 1
+    sq = np.empty((B, N - 1, N + n_o))
+    clear = np.empty((B, N - 1))
+    for b in range(B):
+        ob = 0 if shared else b
+        for i in range(N - 1):
+            xi, yi = P[b, i + 1, 0], P[b, i + 1, 1]
+            best = np.inf
+            for j in range(N + n_o):
+                if j < N:
+                    dx, dy = xi - P[b, j, 0], yi - P[b, j, 1]
+                else:
+                    dx, dy = xi - obstacles[ob, j - N, 0], yi - obstacles[ob, j - N, 1]
+                v = dx * dx + dy * dy
+                sq[b, i, j] = v
+                if j != i + 1 and best == best and (v < best or v != v):
+                    best = v
+            clear[b, i] = math.sqrt(best)
+    return sq, clear
 
 
 class Neighbours:
@@ -89,10 +174,6 @@ class Neighbours:
         # Obstacles never move: their trees (one per run) are built once.
         self._otrees = ([cKDTree(o) for o in self._obst] if self.n_obstacles and not self.dense
                         else [None] * len(self._obst))
-        # Entries (i, i + 1) of the dense block: follower i and itself.
-        own = np.arange(n_robots - 1)
-        self._own_mask = np.zeros((n_robots - 1, n_robots + self.n_obstacles), dtype=bool)
-        self._own_mask[own, own + 1] = True
 
     def _obstacles_of(self, b):
         """Obstacles of run ``b`` (the shared set when there is one)."""
@@ -123,22 +204,13 @@ class Neighbours:
         """
         single = P.ndim == 2
         Pb = P[None] if single else P
-        if self.n_obstacles:
-            own = self._obst if run is None else self._obst[[run if len(self._obst) > 1 else 0]]
-            O = own if len(own) == len(Pb) else np.broadcast_to(own, (len(Pb),) + own.shape[1:])
-            Q = np.concatenate((Pb, O), axis=1)
-        else:
-            Q = Pb
-        F = Pb[:, 1:] if rows is None else Pb[:, rows + 1]
-        diff = F[:, :, None, :] - Q[:, None, :, :]
-        sq = np.einsum("bijk,bijk->bij", diff, diff)
+        own = self._obst if run is None else self._obst[[run if len(self._obst) > 1 else 0]]
+        sq = dense_block(np.ascontiguousarray(Pb, dtype=float), own)[0]
+        sq = sq if rows is None else sq[:, rows]
         return sq[0] if single else sq
 
     def dense_block(self, P):
-        """``sq_distances(P)`` and ``clearance(P)`` of the dense case at once.
-
-        Compiled (:data:`formation_model.kernels.distance_kernel`) when numba
-        is there, with the same values.
+        """``sq_distances(P)`` and ``clearance(P)`` of the dense case at once (:func:`dense_block`).
 
         Parameters
         ----------
@@ -150,20 +222,15 @@ class Neighbours:
         sq : ndarray, shape (B, N - 1, N + n_o)
         clear : ndarray, shape (B, N - 1)
         """
-        if distance_kernel is not None:
-            return distance_kernel(P, self._obst)
-        sq = self.sq_distances(P)
-        return sq, self.clearance(P, sq)
+        return dense_block(P, self._obst)
 
-    def clearance(self, P, sq=None):
+    def clearance(self, P):
         """Distance from every follower to its nearest other robot or obstacle.
 
         Parameters
         ----------
         P : ndarray, shape (N, 2) or (B, N, 2)
             Robot positions, row 0 the leader [m].
-        sq : ndarray, optional
-            ``sq_distances(P)`` when the caller has it (dense case only).
 
         Returns
         -------
@@ -171,10 +238,8 @@ class Neighbours:
             [m].
         """
         if self.dense:
-            d2 = self.sq_distances(P) if sq is None else sq
-            # The follower's own column (j = i + 1) must not count.
-            d2 = np.where(self._own_mask, np.inf, d2)
-            return np.sqrt(np.minimum.reduce(d2, axis=-1))
+            clear = dense_block(np.ascontiguousarray(P[None] if P.ndim == 2 else P, dtype=float), self._obst)[1]
+            return clear[0] if P.ndim == 2 else clear
         if P.ndim == 3:
             return np.stack([self._tree_clearance(Pb, b) for b, Pb in enumerate(P)])
         return self._tree_clearance(P, 0)
@@ -278,16 +343,10 @@ class Neighbours:
 
 
 def participation_weights(d, radius, band):
-    """Participation weights of section 3.4 (see `Neighbours.meeting_points`).
-
-    ``band`` is a float, or an array broadcasting against ``d`` (one band
-    per run of a batch)."""
-    if np.ndim(band) == 0:
-        if band > 0:
-            # maximum/minimum rather than np.clip: cheaper on small arrays, same
-            # values (the argument is never -0.0: radius > 0 and d >= 0)
-            return np.minimum(np.maximum((radius - d) / band, 0.0), 1.0)
-        return (d <= radius).astype(float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ramp = np.minimum(np.maximum((radius - d) / band, 0.0), 1.0)
-    return np.where(band > 0, ramp, (d <= radius).astype(float))
+    """:func:`participation_weight` over arrays broadcast together (``band``
+    a float, or one per run of a batch)."""
+    d, radius, band = np.broadcast_arrays(np.asarray(d, dtype=float), np.asarray(radius, dtype=float),
+                                          np.asarray(band, dtype=float))
+    out = np.empty(d.shape)
+    _weights(d.ravel(), radius.ravel(), band.ravel(), out.reshape(-1))
+    return out

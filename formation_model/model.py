@@ -31,9 +31,8 @@ and has no slot. The callbacks follow the ``hybrid.System`` contract:
 - ``control(t, x, p, modes, sigma) -> u``, ``u`` of shape ``(4, n)``
   (rows ``v_i``, ``omega_i`` and the held parts of ``d_{1,i}``, ``d_{2,i}``
   at ``t``, so that the engine holds them over a sample with the control): each follower's law by its mode (U1, U2, U3;
-  the meeting points of U3 only for the followers in ``avoidance``, since
-  they need neighbour queries), compiled or with numpy over the followers
-  and selected by mode masks;
+  the meeting points of U3 only when a follower is in ``avoidance``, since
+  they need neighbour queries);
 - ``plant_step(t, h, x, p, modes, u)``: one RK4 step of the plant with ``u``
   held (compiled; the engine's RK4 of ``plant`` bit for bit);
 - ``all_surfaces(t, x, p, modes)``: every follower's current-location
@@ -48,38 +47,38 @@ every sample the engine evaluates the atoms, then the surfaces, then the
 control at one state, and the plant's first RK4 stage there too. The
 Filippov combinations of continuous time evaluate the control and the
 plant at one state with several side vectors and controls, and probe the
-surfaces at perturbed states. Hence the memos (:class:`_Memo`): the
-bearing of the leader, the geometry of the laws, the clearance with its
-distance block, the meeting points, the side-independent terms of the
-laws, and the differentiator's derivative. The leader's pose is a function
-of time alone, and is remembered per instant for the plant. Memo hits return the very arrays computed before, so
+surfaces at perturbed states. Hence the memos, each a :class:`hybrid.Memo`
+(states recognised by array identity, docs/design.md §4): the bearing of
+the leader, the clearance with its distance block, the meeting points and
+each location's surfaces per point; the leader's pose and the
+differentiator's inputs per instant; the model of the runs still active
+per set of runs. Memo hits return the very arrays computed before, so
 results do not depend on the memos.
 
-The plant and its RK4 step over a sample (:meth:`FormationModel.plant_step`),
-the three laws, the surfaces, positions, bearings, the dense distance block
-and the elementwise parts of the meeting points run compiled when numba is
-installed (:mod:`formation_model.kernels`), with the bits of the numpy path.
+Every formula is evaluated by the loops of :mod:`formation_model.kernels`
+(compiled when numba is installed, plain Python with the same bits
+otherwise): the plant and its RK4 step over a sample
+(:meth:`FormationModel.plant_step`), the three laws, the surfaces,
+positions, bearings, the dense distance block and the meeting points.
 
 References
 ----------
 Guerra et al. 2015, eq. (1)-(3), (7)-(19), section 3.1.
 """
 
+import functools
+import inspect
 import math
 
 import numpy as np
 
-from .avoidance import avoidance_control
-from .differentiator import differentiator_rhs, leader_velocity_estimates
+from hybrid import Memo
+
 from .disturbance import Disturbance, hold_index
-from .following import following_control
-from .geometry import Neighbours, participation_weights, leader_relative, wrap
+from .geometry import Neighbours, participation_weights
 from .kernels import (AVOIDANCE, FOLLOWING, LAW_CODES, LAW_PARAMS, RENDEZVOUS, bearing_kernel, laws_kernel,
-                      meeting_finish_kernel, meeting_weights_kernel, plant_kernel, positions_kernel, rk4_kernel,
-                      surfaces_kernel)
+                      meeting_finish_kernel, plant_kernel, positions_kernel, rk4_kernel, surfaces_kernel)
 from .leader import LeaderPath
-from .rendezvous import rendezvous_control
-from .robots import unicycle_rhs
 
 __all__ = ["FormationModel", "avoidance_geometry", "check_batch_variants", "FOLLOWING", "RENDEZVOUS",
            "AVOIDANCE", "LOCATIONS"]
@@ -87,56 +86,6 @@ __all__ = ["FormationModel", "avoidance_geometry", "check_batch_variants", "FOLL
 #: Location names in automaton order; index ``p_i - 1`` of eq. 7 (the indices
 #: FOLLOWING, RENDEZVOUS, AVOIDANCE are defined with the kernels, which test them).
 LOCATIONS = ("following", "rendezvous", "avoidance")
-
-
-class _Memo:
-    """The last few values of a function of ``(t, x)``, most recent first.
-
-    A point is recognised by the identity of its state array, then (with
-    ``by_value``) by the array's bytes. Identity is what the engine offers
-    within a sample: the atoms, the surfaces, the control and the first
-    plant stage all receive the same array. Bytes are for the Filippov
-    rates, which probe each surface function at its own copy of one
-    perturbed state and alternate between ``x + h v`` and ``x - h v``; that
-    is why the memos behind surfaces keep two points. Bytes rather than
-    ``==``, because ``0.0`` and ``-0.0`` compare equal yet may give different
-    results. Entries keep their arrays alive, so the id of a remembered
-    array cannot be reused by another one.
-
-    Parameters
-    ----------
-    fn : callable
-        ``fn(t, x)``, a pure function of the point.
-    size : int
-        Number of points remembered.
-    by_value : bool
-        Also recognise an equal state held in another array. Each miss then
-        costs an ``x.tobytes()``.
-    """
-
-    __slots__ = ("fn", "size", "by_value", "entries")
-
-    def __init__(self, fn, size=1, by_value=True):
-        self.fn = fn
-        self.size = size
-        self.by_value = by_value
-        self.entries = []            # (t, x, bytes of x or None, value)
-
-    def __call__(self, t, x):
-        entries = self.entries
-        for e in entries:
-            if e[1] is x and e[0] == t:
-                return e[3]
-        key = None
-        if self.by_value:
-            key = x.tobytes()
-            for e in entries:
-                if e[0] == t and e[2] == key:
-                    return e[3]
-        value = self.fn(t, x)
-        entries.insert(0, (t, x, key, value))
-        del entries[self.size:]
-        return value
 
 
 def _per_run(values):
@@ -195,22 +144,13 @@ class _Leaders:
         unique = list(dict.fromkeys(keys))
         self.paths = [LeaderPath.from_dict(dicts[keys.index(k)]) for k in unique]
         self.index = np.array([unique.index(k) for k in keys])
-        self._at = [(None, None), (None, None)]
+        self.pose = Memo(self._pose, size=2)
 
-    def pose(self, t):
-        c = self._at
-        if c[0][0] == t:
-            return c[0][1]
-        if c[1][0] == t:
-            return c[1][1]
+    def _pose(self, t):
         if len(self.paths) == 1:
-            value = self.paths[0].state(t)[:3]
-        else:
-            S = np.array([path.state(t)[:3] for path in self.paths])[self.index]
-            value = (S[:, 0:1], S[:, 1:2], S[:, 2:3])
-        c[1] = c[0]
-        c[0] = (t, value)
-        return value
+            return self.paths[0].state(t)[:3]
+        S = np.array([path.state(t)[:3] for path in self.paths])[self.index]
+        return S[:, 0:1], S[:, 1:2], S[:, 2:3]
 
 
 class _Disturbances:
@@ -285,36 +225,29 @@ def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None):
     """
     gamma = np.zeros(theta.shape)
     d_c = np.full(theta.shape, np.inf)
-    if len(P) == 1 and sq is not None and np.ndim(band) == 0:
-        _single_avoidance_geometry(neighbours, P[0], theta, radius, band, clear, sq, gamma, d_c)
-        return gamma, d_c
     b_idx, i_idx = np.nonzero(clear <= radius)
     if b_idx.size:
-        c, _ = neighbours.meeting_points(P, (b_idx, i_idx), radius[b_idx, i_idx],
-                                         _per_run_subset(band, b_idx), sq)
-        rel = c - P[b_idx, i_idx + 1]
-        d_c[b_idx, i_idx] = np.hypot(rel[:, 0], rel[:, 1])
-        gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
-        gamma[b_idx, i_idx] = wrap(theta[b_idx, i_idx] - (gamma_bar + np.pi))
+        if len(P) == 1 and sq is not None and np.ndim(band) == 0:
+            c = _single_meeting_points(neighbours, P[0], i_idx, radius[0, i_idx], band, sq[0])
+        else:
+            c, _ = neighbours.meeting_points(P, (b_idx, i_idx), radius[b_idx, i_idx],
+                                             _per_run_subset(band, b_idx), sq)
+        meeting_finish_kernel(c, P, b_idx, i_idx, theta, gamma, d_c)
     return gamma, d_c
 
 
-def _single_avoidance_geometry(neighbours, P0, theta, radius, band, clear, sq, gamma, d_c):
-    """:func:`avoidance_geometry` of one run with its dense block: the
-    operations of ``Neighbours.meeting_points`` (robots, then obstacles, each
-    summed on its own; one (1 x N) @ (N x 2) product per participant) without
-    the batch indexing. Fills ``gamma`` and ``d_c`` (shape (1, n)) in place."""
-    # the elementwise parts compiled when numba is there (formation_model.kernels);
-    # the sums stay numpy's (matmul and sum: their summation order is numpy's own)
-    if meeting_weights_kernel is not None:
-        i_idx, w = meeting_weights_kernel(sq[0], clear[0], radius[0], float(band))
-        if not i_idx.size:
-            return
-    else:
-        i_idx = np.flatnonzero(clear[0] <= radius[0])
-        if not i_idx.size:
-            return
-        w = participation_weights(np.sqrt(sq[0, i_idx]), radius[0, i_idx][:, None], band)
+def _single_meeting_points(neighbours, P0, i_idx, radius, band, sq):
+    """``Neighbours.meeting_points`` of one run with its dense block, without
+    the batch indexing: the same operations (robots, then obstacles, each
+    summed on its own; one (1 x N) @ (N x 2) product per participant), so
+    the same bits.
+
+    Returns
+    -------
+    ndarray, shape (len(i_idx), 2)
+        The meeting points [m].
+    """
+    w = participation_weights(np.sqrt(sq[i_idx]), radius[:, None], band)
     n_r = P0.shape[0]
     num = np.zeros((len(i_idx), 2))
     M = np.zeros(len(i_idx))
@@ -324,13 +257,70 @@ def _single_avoidance_geometry(neighbours, P0, theta, radius, band, clear, sq, g
         w_o = w[:, n_r:]
         num += np.matmul(w_o[:, None, :], neighbours.obstacles)[:, 0]
         M += w_o.sum(axis=1)
-    if meeting_finish_kernel is not None:
-        meeting_finish_kernel(num, M, P0, i_idx, theta[0], gamma[0], d_c[0])
-        return
-    rel = num / M[:, None] - P0[i_idx + 1]
-    d_c[0, i_idx] = np.hypot(rel[:, 0], rel[:, 1])
-    gamma_bar = np.arctan2(rel[:, 1], rel[:, 0])
-    gamma[0, i_idx] = wrap(theta[0, i_idx] - (gamma_bar + np.pi))
+    return num / M[:, None]
+
+
+def _parameters(records, n):
+    """Every number the callbacks read, per run, built once from the run records.
+
+    Returns
+    -------
+    dict
+        ``delta``, ``Delta``, ``delta_tilde``, ``lam``, ``Lam`` and
+        ``r_exit`` (``lambda`` or ``Lambda`` by the ``avoidance_exit``
+        variant), each ``(B, n)`` [m]; ``meeting_band`` (:func:`_per_run`)
+        [m]; ``gates``, ``(B, 2)``: ``cos(kappa pi/2)`` and ``cos(k pi)``;
+        ``law_prm`` ``(B, len(LAW_PARAMS))`` and ``law_codes`` ``(B,
+        len(LAW_CODES))``, the laws' parameters and readings as the kernels
+        read them; ``gains``, the differentiator's ``alpha`` and ``beta``,
+        each ``(B,)``; ``rdv_sign`` (:func:`check_batch_variants`).
+    """
+    def per(key):
+        return np.stack([np.asarray(r[key], dtype=float).reshape(n) for r in records])
+
+    out = {name: per(key) for name, key in (("delta", "delta"), ("Delta", "Delta"), ("delta_tilde", "delta_tilde"),
+                                            ("lam", "lambda"), ("Lam", "Lambda"))}
+    exit_corrected = np.array([r["variants"]["avoidance_exit"] == "corrected" for r in records])
+    out["r_exit"] = np.where(exit_corrected[:, None], out["Lam"], out["lam"])
+    out["meeting_band"] = _per_run([float(r["meeting_band"]) for r in records])
+    out["gates"] = np.array([[math.cos(r["kappa"] * math.pi / 2.0), math.cos(r["k"] * math.pi)] for r in records])
+    out["law_prm"] = np.array([[float(r[k]) for k in LAW_PARAMS] for r in records])
+    out["law_codes"] = np.array([[choices.index(r["variants"][key]) for key, choices in LAW_CODES]
+                                 for r in records], dtype=np.int64)
+    out["gains"] = tuple(np.array([float(r[k]) for r in records]) for k in ("alpha", "beta"))
+    # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
+    out["rdv_sign"] = check_batch_variants([r["variants"] for r in records])
+    return out
+
+
+def _check_shapes(records, robots, obstacles):
+    """Refuse a batch whose runs differ in shape or time grid (before any work)."""
+    n = len(robots[0])
+    for b, rec in enumerate(records):
+        for field_name, got, want in (("robots", len(robots[b]), n),
+                                      ("obstacles", len(obstacles[b]), len(obstacles[0]))):
+            if got != want:
+                raise ValueError(f"records[{b}].{field_name}: {got} entries where run 0 has {want}; "
+                                 "the runs of a batch must have one shape")
+        for key in ("duration", "t_s"):
+            if key in rec and rec[key] != records[0][key]:
+                raise ValueError(f"records[{b}].{key}: {rec[key]!r} where run 0 has "
+                                 f"{records[0][key]!r}; the runs of a batch share one time grid")
+
+
+def _on_active_runs(method):
+    """A batched callback asked for fewer rows than the batch has is answered
+    by the model of those runs (:meth:`FormationModel.active`); written once
+    here for every callback taking ``x`` and ``p``."""
+    names = list(inspect.signature(method).parameters)[1:]
+    at_x, at_p = names.index("x"), names.index("p")
+
+    @functools.wraps(method)
+    def callback(self, *args):
+        if self.batched and len(args[at_x]) != self.B:
+            return method(self.active(args[at_p]), *args)
+        return method(self, *args)
+    return callback
 
 
 class FormationModel:
@@ -378,94 +368,49 @@ class FormationModel:
         records = list(p) if self.batched else [p]
         if not records:
             raise ValueError("FormationModel records: an empty batch; give at least one run record")
+        robots = [np.asarray(r["robots"], dtype=float).reshape(-1, 3) for r in records]
+        obstacles = [np.asarray(r["obstacles"], dtype=float).reshape(-1, 2) for r in records]
+        _check_shapes(records, robots, obstacles)
         self.p = p
         self.records = records
         self.B = B = len(records)
-        robots = [np.asarray(r["robots"], dtype=float).reshape(-1, 3) for r in records]
-        obstacles = [np.asarray(r["obstacles"], dtype=float).reshape(-1, 2) for r in records]
         self.n = n = len(robots[0])
         self.n_state = 9 * n
-        for b in range(B):
-            for field_name, got, want in (("robots", len(robots[b]), n),
-                                          ("obstacles", len(obstacles[b]), len(obstacles[0]))):
-                if got != want:
-                    raise ValueError(f"records[{b}].{field_name}: {got} entries where run 0 has {want}; "
-                                     "the runs of a batch must have one shape")
-            for key in ("duration", "t_s"):
-                if key in records[b] and records[b][key] != records[0][key]:
-                    raise ValueError(f"records[{b}].{key}: {records[b][key]!r} where run 0 has "
-                                     f"{records[0][key]!r}; the runs of a batch share one time grid")
+        prm = _parameters(records, n)
         self._robots = np.stack(robots)
         self._leaders = _Leaders([r["leader"] for r in records])
         self._disturbances = _Disturbances([Disturbance.from_record(r) for r in records])
         shared_obstacles = all(np.array_equal(o, obstacles[0]) for o in obstacles)
         self.neighbours = Neighbours(obstacles[0] if shared_obstacles else np.stack(obstacles), n + 1)
-
-        def per(key):
-            return np.stack([np.asarray(r[key], dtype=float).reshape(n) for r in records])
-
-        def scalar(key):
-            return _per_run([float(r[key]) for r in records])
-
-        def variant(key):
-            return _per_run([r["variants"][key] for r in records])
-
-        self._delta, self._Delta, self._delta_tilde = per("delta"), per("Delta"), per("delta_tilde")
-        self._lam, self._Lam = per("lambda"), per("Lambda")
-        exit_corrected = np.array([r["variants"]["avoidance_exit"] == "corrected" for r in records])
-        self._r_exit = np.where(exit_corrected[:, None], self._Lam, self._lam)
-        self.meeting_band = scalar("meeting_band")
-        self.cos_kappa = _per_run([math.cos(r["kappa"] * math.pi / 2.0) for r in records])
-        self.cos_k = _per_run([math.cos(r["k"] * math.pi) for r in records])
-        self._u1 = dict(K_f=scalar("K_f"), rho_f=scalar("rho_f"), eta_bar=scalar("eta_bar"),
-                        d_min=scalar("d_min"), d_max=scalar("d_max"), delta=self._delta,
-                        delta_tilde=self._delta_tilde, variant=variant("denominator"))
-        self._u2 = dict(rho_rdv=scalar("rho_rdv"), K_rdv=scalar("K_rdv"), eta_bar=scalar("eta_bar"),
-                        d_min=scalar("d_min"), d_max=scalar("d_max"), omega_max=scalar("omega_max"),
-                        variant=variant("denominator"), omega_variant=variant("rendezvous_omega"),
-                        eta_v_variant=variant("eta_v"))
-        self._u3 = dict(v_max=scalar("v_max"), rho_2=scalar("rho_2"), d_min=scalar("d_min"),
-                        d_max=scalar("d_max"), omega_max=scalar("omega_max"), variant=variant("denominator"))
-        self.alpha_gain, self.beta_gain = scalar("alpha"), scalar("beta")
-        # per-run gains as the compiled plant reads them
-        self._gains_b = tuple(np.ascontiguousarray(np.broadcast_to(np.ravel(g), B), dtype=float)
-                              for g in (self.alpha_gain, self.beta_gain))
-        # the laws' parameters and readings as the compiled U1-U3 read them
-        self._law_prm = np.array([[float(r[k]) for k in LAW_PARAMS] for r in records])
-        self._law_codes = np.array([[choices.index(r["variants"][key]) for key, choices in LAW_CODES]
-                                    for r in records], dtype=np.int64)
+        self._delta, self._delta_tilde, self._r_exit = prm["delta"], prm["delta_tilde"], prm["r_exit"]
+        self.meeting_band, self.rdv_sign = prm["meeting_band"], prm["rdv_sign"]
+        self._gates, self._law_prm, self._law_codes, self._gains = (prm["gates"], prm["law_prm"], prm["law_codes"],
+                                                                    prm["gains"])
+        # the mode array of every follower in one location (the surface functions of that location)
+        self._all_in = tuple(np.full((B, n), loc, dtype=np.int64) for loc in range(len(LOCATIONS)))
         # d_c and gamma when nobody avoids (the kernels read them for followers in avoidance only)
         self._no_meeting = np.full((B, n), np.inf)
         self._no_gamma = np.zeros((B, n))
-        self._gates = np.column_stack([np.broadcast_to(np.ravel(g), B) for g in (self.cos_kappa, self.cos_k)])
-        # eq. 14 and its correction have sign(eps_rdv), eq. 16 has not.
-        self.rdv_sign = check_batch_variants([r["variants"] for r in records])
         # Public per-run views: shape (n,) for a single record.
         view = (lambda a: a) if self.batched else (lambda a: a[0])
-        self.delta, self.Delta = view(self._delta), view(self._Delta)
-        self.delta_tilde = view(self._delta_tilde)
-        self.lam, self.Lam, self.r_exit = view(self._lam), view(self._Lam), view(self._r_exit)
+        self.delta, self.Delta, self.delta_tilde = view(prm["delta"]), view(prm["Delta"]), view(prm["delta_tilde"])
+        self.lam, self.Lam, self.r_exit = view(prm["lam"]), view(prm["Lam"]), view(prm["r_exit"])
         self.robots = view(self._robots)
         self.obstacles = obstacles[0] if not self.batched else np.stack(obstacles)
         if not self.batched:
             self.leader = self._leaders.paths[0]
             self.disturbance = self._disturbances.dists[0]
-        # Two points for what the surfaces read (see _Memo); one for the rest.
-        by_value = (not self.batched) if probes is None else bool(probes)
-        self._bear = _Memo(self._bearing, size=2, by_value=by_value)
-        self._geom = _Memo(self._geometry, size=2, by_value=by_value)
-        self._clear = _Memo(self._clearance, size=2, by_value=by_value)
-        self._avoid = _Memo(self._avoid_geometry, size=2, by_value=by_value)
-        # The engine evaluates the control at one (t, x) with several side
-        # vectors and the plant with several controls (Filippov combinations),
-        # always with the same array: the parts that depend on the state only
-        # are kept for that array.
-        self._terms = _Memo(lambda t, x: {}, by_value=False)
-        self._diff = _Memo(self._differentiator, by_value=False)
-        self._inputs_at = [(None, None), (None, None)]
-        self._pose_at = (None, None)
-        self._modes_at = (None, None)
-        self._active = (None, None)
+        # The memos (hybrid.Memo): two points for what the surfaces read,
+        # recognised by bytes too when callbacks are probed at copies.
+        self.probes = (not self.batched) if probes is None else bool(probes)
+        self._bear = Memo(self._bearing, size=2, by_value=self.probes)
+        self._clear = Memo(self._clearance, size=2, by_value=self.probes)
+        self._avoid = Memo(self._avoid_geometry, size=2, by_value=self.probes)
+        self._surf = tuple(Memo(functools.partial(self._location_surfaces, loc), size=2, by_value=self.probes)
+                           for loc in range(len(LOCATIONS)))
+        self._inputs = Memo(self._leader_inputs, size=2)
+        self._pose_rows = Memo(self._leader_rows)
+        self._active = Memo(self._model_of_runs)
 
     def active(self, p):
         """The model of the runs a batched callback is called for.
@@ -486,13 +431,13 @@ class FormationModel:
         """
         if not self.batched:
             return self
-        index = np.asarray(p.index)
+        index = np.asarray(p.index, dtype=np.int64)
         if len(index) == self.B:
             return self
-        key = index.tobytes()
-        if self._active[0] != key:
-            self._active = (key, FormationModel([self.records[i] for i in index], probes=self._bear.by_value))
-        return self._active[1]
+        return self._active(index.tobytes())
+
+    def _model_of_runs(self, key):
+        return FormationModel([self.records[i] for i in np.frombuffer(key, dtype=np.int64)], probes=self.probes)
 
     def level(self, name):
         """Per-follower threshold ``name`` (``lam``, ``r_exit``, ``delta``, ``Delta``)
@@ -534,23 +479,12 @@ class FormationModel:
 
     def positions(self, t, x):
         """Robot positions ``(N, 2)`` (batch: ``(B, N, 2)``) with the leader in row 0 [m]."""
-        n = self.n
-        X = self._rows(x)
-        if positions_kernel is not None:
-            P = positions_kernel(X, self._pose_rows(t), n)
-            return P if x.ndim == 2 else P[0]
-        x_L, y_L, _ = self._leaders.pose(t)
-        P = np.empty((len(X), n + 1, 2))
-        # a float for one leader path, (B, 1) for several
-        P[:, 0, 0] = x_L if not isinstance(x_L, np.ndarray) else x_L[:, 0]
-        P[:, 0, 1] = y_L if not isinstance(y_L, np.ndarray) else y_L[:, 0]
-        P[:, 1:, 0] = X[:, :n]
-        P[:, 1:, 1] = X[:, n:2 * n]
+        P = positions_kernel(self._rows(x), self._pose_rows(t), self.n)
         return P if x.ndim == 2 else P[0]
 
     # -- time-only inputs ----------------------------------------------------------------
 
-    def _inputs(self, t):
+    def _leader_inputs(self, t):
         """The leader's pose as the differentiator measures it.
 
         Remembered for the last two instants: RK4 evaluates the plant twice
@@ -563,21 +497,21 @@ class FormationModel:
             ``(x_L, y_L, theta_L)`` [m, m, rad], each repeated for the ``n``
             followers: the layout of ``xi_1`` in the state.
         """
-        c = self._inputs_at
-        if c[0][0] == t:
-            return c[0][1]
-        if c[1][0] == t:
-            return c[1][1]
         pose = self._leaders.pose(t)
         n = self.n
         if isinstance(pose[0], np.ndarray):
-            f = np.repeat(np.hstack(pose), n, axis=1)
-        else:
-            # a list is cheaper to build than np.repeat of a tuple, same values
-            f = np.array([pose[0]] * n + [pose[1]] * n + [pose[2]] * n)
-        c[1] = c[0]
-        c[0] = (t, f)
-        return f
+            return np.repeat(np.hstack(pose), n, axis=1)
+        # a list is cheaper to build than np.repeat of a tuple, same values
+        return np.array([pose[0]] * n + [pose[1]] * n + [pose[2]] * n)
+
+    def _leader_rows(self, t):
+        """The leader's pose of every run, shape (B, 3) [m, m, rad] (what the kernels read)."""
+        pose = self._leaders.pose(t)
+        if isinstance(pose[0], np.ndarray):
+            return np.hstack(pose)
+        rows = np.empty((self.B, 3))
+        rows[:] = pose
+        return rows
 
     def breaks(self, p):
         """Instants where the disturbances' held parts change [s] (``hybrid.System(breaks=...)``).
@@ -592,28 +526,11 @@ class FormationModel:
         """
         return np.unique(np.concatenate([np.arange(1, len(d.held)) * d.hold for d in self._disturbances.dists]))
 
-    # -- geometry (cached per point) -------------------------------------------------
+    # -- geometry (remembered per point) ---------------------------------------------
 
     def _bearing(self, t, x):
-        """``z_1i`` [m], the bearing ``alpha_i`` [rad] and ``theta_L`` [rad], each (B, n)."""
-        n = self.n
-        X = self._rows(x)
-        x_L, y_L, th_L = self._leaders.pose(t)
-        if bearing_kernel is not None:
-            z1, alpha = bearing_kernel(X, self._pose_rows(t), n)
-        else:
-            z1, alpha = leader_relative(X[:, :n], X[:, n:2 * n], x_L, y_L)
-        return z1, alpha, th_L
-
-    def _geometry(self, t, x):
-        n = self.n
-        X = self._rows(x)
-        z1, alpha, th_L = self._bear(t, x)
-        TH = X[:, 2 * n:3 * n]
-        v_hat, omega_hat = leader_velocity_estimates(X[:, 6 * n:].reshape(-1, 3, n).transpose(1, 0, 2))
-        rel = alpha - th_L
-        return {"z1": z1, "eps_f": wrap(th_L - TH), "eps_rdv": wrap(TH - alpha),
-                "C_alpha": np.cos(rel), "S_alpha": np.sin(rel), "v_hat": v_hat, "omega_hat": omega_hat}
+        """``z_1i`` [m] and the bearing ``alpha_i`` [rad], each (B, n)."""
+        return bearing_kernel(self._rows(x), self._pose_rows(t), self.n)
 
     def _clearance(self, t, x):
         """Clearance of every follower [m], the positions and (dense case) the
@@ -630,6 +547,11 @@ class FormationModel:
         TH = self._rows(x)[:, 2 * self.n:3 * self.n]
         return avoidance_geometry(self.neighbours, P, TH, self._r_exit, self.meeting_band, clear, sq)
 
+    def _location_surfaces(self, loc, t, x):
+        """Both surfaces of location ``loc`` for every follower, (B, n, 2)."""
+        gamma = self._avoid(t, x)[0] if loc == AVOIDANCE else self._no_gamma
+        return surfaces_kernel(self._rows(x), self._pose_rows(t), self._all_in[loc], gamma, self._gates, self.n)
+
     @staticmethod
     def _out(x, value):
         """A (B, ...) result in the shape of one run when ``x`` is one run's state."""
@@ -637,94 +559,78 @@ class FormationModel:
 
     # -- atoms of the guards (section 3 sets) ----------------------------------------
 
+    @_on_active_runs
     def z1(self, t, x, p):
         """``z_1i`` of eq. 2 [m], shape (n,) or (B, n): ``q_i in X_delta`` iff ``z1 <= delta_i``."""
-        if self.batched and len(x) != self.B:
-            return self.active(p).z1(t, x, p)
         return self._out(x, self._bear(t, x)[0])
 
+    @_on_active_runs
     def clearance(self, t, x, p):
         """Distance to the nearest other robot or obstacle [m], shape (n,) or
         (B, n): ``q in X_lambda_i`` iff ``clearance <= lambda_i``."""
-        if self.batched and len(x) != self.B:
-            return self.active(p).clearance(t, x, p)
         return self._out(x, self._clear(t, x)[0])
 
     # -- discontinuity surfaces --------------------------------------------------------
     # Surfaces are evaluated far more often than anything else (Filippov
-    # side rates and equivalent values probe them at perturbed states), so
-    # each one computes only what it needs, from the unwrapped angles (sin
-    # and cos do not depend on the wrapping).
+    # side rates and equivalent values probe them at perturbed states); the
+    # two of a location are computed together and remembered per point.
 
+    @_on_active_runs
     def s_eps_f(self, t, x, p):
         """``sin(eps_f)``: surface of ``sign(eps_f)`` in eq. 10."""
-        if self.batched and len(x) != self.B:
-            return self.active(p).s_eps_f(t, x, p)
-        n = self.n
-        th_L = self._leaders.pose(t)[2]
-        return self._out(x, np.sin(th_L - self._rows(x)[:, 2 * n:3 * n]))
+        return self._out(x, self._surf[FOLLOWING](t, x)[..., 0])
 
+    @_on_active_runs
     def s_C_alpha(self, t, x, p):
         """``C_alpha``: surface of ``sign(C_alpha)`` in eq. 12."""
-        if self.batched and len(x) != self.B:
-            return self.active(p).s_C_alpha(t, x, p)
-        _, alpha, th_L = self._bear(t, x)
-        return self._out(x, np.cos(alpha - th_L))
+        return self._out(x, self._surf[FOLLOWING](t, x)[..., 1])
 
+    @_on_active_runs
     def s_eps_rdv(self, t, x, p):
         """``sin(eps_rdv)``: surface of ``sign(eps_rdv)`` in eq. 14 and its correction."""
-        if self.batched and len(x) != self.B:
-            return self.active(p).s_eps_rdv(t, x, p)
-        n = self.n
-        return self._out(x, np.sin(self._rows(x)[:, 2 * n:3 * n] - self._bear(t, x)[1]))
+        return self._out(x, self._surf[RENDEZVOUS](t, x)[..., 1])
 
+    @_on_active_runs
     def s_gate_rdv(self, t, x, p):
         """``cos(eps_rdv) - cos(kappa pi/2)``: the gate of eq. 13."""
-        if self.batched and len(x) != self.B:
-            return self.active(p).s_gate_rdv(t, x, p)
-        n = self.n
-        return self._out(x, np.cos(self._rows(x)[:, 2 * n:3 * n] - self._bear(t, x)[1]) - self.cos_kappa)
+        return self._out(x, self._surf[RENDEZVOUS](t, x)[..., 0])
 
+    @_on_active_runs
     def s_gamma(self, t, x, p):
         """``sin(gamma_i)``: surface of ``sign(gamma_i)`` in eq. 19."""
-        if self.batched and len(x) != self.B:
-            return self.active(p).s_gamma(t, x, p)
-        return self._out(x, np.sin(self._avoid(t, x)[0]))
+        return self._out(x, self._surf[AVOIDANCE](t, x)[..., 0])
 
+    @_on_active_runs
     def s_gate_ca(self, t, x, p):
         """``cos(gamma_i) - cos(k pi)``: the gate of eq. 19."""
-        if self.batched and len(x) != self.B:
-            return self.active(p).s_gate_ca(t, x, p)
-        return self._out(x, np.cos(self._avoid(t, x)[0]) - self.cos_k)
+        return self._out(x, self._surf[AVOIDANCE](t, x)[..., 1])
 
+    @_on_active_runs
     def all_surfaces(self, t, x, p, modes):
         """Every follower's current-location surfaces at once (``hybrid.System(surfaces=...)``).
 
-        Compiled (:data:`formation_model.kernels.surfaces_kernel`): the
-        values of :meth:`s_eps_f`, :meth:`s_C_alpha` (following),
-        :meth:`s_gate_rdv`, :meth:`s_eps_rdv` (rendezvous), :meth:`s_gamma`,
-        :meth:`s_gate_ca` (avoidance), bit for bit.
+        :data:`formation_model.kernels.surfaces_kernel`: the values of
+        :meth:`s_eps_f`, :meth:`s_C_alpha` (following), :meth:`s_gate_rdv`,
+        :meth:`s_eps_rdv` (rendezvous), :meth:`s_gamma`, :meth:`s_gate_ca`
+        (avoidance), bit for bit.
 
         Returns
         -------
         ndarray, shape (n, 2) or (B, n, 2)
         """
-        if self.batched and len(x) != self.B:
-            return self.active(p).all_surfaces(t, x, p, modes)
         modes = np.asarray(modes).reshape(-1, self.n)
-        n_avoid = self._mode_split(modes)[1][AVOIDANCE]
-        gamma = self._avoid(t, x)[0] if n_avoid else self._no_gamma
+        gamma = self._avoid(t, x)[0] if (modes == AVOIDANCE).any() else self._no_gamma
         return self._out(x, surfaces_kernel(self._rows(x), self._pose_rows(t), modes, gamma, self._gates, self.n))
 
     # -- callbacks -------------------------------------------------------------------------
 
+    @_on_active_runs
     def control(self, t, x, p, modes, sigma):
         """Supervisory control of eq. 7: ``u_i = U_{p_i}`` per follower.
 
-        Each law is evaluated over all followers (vectorized) when at least
-        one follower is in its location, and selected by mode masks (U3
-        only for the followers in ``avoidance``, since it needs neighbour
-        queries).
+        :data:`formation_model.kernels.laws_kernel`: each follower's law by
+        its mode (the meeting points of U3 are computed only when a follower
+        is in ``avoidance``, since they need neighbour queries).
 
         Parameters
         ----------
@@ -749,93 +655,18 @@ class FormationModel:
             ``[t_k, t_{k+1})`` like the control (every RK4 stage integrates
             the value of that interval).
         """
-        if self.batched and len(x) != self.B:
-            return self.active(p).control(t, x, p, modes, sigma)
         n = self.n
         modes = np.asarray(modes).reshape(-1, n)
         sigma = sigma.reshape(-1, n, sigma.shape[-1])
-        mkey, (n_foll, n_rdv, n_avoid), foll, avoid, u3 = self._mode_split(modes)
-        if laws_kernel is not None:
-            # the three laws in one compiled call, with the numpy path's bits
-            d_c = self._avoid(t, x)[1] if n_avoid else self._no_meeting
-            laws = laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm,
-                               self._law_codes, self._delta, self._delta_tilde, d_c, n)
-            return self._out(x, np.concatenate((laws, self._disturbances.held(t)), axis=1))
-        terms = self._terms(t, x)
-        s0, s1 = sigma[..., 0], sigma[..., 1]
-        u = np.empty((len(modes), 4, n))
-        u[:, 2:] = self._disturbances.held(t)
-        g = self._geom(t, x)
-        if n_foll:
-            v1, w1 = following_control(g["eps_f"], s0, s1, g["z1"], g["v_hat"], g["omega_hat"],
-                                       state_terms=terms, **self._u1)
-        if n_rdv:
-            v2, w2 = rendezvous_control(g["eps_rdv"], s1, s0, g["z1"], g["C_alpha"], g["S_alpha"],
-                                        g["v_hat"], state_terms=terms, **self._u2)
-        if n_foll and n_rdv:
-            u[:, 0] = np.where(foll, v1, v2)
-            u[:, 1] = np.where(foll, w1, w2)
-        elif n_foll:
-            u[:, 0], u[:, 1] = v1, w1
-        elif n_rdv:
-            u[:, 0], u[:, 1] = v2, w2
-        if n_avoid:
-            _, d_c = self._avoid(t, x)
-            # the gain of U3 is kept per set of avoiding followers: the
-            # modes may change at one state (urgent edges at an instant)
-            v3, w3 = avoidance_control(s0[avoid], s1[avoid], d_c[avoid], state_terms=terms.setdefault(mkey, {}),
-                                       **u3)
-            u_v, u_w = u[:, 0], u[:, 1]
-            u_v[avoid] = v3
-            u_w[avoid] = w3
-        return self._out(x, u)
+        d_c = self._avoid(t, x)[1] if (modes == AVOIDANCE).any() else self._no_meeting
+        laws = laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm, self._law_codes,
+                           self._delta, self._delta_tilde, d_c, n)
+        return self._out(x, np.concatenate((laws, self._disturbances.held(t)), axis=1))
 
-    def _pose_rows(self, t):
-        """The leader's pose of every run, shape (B, 3) [m, m, rad] (what the
-        compiled kernels read), remembered for the last instant."""
-        if self._pose_at[0] == t:
-            return self._pose_at[1]
-        pose = self._leaders.pose(t)
-        if isinstance(pose[0], np.ndarray):
-            rows = np.hstack(pose)
-        else:
-            rows = np.empty((self.B, 3))
-            rows[:] = pose
-        self._pose_at = (t, rows)
-        return rows
-
-    def _mode_split(self, modes):
-        """What :meth:`control` needs of a mode array ``(B, n)``, kept for
-        the last one (modes change only at events).
-
-        Returns
-        -------
-        key : bytes
-            ``modes.tobytes()``.
-        counts : list of int
-            Followers in each location.
-        foll, avoid : ndarray of bool, shape (B, n)
-            Followers in ``following``, in ``avoidance``.
-        u3 : dict
-            Parameters of U3 for the avoiding followers.
-        """
-        key = modes.tobytes()
-        if self._modes_at[0] != key:
-            avoid = modes == AVOIDANCE
-            runs = np.nonzero(avoid)[0]
-            self._modes_at = (key, (key, np.bincount(modes.ravel(), minlength=3).tolist(), modes == FOLLOWING,
-                                    avoid, {k: _per_run_subset(v, runs) for k, v in self._u3.items()}))
-        return self._modes_at[1]
-
-    def _differentiator(self, t, x):
-        """``xi_1'`` and ``xi_2'`` of section 3.1, each of shape (B, 3 n) in the state layout."""
-        n = self.n
-        X = self._rows(x)
-        return differentiator_rhs(X[:, 3 * n:6 * n], X[:, 6 * n:], self._inputs(t), self.alpha_gain,
-                                  self.beta_gain)
-
+    @_on_active_runs
     def plant(self, t, x, p, modes, u):
-        """Eq. 1 with disturbances and the differentiator of section 3.1.
+        """Eq. 1 with disturbances and the differentiator of section 3.1
+        (:data:`formation_model.kernels.plant_kernel`).
 
         Parameters
         ----------
@@ -852,21 +683,15 @@ class FormationModel:
         -------
         ndarray, shape (9 n,) or (B, 9 n)
         """
-        if self.batched and len(x) != self.B:
-            return self.active(p).plant(t, x, p, modes, u)
         n = self.n
         U = u.reshape(-1, 4, n)
         d, f = self._disturbances.value(U[:, 2:], t), self._inputs(t)
-        if plant_kernel is not None:
-            # the same arithmetic in one compiled loop (formation_model.kernels)
-            return self._out(x, plant_kernel(self._rows(x), U, d, f.reshape(-1, 3 * n), *self._gains_b, n))
-        dX, dY, dTH = unicycle_rhs(self._rows(x)[:, 2 * n:3 * n], U[:, 0], U[:, 1], d[:, 0], d[:, 1])
-        dxi1, dxi2 = self._diff(t, x)
-        return self._out(x, np.concatenate((dX, dY, dTH, dxi1, dxi2), axis=1))
+        return self._out(x, plant_kernel(self._rows(x), U, d, f.reshape(-1, 3 * n), *self._gains, n))
 
+    @_on_active_runs
     def plant_step(self, t, h, x, p, modes, u):
         """One RK4 step of :meth:`plant` over ``[t, t + h]`` with ``u`` held,
-        in one compiled call (:data:`formation_model.kernels.rk4_kernel`).
+        in one call (:data:`formation_model.kernels.rk4_kernel`).
 
         ``hybrid.System(plant_step=...)``: the same values, bit for bit, as
         the engine's four :meth:`plant` calls (``hybrid.rk4_step``);
@@ -884,12 +709,10 @@ class FormationModel:
         ndarray, shape (9 n,) or (B, 9 n)
             The state at ``t + h``.
         """
-        if self.batched and len(x) != self.B:
-            return self.active(p).plant_step(t, h, x, p, modes, u)
         n = self.n
         U = u.reshape(-1, 4, n)
         held, dist = U[:, 2:], self._disturbances.value
         d0, dm, d1 = dist(held, t), dist(held, t + h / 2), dist(held, t + h)
         f0, fm, f1 = self._inputs(t), self._inputs(t + h / 2), self._inputs(t + h)
         return self._out(x, rk4_kernel(self._rows(x), U, d0, dm, d1, f0.reshape(-1, 3 * n),
-                                       fm.reshape(-1, 3 * n), f1.reshape(-1, 3 * n), *self._gains_b, n, h))
+                                       fm.reshape(-1, 3 * n), f1.reshape(-1, 3 * n), *self._gains, n, h))

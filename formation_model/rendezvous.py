@@ -28,106 +28,36 @@ enters affinely, ``v_i = v_on (1 + sigma_gate)/2``, so that a Filippov
 sliding motion along it, if any, is the convex combination of the two sides
 (and a sample within the tolerance of the gate gets half of ``v_on``).
 
+Each formula is written once, for one follower in floats (:func:`u2`,
+:func:`omega_corrected`, :func:`surfaces`; compiled with numba,
+:mod:`formation_model.scalar`); the model calls them through the loops of
+:mod:`formation_model.kernels`; :func:`rendezvous_control` and
+:func:`rendezvous_omega_corrected` are generated from them for arrays.
+
 References
 ----------
 Guerra et al. 2015, eq. (1), (13)-(16), Lemma 2; ``proofs.lemmas`` (check
 ``lemma2_V_rdv``) for the corrected law.
 """
 
+import math
+
 import numpy as np
 
-from .following import denominator
+from . import constants
+from .scalar import FLOAT_MAX, compiled, divide, maximum, minimum
 
-__all__ = ["rendezvous_control", "rendezvous_omega_corrected"]
+__all__ = ["u2", "omega_corrected", "surfaces", "rendezvous_control", "rendezvous_omega_corrected",
+           "EQ14", "EQ16", "CORRECTED"]
 
-
-def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_hat, *, rho_rdv,
-                       K_rdv, eta_bar, d_min, d_max, omega_max, variant, omega_variant,
-                       eta_v_variant, state_terms=None):
-    """U2 for many followers.
-
-    Parameters
-    ----------
-    eps_rdv : ndarray, shape (n,)
-        ``theta_i - alpha_i`` wrapped to ``[-pi, pi)`` [rad].
-    sigma_eps : ndarray, shape (n,)
-        Side of ``sin(eps_rdv)`` (replaces ``sign(eps_rdv)`` of eq. 14 and
-        of its correction; unused with eq. 16).
-    sigma_gate : ndarray, shape (n,)
-        Side of the gate ``cos(eps_rdv) - cos(kappa pi/2)``.
-    z1 : ndarray, shape (n,)
-        Distance to the leader [m], ``> 0``.
-    C_alpha, S_alpha : ndarray, shape (n,)
-    v_hat : ndarray, shape (n,)
-        ``v_L_hat`` [m/s].
-    rho_rdv, K_rdv, eta_bar, d_min, d_max : float
-    omega_max : float
-        Saturation of ``omega_i`` in the ``eq16`` reading [rad/s].
-    variant : {'literal', 'corrected'} or ndarray of str, shape (B, 1)
-        The ``denominator`` variant. With a leading batch axis on the
-        arrays (``B`` runs), every variant and scalar parameter may be given
-        per run, shape ``(B, 1)``; the reading is then selected per run.
-    omega_variant : {'eq14', 'eq16', 'corrected'} or ndarray of str
-        The ``rendezvous_omega`` variant. ``corrected`` divides by ``1 +
-        d_min`` whatever the ``denominator`` variant (which still sets
-        ``den`` in ``v_i``), as :func:`rendezvous_omega_corrected` explains.
-    eta_v_variant : {'zero', 'bound'} or ndarray of str
-    state_terms : dict, optional
-        Scratch space shared by calls at one state, as in
-        :func:`formation_model.following.following_control`: the parts that
-        do not depend on the sides are computed on the first call and reused.
-
-    Returns
-    -------
-    v, omega : ndarray, shape (n,)
-        [m/s], [rad/s].
-
-    References
-    ----------
-    Guerra et al. 2015, eq. (13), (14), (16).
-    """
-    terms = None if state_terms is None else state_terms.get("U2")
-    if terms is None:
-        den = denominator(d_min, variant)
-        lead = C_alpha * v_hat
-        if not isinstance(eta_v_variant, str):
-            lead = np.where(eta_v_variant == "bound", lead + np.abs(C_alpha) * eta_bar, lead)
-        elif eta_v_variant == "bound":
-            lead = lead + np.abs(C_alpha) * eta_bar
-        # v_i of eq. 13 with the gate open; the leader's part of the
-        # compensation of eq. 14/16; the factor of v_i in it
-        terms = (np.cos(eps_rdv) * (lead + rho_rdv) / den, S_alpha * v_hat + np.abs(S_alpha) * eta_bar,
-                 np.sin(eps_rdv) * (1.0 + d_max))
-        if state_terms is not None:
-            state_terms["U2"] = terms
-    v_open, head, sin_gain = terms
-    v = (0.5 * (1.0 + sigma_gate)) * v_open
-    comp = -(head + sin_gain * v) / z1
-
-    def omega_of(name):
-        if name == "eq14":
-            return comp - rho_rdv * sigma_eps - (K_rdv + (d_max - d_min) * np.abs(v) / z1) * eps_rdv
-        if name == "corrected":
-            return rendezvous_omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, rho_rdv=rho_rdv,
-                                              K_rdv=K_rdv, eta_bar=eta_bar, d_min=d_min, d_max=d_max)
-        # eq. 16: gain z1/([d_max - d_min]|v|) is infinite where v = 0, so the
-        # term is +-inf there (0/0 = nan, i.e. eps_rdv = 0, counts as 0); the
-        # saturation at omega_max then gives -omega_max sign(eps_rdv).
-        with np.errstate(divide="ignore", invalid="ignore"):
-            gain_term = np.nan_to_num(z1 * eps_rdv / ((d_max - d_min) * np.abs(v)), nan=0.0)
-        return np.clip(comp - K_rdv * eps_rdv - gain_term, -omega_max, omega_max)
-
-    if isinstance(omega_variant, str):
-        return v, omega_of(omega_variant)
-    omega = None
-    for name in np.unique(omega_variant).tolist():
-        w = omega_of(name)
-        omega = w if omega is None else np.where(omega_variant == name, w, omega)
-    return v, omega
+#: The ``rendezvous_omega`` readings as the compiled law reads them: their
+#: index in :data:`formation_model.constants.VARIANTS`.
+EQ14, EQ16, CORRECTED = (constants.VARIANTS["rendezvous_omega"].index(name)
+                         for name in ("eq14", "eq16", "corrected"))
 
 
-def rendezvous_omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, *, rho_rdv, K_rdv, eta_bar,
-                               d_min, d_max):
+@compiled
+def omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, rho_rdv, K_rdv, eta_bar, d_min, d_max):
     """``omega_i`` of eq. 14 corrected so that Lemma 2 (item 1) holds.
 
     ::
@@ -166,17 +96,17 @@ def rendezvous_omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, *, rho
 
     Parameters
     ----------
-    eps_rdv : ndarray, shape (n,)
+    eps_rdv : float
         ``theta_i - alpha_i`` wrapped to ``[-pi, pi)`` [rad].
-    sigma_eps : ndarray, shape (n,)
+    sigma_eps : float
         Side of ``sin(eps_rdv)``; stands for ``sign(eps_rdv)``.
-    z1 : ndarray, shape (n,)
+    z1 : float
         Distance to the leader [m], ``> 0``.
-    S_alpha : ndarray, shape (n,)
+    S_alpha : float
         ``sin(alpha_i - theta_L)``.
-    v_hat : ndarray, shape (n,)
+    v_hat : float
         ``v_L_hat`` [m/s].
-    v : ndarray, shape (n,)
+    v : float
         ``v_i`` of eq. 13 [m/s].
     rho_rdv : float
         [rad/s].
@@ -189,14 +119,122 @@ def rendezvous_omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, *, rho
 
     Returns
     -------
-    ndarray, shape (n,)
+    float
         ``omega_i`` [rad/s].
 
     References
     ----------
-    Guerra et al. 2015, eq. (1), (14), Lemma 2; ``proofs.lemmas._omega_rdv``.
+    Guerra et al. 2015, eq. (1), (14), Lemma 2; ``proofs.lemmas`` (the law ``omega_rdv``).
     """
-    abs_S = np.abs(S_alpha)
-    robust = (abs_S * eta_bar + abs_S * v_hat * (d_max - d_min) / (1.0 + d_min)) / z1 + rho_rdv
-    return -(S_alpha * v_hat / z1 + sigma_eps * robust + (1.0 + d_max) * v * np.sin(eps_rdv) / z1
+    abs_S = abs(S_alpha)
+    robust = divide(abs_S * eta_bar + abs_S * v_hat * (d_max - d_min) / (1.0 + d_min), z1) + rho_rdv
+    return -(divide(S_alpha * v_hat, z1) + sigma_eps * robust + divide((1.0 + d_max) * v * math.sin(eps_rdv), z1)
              + K_rdv * eps_rdv) / (1.0 + d_min)
+
+
+@compiled
+def u2(eps_rdv, sigma_gate, sigma_eps, z1, C_alpha, S_alpha, v_hat, rho_rdv, K_rdv, eta_bar, d_min, d_max,
+       omega_max, literal, reading, eta_bound):
+    """U2 of eq. 13 with ``omega_i`` of eq. 14, eq. 16 or the correction, for one follower.
+
+    Parameters
+    ----------
+    eps_rdv : float
+        ``theta_i - alpha_i`` wrapped to ``[-pi, pi)`` [rad].
+    sigma_gate : float
+        Side of the gate ``cos(eps_rdv) - cos(kappa pi/2)``.
+    sigma_eps : float
+        Side of ``sin(eps_rdv)`` (replaces ``sign(eps_rdv)`` of eq. 14 and
+        of its correction; unused with eq. 16).
+    z1 : float
+        Distance to the leader [m], ``> 0``.
+    C_alpha, S_alpha : float
+    v_hat : float
+        ``v_L_hat`` [m/s].
+    rho_rdv, K_rdv, eta_bar, d_min, d_max : float
+    omega_max : float
+        Saturation of ``omega_i`` in the ``eq16`` reading [rad/s].
+    literal : bool
+        The ``denominator`` variant is ``literal`` (it sets ``den`` of
+        ``v_i``; the corrected ``omega_i`` divides by ``1 + d_min`` whatever
+        it is, as :func:`omega_corrected` explains).
+    reading : int
+        The ``rendezvous_omega`` variant: :data:`EQ14`, :data:`EQ16` or
+        :data:`CORRECTED`.
+    eta_bound : bool
+        The ``eta_v`` variant is ``bound`` (``C_alpha (v_L_hat + eta_v)``
+        replaced by ``C_alpha v_L_hat + |C_alpha| eta_bar``), else ``zero``.
+
+    Returns
+    -------
+    v, omega : float
+        [m/s], [rad/s].
+
+    References
+    ----------
+    Guerra et al. 2015, eq. (13), (14), (16).
+    """
+    den = constants.denominator(d_min, literal)
+    lead = C_alpha * v_hat
+    if eta_bound:
+        lead = lead + abs(C_alpha) * eta_bar
+    # v_i of eq. 13 with the gate open; the leader's part of the compensation
+    # of eq. 14/16; the factor of v_i in it
+    v_open = math.cos(eps_rdv) * (lead + rho_rdv) / den
+    head = S_alpha * v_hat + abs(S_alpha) * eta_bar
+    sin_gain = math.sin(eps_rdv) * (1.0 + d_max)
+    v = (0.5 * (1.0 + sigma_gate)) * v_open
+    comp = divide(-(head + sin_gain * v), z1)
+    spread = d_max - d_min
+    if reading == EQ14:
+        return v, comp - rho_rdv * sigma_eps - (K_rdv + divide(spread * abs(v), z1)) * eps_rdv
+    if reading == CORRECTED:
+        return v, omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, rho_rdv, K_rdv, eta_bar, d_min, d_max)
+    # eq. 16: the gain z1/([d_max - d_min]|v|) is infinite where v = 0, so the
+    # term is +-inf there (0/0 = nan, i.e. eps_rdv = 0, counts as 0, as
+    # np.nan_to_num); the saturation at omega_max then gives -omega_max sign(eps_rdv).
+    q = divide(z1 * eps_rdv, spread * abs(v))
+    if q != q:
+        q = 0.0
+    elif q == math.inf:
+        q = FLOAT_MAX
+    elif q == -math.inf:
+        q = -FLOAT_MAX
+    return v, minimum(maximum(comp - K_rdv * eps_rdv - q, -omega_max), omega_max)
+
+
+@compiled
+def surfaces(theta, alpha, cos_kappa):
+    """The surfaces of ``rendezvous`` for one follower: the gate
+    ``cos(eps_rdv) - cos(kappa pi/2)`` of eq. 13 and ``sin(eps_rdv)`` of
+    eq. 14, from the unwrapped angles [rad]."""
+    return math.cos(theta - alpha) - cos_kappa, math.sin(theta - alpha)
+
+
+_u2 = np.vectorize(u2, otypes=[float, float])
+_omega_corrected = np.vectorize(omega_corrected, otypes=[float])
+
+
+def rendezvous_control(eps_rdv, sigma_eps, sigma_gate, z1, C_alpha, S_alpha, v_hat, *, rho_rdv,
+                       K_rdv, eta_bar, d_min, d_max, omega_max, variant, omega_variant, eta_v_variant):
+    """:func:`u2` over arrays of followers (broadcast), with the variants by name.
+
+    ``variant``, ``omega_variant``, ``eta_v_variant`` are the
+    ``denominator``, ``rendezvous_omega`` and ``eta_v`` readings (one, or an
+    array of one per run); the other parameters those of :func:`u2`.
+
+    Returns
+    -------
+    v, omega : ndarray
+        [m/s], [rad/s].
+    """
+    readings = constants.VARIANTS["rendezvous_omega"]
+    reading = np.vectorize(readings.index, otypes=[np.int64])(omega_variant)
+    return _u2(eps_rdv, sigma_gate, sigma_eps, z1, C_alpha, S_alpha, v_hat, rho_rdv, K_rdv, eta_bar, d_min,
+               d_max, omega_max, np.asarray(variant) == "literal", reading, np.asarray(eta_v_variant) == "bound")
+
+
+def rendezvous_omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, *, rho_rdv, K_rdv, eta_bar,
+                               d_min, d_max):
+    """:func:`omega_corrected` over arrays (broadcast) [rad/s]."""
+    return _omega_corrected(eps_rdv, sigma_eps, z1, S_alpha, v_hat, v, rho_rdv, K_rdv, eta_bar, d_min, d_max)

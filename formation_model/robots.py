@@ -7,32 +7,39 @@
 with ``-1 < d_min <= d_{k,i} <= d_max`` (see
 :mod:`formation_model.disturbance`).
 
+The formula is written once, for one robot in floats (:func:`unicycle`,
+compiled with numba, :mod:`formation_model.scalar`); the model integrates it
+through :func:`formation_model.kernels.plant_kernel`.
+
 References
 ----------
 Guerra et al. 2015, eq. (1).
 """
 
-import numpy as np
+import math
 
-__all__ = ["unicycle_rhs"]
+from .scalar import compiled
+
+__all__ = ["unicycle"]
 
 
-def unicycle_rhs(theta, v, omega, d1, d2):
-    """Right-hand side of eq. 1 for many robots.
+@compiled
+def unicycle(theta, v, omega, d1, d2):
+    """Right-hand side of eq. 1 for one robot.
 
     Parameters
     ----------
-    theta : ndarray, shape (n,)
-        Headings [rad].
-    v, omega : ndarray, shape (n,)
+    theta : float
+        Heading [rad].
+    v, omega : float
         Inputs [m/s], [rad/s].
-    d1, d2 : ndarray, shape (n,)
+    d1, d2 : float
         Input disturbances [-].
 
     Returns
     -------
-    dx, dy, dtheta : ndarray, shape (n,)
+    dx, dy, dtheta : float
         [m/s, m/s, rad/s].
     """
     speed = (1.0 + d1) * v
-    return np.cos(theta) * speed, np.sin(theta) * speed, (1.0 + d2) * omega
+    return math.cos(theta) * speed, math.sin(theta) * speed, (1.0 + d2) * omega

@@ -73,6 +73,7 @@ import numpy as np
 from hybrid.atomic import atomic_write_text
 
 from . import scenario_toml
+from .constants import Delta, T_f_bar
 from .disturbance import disturbance_range, points_range
 from .leader import LeaderPath
 from .paper import paper_scenario
@@ -112,14 +113,6 @@ _SEMANTICS = ("continuous", "sampled")
 SOLVER_RANGES = {"rtol": (100 * 2.220446049250313e-16, 1e-2, "scipy floor 100 eps .. 1e-2"),
                  "atol": (0.0, 1e-2, "0 < atol <= 1e-2 (m, rad)"),
                  "surface_tol": (0.0, 0.1, "0 <= surface_tol <= 0.1 (rad)")}
-
-
-def T_f_bar(K_f, rho_f):
-    """Upper bound of the U1 orientation time, after eq. 11 [s].
-
-    ``T_f_bar = ln(1 + K_f pi / rho_f) / K_f``.
-    """
-    return math.log1p(K_f * math.pi / rho_f) / K_f
 
 
 @dataclass
@@ -178,8 +171,8 @@ class Scenario:
         """``Delta_i``: as given, else ``delta_i + v_L_max T_f_bar`` (section 3.2) [m]."""
         if "Delta" in self.params:
             return list(self.params["Delta"])
-        tf = T_f_bar(self.params["K_f"], self.params["rho_f"])
-        return [d + self.params["v_L_max"] * tf for d in self.params["delta"]]
+        p = self.params
+        return [Delta(d, p["v_L_max"], p["K_f"], p["rho_f"]) for d in p["delta"]]
 
     def record(self):
         """Flat JSON-able run record: what a trace stores as ``trace.params``.

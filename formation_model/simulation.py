@@ -281,8 +281,10 @@ def _avoidance_signals(model, t, xs):
     step = max(1, _SIGNAL_BLOCK // max(1, n * (n + 1 + len(model.obstacles))))
     for a in range(0, S, step):
         b = min(S, a + step)
-        sq = model.neighbours.sq_distances(P[a:b]) if model.neighbours.dense else None
-        clear[a:b] = model.neighbours.clearance(P[a:b], sq)
+        if model.neighbours.dense:
+            sq, clear[a:b] = model.neighbours.dense_block(P[a:b])
+        else:
+            sq, clear[a:b] = None, model.neighbours.clearance(P[a:b])
         gamma[a:b], d_c[a:b] = avoidance_geometry(model.neighbours, P[a:b], TH[a:b], radius[a:b],
                                                   model.meeting_band, clear[a:b], sq)
     return clear, gamma, d_c

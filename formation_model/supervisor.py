@@ -44,7 +44,6 @@ import hybrid
 import numpy as np
 
 from .model import AVOIDANCE, FOLLOWING, LOCATIONS, RENDEZVOUS
-from .kernels import rk4_kernel, surfaces_kernel
 
 __all__ = ["build_automaton", "build_system", "initial_modes"]
 
@@ -98,12 +97,8 @@ def build_system(model):
     single record the per-run callbacks of both semantics.
     """
     extra = {"batched": True} if model.batched else {}
-    if rk4_kernel is not None:
-        extra["plant_step"] = model.plant_step
-    if surfaces_kernel is not None:
-        extra["surfaces"] = model.all_surfaces
     return hybrid.System([build_automaton(model)], control=model.control, plant=model.plant, breaks=model.breaks,
-                         **extra)
+                         plant_step=model.plant_step, surfaces=model.all_surfaces, **extra)
 
 
 def initial_modes(model, x0, t0=0.0):

@@ -57,15 +57,9 @@ Guerra et al. 2015, eq. (8), (10), (12)-(14), (16), (19), Lemma 2; docs/design.m
 §9.
 """
 
-__all__ = ["VARIANTS", "check_variants"]
+from .constants import VARIANTS
 
-#: Allowed readings per variant key (a schema, not parameters).
-VARIANTS = {
-    "denominator": ("literal", "corrected"),
-    "rendezvous_omega": ("eq14", "eq16", "corrected"),
-    "eta_v": ("zero", "bound"),
-    "avoidance_exit": ("literal", "corrected"),
-}
+__all__ = ["VARIANTS", "check_variants"]
 
 
 def check_variants(variants):

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 
 from formation_model.avoidance import avoidance_control, z2
-from formation_model.following import following_control, rho_0, zeta
+from formation_model.following import following_control, rho_0, zeta_of
 from formation_model.rendezvous import rendezvous_control, rendezvous_omega_corrected
 
 D_MIN, D_MAX, ETA = -0.1, 0.2, 0.05
 
 
 def test_zeta_ramp():
-    assert zeta(np.array([0.5, 0.8, 0.9, 1.0, 1.3]), 0.8, 1.0).tolist() == pytest.approx(
+    assert zeta_of(np.array([0.5, 0.8, 0.9, 1.0, 1.3]), 0.8, 1.0).tolist() == pytest.approx(
         [0.0, 0.0, 0.5, 1.0, 1.0])
 
 

@@ -3,7 +3,8 @@
 import numpy as np
 
 from formation_model import scenario
-from formation_model.model import AVOIDANCE, FOLLOWING, RENDEZVOUS, FormationModel, _Memo
+from formation_model.model import AVOIDANCE, FOLLOWING, RENDEZVOUS, FormationModel
+from hybrid import Memo
 
 
 def test_memo_recognises_identity_then_bytes_and_forgets_beyond_size():
@@ -13,17 +14,29 @@ def test_memo_recognises_identity_then_bytes_and_forgets_beyond_size():
         calls.append((t, x.tolist()))
         return t + x.sum()
 
-    memo = _Memo(fn, size=2)
+    memo = Memo(fn, size=2, by_value=True)
     x = np.array([1.0, 0.0])
     assert memo(0.0, x) == 1.0 and memo(0.0, x) == 1.0 and len(calls) == 1
     assert memo(0.0, x.copy()) == 1.0 and len(calls) == 1          # same bytes
     assert memo(0.0, np.array([1.0, -0.0])) == 1.0 and len(calls) == 2  # -0.0: other bytes
     assert memo(0.5, x) == 1.5 and len(calls) == 3                   # other time
     assert memo(0.0, x) == 1.0 and len(calls) == 4                   # evicted (size 2)
-    ident = _Memo(fn, by_value=False)
+    ident = Memo(fn)
     ident(0.0, x)
     ident(0.0, x.copy())
     assert len(calls) == 6
+
+
+def test_memo_of_keys_without_a_state():
+    """An instant, or bytes, as the key (x left None): recognised by ==."""
+    calls = []
+    memo = Memo(lambda t: calls.append(t) or [t], size=2)
+    first = memo(1.0)
+    assert memo(1.0) is first and memo(2.0) == [2.0] and memo(1.0) is first and len(calls) == 2
+    memo(3.0)
+    assert memo(1.0) is not first and len(calls) == 4                # evicted (size 2)
+    by_bytes = Memo(lambda key: calls.append(key) or len(key))
+    assert by_bytes(np.arange(3).tobytes()) == by_bytes(np.arange(3).tobytes()) == 24 and len(calls) == 5
 
 
 def test_callbacks_do_not_depend_on_what_the_memos_have_seen():
