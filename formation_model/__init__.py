@@ -8,6 +8,13 @@ simulation in either semantics (one run, or a batch of sampled runs), the
 paper's signals over a trace and the check that a trace is a solution. The
 command line is the ``formation`` package, on top of this one.
 
+Each per-follower formula is one function of floats in the module of its
+concept (``robots``, ``differentiator``, ``following``, ``rendezvous``,
+``avoidance``, ``geometry``; the shared definitions in ``constants``),
+compiled by numba when it is there (``scalar``) and evaluated by the loops of
+``kernels`` (docs/design.md §8). Scenarios: ``scenario`` (schema and
+validation), ``scenario_toml`` (files), ``placement`` (where robots start).
+
 >>> from formation_model import scenario, simulate_scenario, signals
 >>> sc = scenario.load("paper", overrides={"duration": 5.0})
 >>> trace = simulate_scenario(sc, semantics="sampled")
