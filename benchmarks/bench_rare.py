@@ -9,7 +9,7 @@ positions):
 1. **validation** at ``L = 1.04`` m (``p ~ 2e-2``): a plain ensemble of
    ``ENSEMBLE_RUNS`` runs and its exact Clopper-Pearson interval against the
    subset-simulation estimate with ``N = 500`` per level;
-2. **deep level** ``L = 0.97`` m: the estimate with ``N = 1000`` per level,
+2. **deep level** ``L = 0.96`` m: the estimate with ``N = 1000`` per level,
    its cost, and the plain Monte Carlo runs the same coefficient of variation
    would take (``(1 - p) / (p cv^2)``);
 3. **sensitivity**: Sobol indices over ``poses_0, poses_1, poses_2,
@@ -41,7 +41,7 @@ from formation_model import scenario
 WORKERS = 2
 PERTURB = ("poses=0.1",)
 VALIDATION_LEVEL = 1.04
-DEEP_LEVEL = 0.97
+DEEP_LEVEL = 0.96
 
 
 def _base():

@@ -172,3 +172,47 @@ def test_missing_openturns_names_the_extra(tmp_path, monkeypatch):
 def test_clopper_pearson_is_the_beta_quantile():
     # The bound of an unreached level: the exact upper end, independent of scipy's binomtest.
     assert stats.clopper_pearson(0, 100, 0.95)[1] == pytest.approx(beta_dist.ppf(0.975, 1, 100))
+
+
+@pytest.fixture
+def scheduler_on_localhost():
+    """A ``dask scheduler`` and one ``dask worker`` on 127.0.0.1 (a free port), killed afterwards."""
+    import os
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("dask")
+    if not exe.exists():
+        pytest.skip("the dask command of dask[distributed] is not installed beside this Python")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+
+    def start(*args):
+        return subprocess.Popen([str(exe), *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+    procs = [start("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard")]
+    end = time.monotonic() + 120
+    while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
+        assert time.monotonic() < end and procs[0].poll() is None, "no scheduler within 120 s"
+        time.sleep(0.2)
+    address = f"tcp://127.0.0.1:{port}"
+    procs.append(start("worker", address, "--nthreads", "1", "--no-dashboard"))
+    yield address
+    for p in reversed(procs):
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+        p.wait(timeout=30)
+
+
+def test_on_a_dask_scheduler_the_same_estimate_as_in_process(tmp_path, scheduler_on_localhost):
+    kw = dict(runs=20, level=1.1, bound="min_separation:0", perturb=PERTURB, progress=False, check_rate=0.0,
+              seed=4)
+    here = run_rare(_base(), out=tmp_path / "here", workers=1, **kw)
+    there = run_rare(_base(), out=tmp_path / "there", scheduler=scheduler_on_localhost, **kw)
+    assert there["runs_computed"] == there["rare"]["simulations"] > 0
+    assert there["rare"] == here["rare"]
