@@ -44,6 +44,7 @@ from hybrid.atomic import atomic_write_text
 from hybrid.provenance import provenance
 from reports import registry
 
+from . import stats
 from .execute import check_campaign_size
 from .jobs import CampaignSpec, chunk_size_for, row_columns
 from .rare import MissingLibrary, limit_state_space
@@ -251,7 +252,8 @@ def run_sensitivity(base, *, out, runs, perturb, semantics=None, seed=0, confide
     summary = {"kind": "sensitivity", "scenario": base.name, "semantics": sem, "perturb": list(space.specs),
                "names": space.names, "groups": list(dict.fromkeys(groups)), "base_samples": N,
                "runs": len(rows), "runs_requested": runs, "seed": seed, "confidence": confidence,
-               "resamples": RESAMPLES, "indices": indices, "wall_time_s": wall, "runs_computed": runner.computed,
+               "resamples": RESAMPLES, "indices": indices, "solution_failed": stats.solution_failed(rows),
+               "wall_time_s": wall, "runs_computed": runner.computed,
                "store_key": store.key,
                "method": ("Saltelli's design (SALib sobol sampler, scrambled Sobol' sequence, groups), "
                           "first-order (Saltelli 2010) and total (Jansen) estimators, bootstrap intervals"),
