@@ -11,16 +11,17 @@ each location next to its law, the bearing and ``wrap`` in
 a batch and the followers of a run, reading each follower's mode and
 parameters.
 
-Why scalar loops and not numpy over followers (measured, issue 18: the
-numpy ``control`` of one ``paper`` run 169 us a call against 27 us for the
-same loop uncompiled, and a few us compiled; for 1000 runs numpy took 2.6 ms
-against 27 ms uncompiled, and the compiled loop covers that case): for a
-single run numpy's per-call overhead, not the arithmetic, sets the cost,
-and numba (a core dependency) compiles the loops for batches. Without numba,
-or with ``FORMATION_NUMBA=0``, the same functions run as plain Python, with
-the same bits (:mod:`formation_model.scalar`; tests/formation_model/
-test_kernels.py runs each kernel both ways and the whole ``paper`` trace
-with numba on and off).
+Why scalar loops and not numpy over followers (measured for issue 18,
+``control`` at a fresh state): for one ``paper`` run the numpy path took
+88 us a call, the loop 63 us uncompiled and 15 us compiled; for 1000 runs
+numpy took 0.80 ms, the loop 23 ms uncompiled and 0.42 ms compiled. For a
+single run numpy's per-call overhead, not the arithmetic, sets the cost;
+for batches the compiled loop wins, and numba is a core dependency. Without
+numba, or with ``FORMATION_NUMBA=0``, the same functions run as plain
+Python with the same bits (:mod:`formation_model.scalar`), a fallback that
+is slow for large batches (200 runs of 10 s: 38 s against 0.7 s compiled).
+tests/formation_model/test_kernels.py runs each kernel both ways and the
+whole ``paper`` trace with numba on and off.
 
 :data:`rk4_kernel` is a whole RK4 step of the plant over one sample (for
 ``hybrid.System(plant_step=...)``): the engine's four plant calls

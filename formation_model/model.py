@@ -411,6 +411,8 @@ class FormationModel:
         self._inputs = Memo(self._leader_inputs, size=2)
         self._pose_rows = Memo(self._leader_rows)
         self._active = Memo(self._model_of_runs)
+        # whether a follower avoids, per mode array (modes change only at events)
+        self._avoiding = Memo(lambda key: bool((np.frombuffer(key, dtype=np.int64) == AVOIDANCE).any()))
 
     def active(self, p):
         """The model of the runs a batched callback is called for.
@@ -618,8 +620,8 @@ class FormationModel:
         -------
         ndarray, shape (n, 2) or (B, n, 2)
         """
-        modes = np.asarray(modes).reshape(-1, self.n)
-        gamma = self._avoid(t, x)[0] if (modes == AVOIDANCE).any() else self._no_gamma
+        modes = np.asarray(modes, dtype=np.int64).reshape(-1, self.n)
+        gamma = self._avoid(t, x)[0] if self._avoiding(modes.tobytes()) else self._no_gamma
         return self._out(x, surfaces_kernel(self._rows(x), self._pose_rows(t), modes, gamma, self._gates, self.n))
 
     # -- callbacks -------------------------------------------------------------------------
@@ -656,9 +658,9 @@ class FormationModel:
             the value of that interval).
         """
         n = self.n
-        modes = np.asarray(modes).reshape(-1, n)
+        modes = np.asarray(modes, dtype=np.int64).reshape(-1, n)
         sigma = sigma.reshape(-1, n, sigma.shape[-1])
-        d_c = self._avoid(t, x)[1] if (modes == AVOIDANCE).any() else self._no_meeting
+        d_c = self._avoid(t, x)[1] if self._avoiding(modes.tobytes()) else self._no_meeting
         laws = laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm, self._law_codes,
                            self._delta, self._delta_tilde, d_c, n)
         return self._out(x, np.concatenate((laws, self._disturbances.held(t)), axis=1))
