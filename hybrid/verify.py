@@ -2,9 +2,10 @@
 
 `check_solution` re-derives every stored sample of a trace from the
 declaration (the `System` callbacks, guards and resets) with code of its
-own: it does not call the engine (``hybrid/engine.py``) that produced the
-trace, only the declaration's callbacks, :func:`hybrid.rk4_step` (the
-*definition* of the sampled plant step), the Filippov combination of
+own: it does not call the engine that produced the trace
+(``hybrid/engine.py``, ``continuous.py``, ``sampled.py``, ``watchdog.py``),
+only the declaration's callbacks, :func:`hybrid.rk4_step` (the *definition*
+of the sampled plant step), the Filippov combination of
 :mod:`hybrid.filippov` and ``scipy.integrate.solve_ivp``. A run counted as
 evidence should pass it.
 
