@@ -278,7 +278,7 @@ class _Continuous:
                 r.nstep += max(0, sol.t.size - 1)
                 if sol.status == -1:
                     raise _Stop("solver_failed", f"solve_ivp failed at t={float(sol.t[-1])!r}: {sol.message}")
-                missed = _probe(sol, t, fns, t_eval)
+                missed = _probe(sol, t, fns, t_eval, [w.kind != "exit" for w in watched])
                 if missed is None:
                     t_new, x_new = float(sol.t[-1]), sol.y[:, -1].copy()
                     fired = [n for n, te in enumerate(sol.t_events) if te.size] if sol.status == 1 else []
@@ -454,7 +454,7 @@ class _Continuous:
         r.record(t_end, x_end)
 
 
-def _probe(sol, t_start, fns, t_eval):
+def _probe(sol, t_start, fns, t_eval, probed):
     """The first event of ``fns`` that the solver's nodes did not see
     (``hybrid/engine.py``, Probes).
 
@@ -469,6 +469,11 @@ def _probe(sol, t_start, fns, t_eval):
         reads it.
     t_eval : ndarray or None
         Sample times; probes are those strictly inside a solver step.
+    probed : list of bool
+        Which functions to probe: surfaces, side functions and guard atoms
+        (steep functions of a smooth state). A sliding exit ``1 - |sigma_eq|``
+        is left to the solver's nodes: each evaluation solves for the
+        equivalent value, and it is as smooth as the state.
 
     Returns
     -------
@@ -495,9 +500,17 @@ def _probe(sol, t_start, fns, t_eval):
     inner = ~np.isin(ts, nodes)
     same_step = np.searchsorted(nodes, ts[:-1], side="right") >= np.searchsorted(nodes, ts[1:], side="left")
     unseen = same_step & (inner[:-1] | inner[1:])
+    which = [n for n in range(len(fns)) if probed[n]]
+    # point by point, so that the functions of one family share one
+    # evaluation of their surfaces at each (t, y) (the memo of `_member`)
+    G = np.empty((len(which), ts.size))
+    for k, tt in enumerate(ts):
+        y = np.ascontiguousarray(ys[:, k])
+        for row, n in enumerate(which):
+            G[row, k] = fns[n](float(tt), y)
     best = None
-    for n, fn in enumerate(fns):
-        g = np.array([fn(float(tt), ys[:, k]) for k, tt in enumerate(ts)])
+    for row, n in enumerate(which):
+        fn, g = fns[n], G[row]
         up = (g[:-1] <= 0) & (g[1:] >= 0)
         down = (g[:-1] >= 0) & (g[1:] <= 0)
         mask = {1: up, -1: down}.get(fn.direction, up | down)
