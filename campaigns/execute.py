@@ -375,10 +375,6 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
     level = client_log.level
     if not in_process:
         client_log.setLevel(logging.CRITICAL)
-    # campaigns.jobs (the model, the registry, sympy through proofs) loads when a chunk runs, not when
-    # the command line imports this module for its limits (issue 19)
-    from .jobs import run_chunk
-
     try:
         if in_process:
             done = 0
@@ -394,10 +390,21 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
         client_log.setLevel(level)
 
 
+def run_chunk(*args, **kwargs):
+    """:func:`campaigns.jobs.run_chunk`, imported when a chunk runs.
+
+    campaigns.jobs brings the model, the registry and sympy (through
+    proofs): the command line imports this module for its limits and must
+    not pay for them (issue 19). A Dask task names this function, and the
+    worker imports jobs at its first chunk.
+    """
+    from .jobs import run_chunk as run
+
+    return run(*args, **kwargs)
+
+
 def _run_dask(client, scheduler, spec_dict, store, todo, bar):
     """The chunks of ``todo`` on Dask, each stored as it finishes (:func:`run_tasks`)."""
-    from .jobs import run_chunk
-
     def tasks():
         for start, stop in todo:
             # The spec (a few kB) travels inside every task rather than as scattered data: a
