@@ -27,14 +27,37 @@ Supervisory Control in a Leader-Follower Configuration with Obstacle
 Avoidance", IFAC MICNON 2015.
 """
 
-from . import scenario
-from .model import LOCATIONS, FormationModel
-from .scenario import Scenario, ScenarioError
-from .simulation import (CHUNK_SIZE, semantics_of, signals, simulate_batch, simulate_scenario, summary,
-                         system_of_trace, verify_trace)
-from .supervisor import build_automaton, build_system, initial_modes
-from .variants import VARIANTS
+import importlib
+
+#: Public name -> the submodule that defines it. The package loads its
+#: submodules on first use (PEP 562), so that ``proofs`` can import the
+#: shared definitions of ``constants`` without the whole model
+#: (docs/design.md §1).
+_HOMES = {"Scenario": "scenario", "ScenarioError": "scenario", "LOCATIONS": "model", "FormationModel": "model",
+          "CHUNK_SIZE": "simulation", "semantics_of": "simulation", "signals": "simulation",
+          "simulate_batch": "simulation", "simulate_scenario": "simulation", "summary": "simulation",
+          "system_of_trace": "simulation", "verify_trace": "simulation", "build_automaton": "supervisor",
+          "build_system": "supervisor", "initial_modes": "supervisor", "VARIANTS": "variants"}
 
 __all__ = ["scenario", "Scenario", "ScenarioError", "simulate_scenario", "simulate_batch", "semantics_of", "signals",
            "summary", "FormationModel", "LOCATIONS", "build_automaton", "build_system",
            "initial_modes", "VARIANTS", "CHUNK_SIZE", "system_of_trace", "verify_trace"]
+
+
+def __getattr__(name):
+    """``formation_model.NAME``: a public name of `_HOMES`, or a submodule."""
+    if name in _HOMES:
+        value = getattr(importlib.import_module(f"{__name__}.{_HOMES[name]}"), name)
+    else:
+        try:
+            value = importlib.import_module(f"{__name__}.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise
+            raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

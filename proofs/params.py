@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from formation_model import constants as _constants
+
 __all__ = ["ParameterError", "REQUIRED_SCALARS", "REQUIRED_FOLLOWER",
            "OPTIONAL_FOLLOWER", "VARIANTS", "DEFAULT_VARIANTS",
            "validate", "validate_variants"]
@@ -35,22 +37,18 @@ REQUIRED_FOLLOWER = ("delta", "lambda", "Lambda", "delta_tilde")
 #: ``Delta`` defaults to ``delta + v_L_max*T_f_bar`` (after eq. 12)
 OPTIONAL_FOLLOWER = ("Delta",)
 
-#: variant key -> allowed values (docs/interfaces.md; the twin of
-#: ``formation_model.variants.VARIANTS``).  ``rendezvous_omega``
-#: also accepts ``'corrected'``, the law under which Lemma 2's orientation
-#: inequality can be proven (see :mod:`proofs.lemmas`).
-VARIANTS = {
-    "denominator": ("literal", "corrected"),
-    "rendezvous_omega": ("eq14", "eq16", "corrected"),
-    "eta_v": ("zero", "bound"),
-    "avoidance_exit": ("literal", "corrected"),
-}
+#: variant key -> allowed values: the one table of the model and the proofs,
+#: in the bottom module both import (formation_model/constants.py,
+#: docs/design.md §1).  ``rendezvous_omega`` also accepts ``'corrected'``, the
+#: law under which Lemma 2's orientation inequality can be proven (see
+#: :mod:`proofs.lemmas`).
+VARIANTS = _constants.VARIANTS
 #: the readings of the built-in ``paper`` scenario (formation_model/paper.py),
 #: so that ``check(params)`` without variants checks what the simulator runs;
 #: used for keys missing from a variants dict and recorded in every result,
-#: so the choice is never silent.  ``proofs`` may not import
-#: ``formation_model`` (docs/design.md §1): tests/proofs/test_twins.py holds
-#: this table and :data:`VARIANTS` equal to the simulator's.
+#: so the choice is never silent.  ``proofs`` imports nothing of
+#: ``formation_model`` but its constants (docs/design.md §1):
+#: tests/proofs/test_twins.py holds this table equal to the paper scenario's.
 DEFAULT_VARIANTS = {"denominator": "literal", "rendezvous_omega": "eq14",
                     "eta_v": "bound", "avoidance_exit": "corrected"}
 

@@ -1,7 +1,10 @@
 """The dependency direction of docs/design.md §1, enforced from the imports.
 
 ``hybrid`` imports none of the project's packages; ``formation_model`` and
-``proofs`` import ``hybrid`` only; ``reports`` imports those three;
+``proofs`` import ``hybrid`` only, except that ``proofs`` imports
+``formation_model.constants``, the bottom module of the definitions both share
+(the variants table, ``T_f_bar``, ``Delta_i``, the denominator, ``rho_0``);
+``reports`` imports those three;
 ``campaigns`` those four; ``formation`` (the command line) may import all.
 Every ``import``/``from ... import`` statement counts, including those inside
 functions (a lazy import is still a dependency: it is how the old
@@ -25,30 +28,38 @@ ALLOWED = {
     "formation": {"hybrid", "formation_model", "proofs", "reports", "campaigns"},
 }
 PACKAGES = set(ALLOWED)
+#: Package -> single modules of other packages it may import besides `ALLOWED`.
+ALLOWED_MODULES = {"proofs": {"formation_model.constants"}}
+_EXCEPTIONS = set().union(*ALLOWED_MODULES.values())
 
 
 def imported_packages(source: str) -> list[tuple[int, str]]:
-    """``(line, top-level package)`` of every absolute import of a project package in ``source``.
+    """``(line, target)`` of every absolute import of a project package in ``source``.
 
-    Relative imports (``from . import x``) stay inside the importing package
-    and are not returned.
+    ``target`` is the top-level package, or the module itself when it is one
+    of the `ALLOWED_MODULES` exceptions (``from formation_model import
+    constants`` names it too). Relative imports (``from . import x``) stay
+    inside the importing package and are not returned.
     """
     found = []
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
             names = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names = [node.module]
+            full = [f"{node.module}.{alias.name}" for alias in node.names]
+            names = [n if n in _EXCEPTIONS else node.module for n in full]
         else:
             continue
-        found += [(node.lineno, name.split(".")[0]) for name in names if name.split(".")[0] in PACKAGES]
+        found += [(node.lineno, name if name in _EXCEPTIONS else name.split(".")[0]) for name in names
+                  if name.split(".")[0] in PACKAGES]
     return found
 
 
 def violations(source: str, package: str) -> list[str]:
     """The imports in ``source`` (a module of ``package``) that break `ALLOWED`."""
     return [f"line {line}: {package} imports {target}" for line, target in imported_packages(source)
-            if target != package and target not in ALLOWED[package]]
+            if target.split(".")[0] != package and target.split(".")[0] not in ALLOWED[package]
+            and target not in ALLOWED_MODULES.get(package, ())]
 
 
 def _modules():
@@ -88,3 +99,9 @@ def test_the_checker_fails_on_a_violation():
     assert violations("from formation_model import scenario\nfrom . import x\nfrom ..y import z\n",
                       "reports") == []
     assert violations("import formation\n", "formation_model") == ["line 1: formation_model imports formation"]
+    # proofs may import the shared constants, and nothing else of formation_model
+    assert violations("from formation_model import constants\nimport formation_model.constants\n", "proofs") == []
+    assert violations("from formation_model import constants, scenario\n", "proofs") == \
+        ["line 1: proofs imports formation_model"]
+    assert violations("from formation_model.scenario import load\n", "proofs") == \
+        ["line 1: proofs imports formation_model"]
