@@ -522,16 +522,22 @@ def _probe(sol, t_start, fns, t_eval, probed):
         if best is not None and a >= best[0]:
             continue
         root = _brent(fn, sol.sol, a, b)
-        if root < t_end and (best is None or root < best[0]):
+        if root is not None and root < t_end and (best is None or root < best[0]):
             best = (root, [n])
     return best
 
 
 def _brent(fn, interp, a, b):
-    """Root of ``fn(t, interp(t))`` in ``[a, b]`` (a sign change there), to
-    the precision ``solve_ivp`` locates its own events with."""
-    if fn(b, interp(b)) == 0.0:
+    """Root of ``fn(t, interp(t))`` in ``[a, b]``, to the precision
+    ``solve_ivp`` locates its own events with; None when the two ends,
+    interpolated one by one, no longer bracket a sign change (a value at
+    round-off from zero, interpolated with the other points, had the
+    other sign)."""
+    fa, fb = fn(a, interp(a)), fn(b, interp(b))
+    if fb == 0.0:
         return b
+    if fa == 0.0 or np.sign(fa) == np.sign(fb):
+        return None
     return brentq(lambda tt: fn(tt, interp(tt)), a, b, xtol=4 * np.finfo(float).eps)
 
 

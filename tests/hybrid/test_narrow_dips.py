@@ -34,3 +34,24 @@ def test_a_dip_inside_one_solver_step_is_crossed_twice():
     # and the check agrees that the trace is a solution of its declaration
     check = hybrid.check_solution(hybrid.System(a), tr)
     assert check.ok, check.message
+
+
+def test_a_bracket_lost_to_round_off_is_not_an_event():
+    # The probes compare values interpolated at many points at once; the root
+    # finder interpolates its ends one by one. Where a value sits at round-off
+    # from zero the two may disagree in sign: no bracket, no event (before:
+    # brentq's ValueError ended the run, run 14 of the default report).
+    from hybrid.continuous import _brent
+
+    def interp(t):
+        return np.array([t])
+
+    def same_sign(t, y):
+        return 1e-300 + y[0] ** 2
+
+    assert _brent(same_sign, interp, -1.0, 1.0) is None
+
+    def crossing(t, y):
+        return y[0] - 0.25
+
+    assert abs(_brent(crossing, interp, 0.0, 1.0) - 0.25) <= 1e-15
