@@ -388,6 +388,17 @@ def verify(path_or_doc, path="certificate", max_failures=MAX_FAILURES):
             if cid not in listed:
                 res.failures.append(f"leaf {trail}: refuting condition {cid!r} is not listed")
                 return
+            stored = node.get("enclosure")
+            if stored is not None:
+                # the certificate's own claim (codac's enclosure) must refute too
+                try:
+                    lo, hi = (float(v) for v in stored)
+                except (TypeError, ValueError):
+                    lo, hi = math.nan, math.nan
+                if not (lo <= hi and refutes(cid, ctx.mpf([lo, hi]))):
+                    res.failures.append(f"leaf {trail} {box}: the recorded enclosure {stored} of {cid} "
+                                        "does not refute it")
+                    return
             ok, enc = proven(refutes, cid, box)
             if not ok:
                 res.failures.append(f"leaf {trail} {box}: {cid} is not refuted, its margin encloses {enc}")

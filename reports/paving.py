@@ -71,6 +71,7 @@ def paving_figure(paving, xname, yname, curves=(), title=""):
     from matplotlib.collections import PatchCollection
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch, Rectangle
+    from matplotlib.ticker import NullFormatter
 
     names = [v.name for v in paving.variables]
     ix, iy = names.index(xname), names.index(yname)
@@ -93,11 +94,14 @@ def paving_figure(paving, xname, yname, curves=(), title=""):
     ax.set_ylim(vy.lo, vy.hi)
     if vx.scale == "log":
         ax.set_xscale("log")
+        # labels on the decades only: minor labels of a short log range overlap
+        ax.xaxis.set_minor_formatter(NullFormatter())
     if vy.scale == "log":
         ax.set_yscale("log")
+        ax.yaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel(xname)
     ax.set_ylabel(yname)
-    handles = [Patch(color=INSIDE_COLOR, label="inside: every condition holds"),
+    handles = [Patch(color=INSIDE_COLOR, label="inside: every condition on the plane holds"),
                Patch(color=BOUNDARY_COLOR, label="boundary: undecided at the resolution")]
     handles += [Patch(color=colors[c], label=f"outside: {c} fails") for c in refuting]
     ax.legend(handles=handles, fontsize=7, loc="best")

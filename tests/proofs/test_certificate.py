@@ -77,6 +77,20 @@ def test_a_tampered_class_or_condition_is_caught():
         assert not res.ok, change
 
 
+def test_a_recorded_enclosure_that_does_not_refute_is_caught():
+    # the claim an outside leaf records (codac's enclosure of the margin) must
+    # itself refute the condition, even where mpmath's own re-evaluation does
+    doc = _doc(**EQ13)
+    tampered = copy.deepcopy(doc)
+    trail, leaf = next((t, lf) for t, lf in _leaves(tampered["tree"]) if lf["class"] == "outside")
+    lo, hi = leaf["enclosure"]
+    assert hi < 0                               # as written: refuting
+    leaf["enclosure"] = [lo, 0.5]
+    res = K.verify(tampered)
+    assert not res.ok
+    assert any(trail in f and "does not refute" in f for f in res.failures)
+
+
 def test_a_tampered_split_value_is_caught():
     doc = _doc(**EQ13)
     tampered = copy.deepcopy(doc)
