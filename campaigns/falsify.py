@@ -103,7 +103,7 @@ class Objective:
         return float(min(registry.robustness(checks, self.bound_id, i) for i in idx))
 
 
-def parse_objective(base, bound=None, spec=None):
+def parse_objective(base, bound=None, spec=None, option="--bound"):
     """The objective of ``--bound ID[:FOLLOWER]`` or ``--spec FORMULA``.
 
     Parameters
@@ -111,6 +111,9 @@ def parse_objective(base, bound=None, spec=None):
     base : formation_model.Scenario
     bound, spec : str or None
         Exactly one of them.
+    option : str
+        The option that gave ``bound``, named in errors (``--rare`` for rare
+        events).
 
     Returns
     -------
@@ -125,7 +128,7 @@ def parse_objective(base, bound=None, spec=None):
         A formula that does not parse, an unknown signal (signals listed).
     """
     if (bound is None) == (spec is None):
-        raise FalsifyError("--bound/--spec", (bound, spec), "give exactly one of --bound ID[:FOLLOWER] "
+        raise FalsifyError(f"{option}/--spec", (bound, spec), f"give exactly one of {option} ID[:FOLLOWER] "
                            "and --spec FORMULA")
     if spec is not None:
         return Objective("spec", spec, requirement=compile_requirement(spec, base.n_followers,
@@ -136,12 +139,12 @@ def parse_objective(base, bound=None, spec=None):
     bound_id, sep, fol = str(bound).partition(":")
     ids = [b.id for b in registry.BOUNDS]
     if bound_id not in ids:
-        raise FalsifyError("--bound", bound, f"unknown bound id; known: {', '.join(ids)}")
+        raise FalsifyError(option, bound, f"unknown bound id; known: {', '.join(ids)}")
     follower = None
     if sep:
         n = base.n_followers
         if not fol.isdigit() or not int(fol) < n:
-            raise FalsifyError("--bound", bound, f"FOLLOWER must be an integer 0..{n - 1} (0-based)")
+            raise FalsifyError(option, bound, f"FOLLOWER must be an integer 0..{n - 1} (0-based)")
         follower = int(fol)
     return Objective("bound", str(bound), bound_id, follower)
 

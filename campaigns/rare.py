@@ -435,7 +435,7 @@ def run_rare(base, *, out, runs, level=0.0, bound=None, spec=None, perturb=(), s
 
     need_openturns()
     _check_args(runs, level, p0, max_levels, confidence)
-    objective = parse_objective(base, bound, spec)
+    objective = parse_objective(base, bound, spec, option="--rare")
     if seed is None or isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SpaceError("--seed", seed, "must be an integer >= 0")
     sem = semantics or base.semantics
