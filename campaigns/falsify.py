@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import hashlib
 import io
 import json
 import time
@@ -232,8 +231,7 @@ class FalsifySpec:
 
     def key(self):
         """SHA-256 of the canonical JSON of the spec."""
-        text = json.dumps(jsonio.to_jsonable(self.to_dict()), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return jsonio.canonical_key(self.to_dict())
 
 
 class Problem:

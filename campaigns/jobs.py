@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import copy
 import functools
-import hashlib
 import json
 import math
 import time
@@ -150,8 +149,7 @@ class CampaignSpec:
 
     def key(self):
         """SHA-256 of the canonical JSON of the spec: the name of its store."""
-        text = json.dumps(hybrid.jsonio.to_jsonable(self.to_dict()), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return hybrid.jsonio.canonical_key(self.to_dict())
 
     def grid_points(self):
         """Number of grid points (1 for an ensemble)."""

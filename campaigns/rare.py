@@ -29,8 +29,6 @@ dimensions by subset simulation", Probabilistic Engineering Mechanics 16
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import shutil
 import time
@@ -309,8 +307,7 @@ class RareSpec:
 
     def key(self):
         """SHA-256 of the canonical JSON of the spec."""
-        text = json.dumps(jsonio.to_jsonable(self.to_dict()), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return jsonio.canonical_key(self.to_dict())
 
 
 def limit_state_space(perturb, base):

@@ -27,8 +27,6 @@ JOSS 2017.
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import shutil
 import time
@@ -154,8 +152,7 @@ class SensitivitySpec:
 
     def key(self):
         """SHA-256 of the canonical JSON of the spec."""
-        text = json.dumps(jsonio.to_jsonable(self.to_dict()), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return jsonio.canonical_key(self.to_dict())
 
 
 def _outputs(rows, n_followers):

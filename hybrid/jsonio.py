@@ -22,6 +22,7 @@ past the conversion, serialization fails loudly instead of writing
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from dataclasses import asdict, is_dataclass
@@ -29,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["to_jsonable", "dumps"]
+__all__ = ["to_jsonable", "dumps", "canonical_key"]
 
 
 def to_jsonable(obj: Any, nonfinite: list | None = None, _path: str = "") -> Any:
@@ -107,3 +108,11 @@ def dumps(obj: Any, *, indent: int | None = 2, sort_keys: bool = False, nonfinit
         Valid JSON (RFC 8259), without a trailing newline.
     """
     return json.dumps(to_jsonable(obj, nonfinite), indent=indent, sort_keys=sort_keys, allow_nan=False)
+
+
+def canonical_key(obj: Any) -> str:
+    """SHA-256 (hex) of the canonical JSON of ``obj``: `to_jsonable`, sorted
+    keys, no whitespace. The name of a campaign's store: two specs that
+    serialise alike share it."""
+    text = json.dumps(to_jsonable(obj), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
