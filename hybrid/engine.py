@@ -62,11 +62,13 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   signs of the event functions at its step nodes, and its step is set by
   the state's error control alone: a surface that is a steep function of a
   smooth state can cross zero and come back inside one step. Every watched
-  function is also evaluated, on the step's interpolant, at the sample
-  times (``t_eval``) that fall strictly inside a step; the first sign change
-  between two probes that the nodes did not see is located there (Brent's
-  method on the interpolant) and handled as the solver's own event. No
-  crossing is missed at the resolution of the stored samples.
+  surface, side function and guard atom is also evaluated, on the step's
+  interpolant, at the sample times (``t_eval``) that fall strictly inside a
+  step; the first sign change between two probes that the nodes did not see
+  is located there (Brent's method on the interpolant) and handled as the
+  solver's own event: no such crossing is missed at the resolution of the
+  stored samples. Sliding exits (``1 - |sigma_eq|``, as smooth as the state,
+  each evaluation a solve for the equivalent value) are left to the nodes.
 - **Breaks** (continuous). A system's ``breaks(p)`` are instants where its
   flow jumps in time (an input held over intervals changes). The solver
   never steps over one: it stops there and restarts, and the stages of a
