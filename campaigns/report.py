@@ -21,6 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from hybrid.atomic import atomic_write_text
+from reports.content import Table
+from reports.html import table_html
+from reports.markdown import table_markdown
 from reports.matrix import count_text, verdict_matrix_data, verdict_matrix_plot
 
 __all__ = ["write_ensemble_report", "write_sweep_report"]
@@ -143,18 +146,6 @@ def _html_img(path):
     return f'<figure><img alt="{path.stem}" src="data:image/png;base64,{data}"></figure>'
 
 
-def _table(header, rows):
-    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><tr>{head}</tr>{body}</table>"
-
-
-def _md_table(header, rows):
-    lines = ["| " + " | ".join(map(str, header)) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(map(str, r)) + " |" for r in rows]
-    return "\n".join(lines)
-
-
 def _fmt(x):
     return "" if x is None else f"{x:.4g}" if isinstance(x, float) else str(x)
 
@@ -180,8 +171,10 @@ def _write(out_dir, title, intro, figures, tables):
         parts.append(_html_img(fig))
         md += [f"![{fig.stem}](figures/{fig.name})", ""]
     for caption, header, rows in tables:
-        parts.append(f"<h2>{html.escape(caption)}</h2>" + _table(header, rows))
-        md += [f"## {caption}", "", _md_table(header, rows), ""]
+        # through the reports' one table writer (cells escaped in both forms)
+        tab = Table(caption, [str(h) for h in header], [[str(c) for c in r] for r in rows])
+        parts += table_html(tab)
+        md += table_markdown(tab)
     parts.append("</body></html>")
     atomic_write_text(Path(out_dir) / "report.html", "".join(parts))
     atomic_write_text(Path(out_dir) / "report.md", "\n".join(md))

@@ -20,7 +20,7 @@ from typing import Sequence
 from hybrid.atomic import atomic_write_text
 from .content import ReportFigure, Table, evidence_headlines, fmt, tables, verdict_lines
 
-__all__ = ["render_html", "write_html"]
+__all__ = ["render_html", "write_html", "table_html"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1150px;margin:1.5em auto;
@@ -49,7 +49,9 @@ def _figure(f: ReportFigure) -> str:
             f"<figcaption>{e(f.caption)}</figcaption></figure>")
 
 
-def _table(tab: Table) -> list[str]:
+def table_html(tab: Table) -> list[str]:
+    """A `Table` as HTML parts (its title an ``h2``, cells escaped): the one
+    HTML table writer."""
     e = html.escape
     parts = [f"<h2>{e(tab.title)}</h2>"]
     if tab.note:
@@ -91,7 +93,7 @@ def render_html(doc: dict, figures: Sequence[ReportFigure]) -> str:
     head = evidence_headlines(doc)
     if head is not None:
         parts += [_figure(f) for f in lead]
-        parts += _table(head)
+        parts += table_html(head)
         lead = []
     parts.append("<h2>Verdict of this trace</h2><div class='verdict'>")
     for topic, text, ok in verdict_lines(doc):
@@ -103,7 +105,7 @@ def render_html(doc: dict, figures: Sequence[ReportFigure]) -> str:
         parts.append("<h2>Figures</h2>")
         parts += [_figure(f) for f in rest]
     for tab in tables(doc):
-        parts += _table(tab)
+        parts += table_html(tab)
     if doc.get("summary"):
         parts.append("<h2>Run summary</h2><table><tbody>")
         parts += [f"<tr><th>{e(k)}</th><td>{e(fmt(v))}</td></tr>" for k, v in doc["summary"].items()]

@@ -13,7 +13,7 @@ from typing import Sequence
 from hybrid.atomic import atomic_write_bytes, atomic_write_text
 from .content import ReportFigure, Table, evidence_headlines, fmt, tables, verdict_lines
 
-__all__ = ["render_markdown", "write_markdown"]
+__all__ = ["render_markdown", "write_markdown", "table_markdown"]
 
 
 def _cell(s: str) -> str:
@@ -25,7 +25,9 @@ def _figure(f: ReportFigure, figure_dir: str) -> list[str]:
     return [f"### {f.title}", "", f"![{f.title}]({figure_dir}/{f.name}.png)", "", f.caption, ""]
 
 
-def _table(tab: Table) -> list[str]:
+def table_markdown(tab: Table) -> list[str]:
+    """A `Table` as Markdown lines (its title a level-2 heading; ``|`` and
+    newlines inside cells escaped): the one Markdown table writer."""
     out = [f"## {tab.title}", ""]
     if tab.note:
         out += [tab.note, ""]
@@ -66,7 +68,7 @@ def render_markdown(doc: dict, figures: Sequence[ReportFigure], figure_dir: str 
     if head is not None:
         for f in lead:
             out += _figure(f, figure_dir)
-        out += _table(head)
+        out += table_markdown(head)
         lead = []
     out += ["## Verdict of this trace", ""]
     for topic, text, ok in verdict_lines(doc):
@@ -80,7 +82,7 @@ def render_markdown(doc: dict, figures: Sequence[ReportFigure], figure_dir: str 
         for f in rest:
             out += _figure(f, figure_dir)
     for tab in tables(doc):
-        out += _table(tab)
+        out += table_markdown(tab)
     if doc.get("summary"):
         out += ["## Run summary", "", "| quantity | value |", "|---|---|"]
         out += [f"| {_cell(k)} | {_cell(fmt(v))} |" for k, v in doc["summary"].items()]
