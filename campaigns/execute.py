@@ -35,7 +35,8 @@ from tqdm import tqdm
 
 from .space import SpaceError
 
-__all__ = ["Chunks", "chunks_of", "execute", "run_tasks", "dask_session", "SchedulerError", "CONNECT_TIMEOUT_S",
+__all__ = ["MAX_SWEEP_POINTS", "MAX_SWEEP_RUNS",
+           "Chunks", "chunks_of", "execute", "run_tasks", "dask_session", "SchedulerError", "CONNECT_TIMEOUT_S",
            "HEARTBEAT_TIMEOUT_S",
            "NO_WORKERS_TIMEOUT_S", "MAX_CAMPAIGN_RUNS", "check_campaign_size", "estimate_campaign"]
 
@@ -67,6 +68,13 @@ MIN_IN_FLIGHT = 4
 #: Runs of one campaign allowed without ``--yes``: 10**5 sampled ``paper``
 #: runs of 60 s take hours on two cores and their rows about a gigabyte.
 MAX_CAMPAIGN_RUNS = 100_000
+#: Grid points of a sweep allowed without ``--yes``: the margins of 10**6
+#: points take about a second, but with one margin column per condition
+#: grid.csv reaches ~80 MB at 10**5 points already.
+MAX_SWEEP_POINTS = 100_000
+#: Simulated runs of a sweep (points x runs) allowed without ``--yes``: about
+#: ten minutes of sampled ``paper`` runs on two cores.
+MAX_SWEEP_RUNS = 2_000
 #: Seconds of one run per (sample x follower), measured on ``paper`` runs on a
 #: 2-core machine: sampled runs in batches of 32 (60 s, 3 followers: ~0.1 s),
 #: continuous runs one by one (7-56 s, ~20 s typical).

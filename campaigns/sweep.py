@@ -50,7 +50,7 @@ from reports import registry
 
 from . import stats
 from .ensemble import csv_value, write_runs_csv
-from .execute import check_campaign_size, chunks_of, execute
+from .execute import MAX_SWEEP_POINTS, MAX_SWEEP_RUNS, check_campaign_size, chunks_of, execute
 from .jobs import CHECK_RATE, CampaignSpec, chunk_size_for, row_columns
 from .space import FIXED_GRID, FIXED_GRID_RULE, SpaceError, check_parameter_value, parse_range
 from .store import Store
@@ -58,13 +58,10 @@ from .store import Store
 __all__ = ["parse_grid", "parse_grid_specs", "admissibility_grid", "condition_dependence", "run_sweep", "MAX_POINTS",
            "MAX_RUNS", "DEPENDENCE_RULE"]
 
-#: Grid points allowed without ``--yes``: the margins of 10**6 points take
-#: about a second, but with one margin column per condition grid.csv reaches
-#: ~80 MB at 10**5 points already.
-MAX_POINTS = 100_000
-#: Simulated runs (points x runs) allowed without ``--yes``: about ten
-#: minutes of sampled ``paper`` runs on two cores.
-MAX_RUNS = 2_000
+#: Grid points and simulated runs allowed without ``--yes`` (defined with the
+#: other campaign limits in :mod:`campaigns.execute`, which the command line
+#: reads without loading this module's proofs).
+MAX_POINTS, MAX_RUNS = MAX_SWEEP_POINTS, MAX_SWEEP_RUNS
 #: Bytes per grid point while a sweep is built: ~60 margin columns of float64,
 #: their text in grid.csv (~800 bytes per row measured at 10**5 points).
 GRID_BYTES_PER_POINT = 1_500

@@ -11,7 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from campaigns.sweep import MAX_POINTS, MAX_RUNS, run_sweep
+from campaigns.execute import MAX_SWEEP_POINTS as MAX_POINTS
+from campaigns.execute import MAX_SWEEP_RUNS as MAX_RUNS
 
 from .. import common
 from .ensemble import add_execution_options, interrupted
@@ -57,6 +58,8 @@ def run(args: argparse.Namespace) -> int:
     for flag in ("free", "condition", "resolution"):
         if getattr(args, flag):
             raise common.UsageError(f"--{flag} applies to --pave only")
+    from campaigns.sweep import run_sweep
+
     base = common.load_scenario(args)
     try:
         summary = run_sweep(base, args.grid, out=args.out, runs=args.runs, yes=args.yes, semantics=args.semantics,

@@ -8,8 +8,6 @@ import json
 import subprocess
 import sys
 
-import pytest
-
 import proofs
 from formation_model import scenario
 
@@ -24,10 +22,8 @@ def _loaded_after(code):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.xfail(strict=True, reason="campaigns/sweep.py imports proofs.bounds/conditions/check (sympy, "
-                                       "scipy.stats) at module level, and formation/commands/sweep.py reads "
-                                       "its MAX_POINTS/MAX_RUNS to build the parser; strict: passes once moved")
 def test_the_parser_loads_no_heavy_library():
+    # (an xfail while formation/commands/sweep.py read campaigns.sweep's limits, loading proofs, to build the parser)
     assert _loaded_after("import formation.cli\nformation.cli.build_parser()") == []
 
 
