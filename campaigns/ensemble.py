@@ -67,13 +67,20 @@ def check_rate_of(check_rate, semantics):
     return float(check_rate)
 
 
-def ensemble_spec(base, *, semantics=None, perturb=(), seed=0, check_rate=None):
-    """The :class:`campaigns.jobs.CampaignSpec` of an ensemble (perturbations validated)."""
+def seed_and_semantics(base, seed, semantics):
+    """A campaign's seed (``--seed``, an integer >= 0) and semantics
+    (``--semantics``, default the scenario's), validated: ``(seed, semantics)``."""
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise SpaceError("--seed", seed, "must be an integer >= 0")
     sem = semantics or base.semantics
     if sem not in ("sampled", "continuous"):
         raise SpaceError("--semantics", sem, "must be 'sampled' or 'continuous'")
+    return int(seed), sem
+
+
+def ensemble_spec(base, *, semantics=None, perturb=(), seed=0, check_rate=None):
+    """The :class:`campaigns.jobs.CampaignSpec` of an ensemble (perturbations validated)."""
+    seed, sem = seed_and_semantics(base, seed, semantics)
     rate = check_rate_of(check_rate, sem)
     space = parse_space(perturb, base)
     return CampaignSpec("ensemble", scenario_mod.to_raw(base), sem, space.specs, int(seed),

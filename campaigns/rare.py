@@ -433,13 +433,10 @@ def run_rare(base, *, out, runs, level=0.0, bound=None, spec=None, perturb=(), s
     need_openturns()
     _check_args(runs, level, p0, max_levels, confidence)
     objective = parse_objective(base, bound, spec, option="--rare")
-    if seed is None or isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise SpaceError("--seed", seed, "must be an integer >= 0")
-    sem = semantics or base.semantics
-    if sem not in ("sampled", "continuous"):
-        raise SpaceError("--semantics", sem, "must be 'sampled' or 'continuous'")
+    from .ensemble import check_rate_of, seed_and_semantics
+
+    seed, sem = seed_and_semantics(base, seed, semantics)
     space = limit_state_space(perturb, base)
-    from .ensemble import check_rate_of
 
     rate = check_rate_of(check_rate, sem)
     check_campaign_size("--runs x levels", runs * max_levels, base, sem, yes)

@@ -198,18 +198,14 @@ def run_sensitivity(base, *, out, runs, perturb, semantics=None, seed=0, confide
         (per output: ``output``, ``id``, ``robot``, ``evaluable``, ``note``
         and :func:`sobol_indices`'s fields).
     """
-    from .ensemble import check_rate_of, write_runs_csv
+    from .ensemble import check_rate_of, seed_and_semantics, write_runs_csv
     from .points import PointRunner
     from .store import Store
 
     sample, _ = need_salib()
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise SpaceError("--seed", seed, "must be an integer >= 0")
+    seed, sem = seed_and_semantics(base, seed, semantics)
     if not 0 < confidence < 1:
         raise SpaceError("--confidence", confidence, "must satisfy 0 < confidence < 1")
-    sem = semantics or base.semantics
-    if sem not in ("sampled", "continuous"):
-        raise SpaceError("--semantics", sem, "must be 'sampled' or 'continuous'")
     space = limit_state_space(perturb, base)
     groups = groups_of(space)
     G = len(set(groups))
