@@ -24,10 +24,17 @@ Guerra, Efimov, Zheng, Perruquetti, IFAC MICNON 2015, section 2 (assumption
 
 import bisect
 import math
+from collections import OrderedDict
 
 import numpy as np
 
 __all__ = ["LeaderPath"]
+
+#: Tables of :meth:`LeaderPath.state_each` remembered, most recent last:
+#: ``(path definition, distinct instants) -> (k, 5)``. A few suffice: the
+#: traces of a campaign chunk share one leader path and one time grid.
+_EACH_TABLES = 4
+_each = OrderedDict()
 
 
 class LeaderPath:
@@ -63,6 +70,7 @@ class LeaderPath:
         self._t0_list = self._t0.tolist()
         self._q0_list = self._q0.tolist()
         self._seg_list = seg.tolist()
+        self._key = (self.start, seg.tobytes())
 
     @staticmethod
     def _advance(q, v, omega, tau):
@@ -152,6 +160,40 @@ class LeaderPath:
         _, v, omega = self._seg_list[m]
         x, y, th = self._advance(self._q0_list[m], v, omega, t - self._t0_list[m])
         return x, y, th, v, omega
+
+    def state_each(self, t):
+        """:meth:`state` at many instants, bit for bit.
+
+        Each distinct instant is evaluated once, and the table of the
+        distinct instants is remembered for any path of the same definition
+        (:data:`_EACH_TABLES` tables): the traces of a sampled batch repeat
+        the instants of their jumps and share one time grid, so a chunk of
+        runs evaluates the leader once per sample instead of once per
+        sample and run. The values are those the model computed at each
+        sample (it calls :meth:`state`), unlike :meth:`states`, whose
+        vectorized closed form differs in the last bits.
+
+        Parameters
+        ----------
+        t : array_like, shape (n,)
+            Times [s].
+
+        Returns
+        -------
+        ndarray, shape (n, 5)
+            Rows ``state(t[k])``: ``x_L, y_L, theta_L, v_L, omega_L``
+            [m, m, rad, m/s, rad/s]; a new array (the table stays unwritten).
+        """
+        instants, inverse = np.unique(np.asarray(t, dtype=float), return_inverse=True)
+        key = (self._key, instants.tobytes())
+        table = _each.get(key)
+        if table is None:
+            table = _each[key] = np.array([self.state(ti) for ti in instants.tolist()]).reshape(-1, 5)
+            while len(_each) > _EACH_TABLES:
+                _each.popitem(last=False)
+        else:
+            _each.move_to_end(key)
+        return table[inverse.reshape(-1)]
 
     def states(self, t):
         """Leader states and inputs at many instants (vectorized).

@@ -257,8 +257,10 @@ def _avoidance_signals(model, t, xs):
     batch of instants (the leader's pose per sample, the obstacles shared):
     the same operations, row for row, as the model performs at one sample,
     so the values equal those the supervisor saw. The leader's position is
-    taken from ``LeaderPath.state``, as in the model, whose last bits differ
-    from the vectorized ``LeaderPath.states`` (a few microseconds a sample).
+    that of ``LeaderPath.state``, as in the model, whose last bits differ
+    from the vectorized ``LeaderPath.states``; ``LeaderPath.state_each``
+    evaluates it once per instant for all the runs of a chunk (a few
+    microseconds a sample).
 
     Parameters
     ----------
@@ -274,7 +276,7 @@ def _avoidance_signals(model, t, xs):
     """
     n = model.n
     S = len(xs)
-    P = _positions(np.array([model.leader.state(ti)[:2] for ti in t.tolist()]).reshape(S, 2), xs, n)
+    P = _positions(model.leader.state_each(t), xs, n)
     TH = xs[:, 2 * n:3 * n]
     radius = np.broadcast_to(model.r_exit, (S, n))
     clear, gamma, d_c = np.empty((S, n)), np.empty((S, n)), np.empty((S, n))

@@ -27,6 +27,23 @@ def test_leader_closed_form_matches_integrated_unicycle():
     assert path.state(20.0)[3:] == (0.0, 0.0)
 
 
+def test_state_each_is_state_at_every_instant_bit_for_bit():
+    # the reduction of a trace reads the leader where the model read it: state(), not states()
+    segs = [(4.0, 0.3, 0.0), (6.0, 0.25, 0.2), (3.0, 0.0, -0.1)]
+    path = LeaderPath((1.0, -2.0, 0.3), segs)
+    ts = np.repeat(np.arange(0, 1600) * 0.01, [1 + (k % 7 == 0) for k in range(1600)])  # instants of jumps repeat
+    want = np.array([path.state(t) for t in ts.tolist()])
+    got = path.state_each(ts)
+    assert np.array_equal(got, want)
+    # a second path of the same definition reuses the table; its answer is a copy
+    again = LeaderPath((1.0, -2.0, 0.3), segs).state_each(ts)
+    again[:] = np.nan
+    assert np.array_equal(path.state_each(ts), want)
+    # another definition on the same grid is not mixed up with the first
+    other = LeaderPath((1.0, -2.0, 0.4), segs)
+    assert np.array_equal(other.state_each(ts), np.array([other.state(t) for t in ts.tolist()]))
+
+
 def test_waypoints_are_visited():
     pts = [[0.0, 0.0], [2.0, 0.0], [2.0, 3.0], [-1.0, 3.0]]
     path = LeaderPath.from_waypoints(pts, speed=0.4, turn_rate=0.5)
