@@ -193,6 +193,17 @@ class _BatchedCallbacks(_Callbacks):
     def __init__(self, system):
         super().__init__(system)
         self.P = None
+        # per automaton, which surface slots each location has: the sides'
+        # used mask of a sample is one lookup by the modes, not a pass over
+        # the locations
+        slots = max(1, system.n_slots)
+        self._slots, base = [], 0
+        for a in system.automata:
+            table = np.zeros((len(a.locations), slots), dtype=bool)
+            for li, loc in enumerate(a.locations):
+                table[li, :len(loc.surfaces)] = True
+            self._slots.append((a, base, table))
+            base += a.copies
 
     def start(self, runs, index):
         self.P = BatchParams([r.p for r in runs], index)
@@ -238,24 +249,23 @@ class _BatchedCallbacks(_Callbacks):
         shape = (m, sys.n_agents, max(1, sys.n_slots))
         given = sys.surfaces is not None
         values = sys.checked_surfaces(t, X, P, M, shape) if given else np.zeros(shape)
-        used = np.zeros(shape, dtype=bool)
-        base = 0
-        for a in sys.automata:
-            c = a.copies
-            Ma = M[:, base:base + c]
-            for li, loc in enumerate(a.locations):
-                if not loc.surfaces:
-                    continue
-                here = Ma == li
-                if not here.any():
-                    continue
-                used[:, base:base + c, :len(loc.surfaces)] |= here[:, :, None]
-                if given:
-                    continue
-                for j, s in enumerate(loc.surfaces):
-                    v = np.asarray(s(t, X, P), dtype=float).reshape(m, c)
-                    values[:, base:base + c, j] = np.where(here, v, values[:, base:base + c, j])
-            base += c
+        if len(self._slots) == 1:
+            used = self._slots[0][2][M]
+        else:
+            used = np.concatenate([table[M[:, base:base + a.copies]] for a, base, table in self._slots], axis=1)
+        if not given:
+            for a, base, _ in self._slots:
+                c = a.copies
+                Ma = M[:, base:base + c]
+                for li, loc in enumerate(a.locations):
+                    if not loc.surfaces:
+                        continue
+                    here = Ma == li
+                    if not here.any():
+                        continue
+                    for j, s in enumerate(loc.surfaces):
+                        v = np.asarray(s(t, X, P), dtype=float).reshape(m, c)
+                        values[:, base:base + c, j] = np.where(here, v, values[:, base:base + c, j])
         on = np.abs(values) <= surface_tol
         return np.where(used & ~on, np.sign(values), 0.0)
 
