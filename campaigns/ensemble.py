@@ -30,11 +30,10 @@ from hybrid import jsonio
 from hybrid.atomic import atomic_write_text
 from hybrid.provenance import provenance
 from formation_model import scenario as scenario_mod
-from reports import registry
 
 from . import stats
 from .execute import check_campaign_size, chunks_of, execute
-from .jobs import CHECK_FACTOR, CHECK_RATE, CampaignSpec, chunk_size_for, row_columns, upgrade_rows
+from .jobs import CHECK_FACTOR, CHECK_RATE, CampaignSpec, chunk_size_for, upgrade_rows
 from .space import SpaceError, parse_space
 from .store import Store
 
@@ -84,7 +83,7 @@ def ensemble_spec(base, *, semantics=None, perturb=(), seed=0, check_rate=None):
     rate = check_rate_of(check_rate, sem)
     space = parse_space(perturb, base)
     return CampaignSpec("ensemble", scenario_mod.to_raw(base), sem, space.specs, int(seed),
-                        chunk_size_for(base, sem), check_rate=rate)
+                        chunk_size_for(base, sem), check_rate=rate, parsed_space=space)
 
 
 def csv_value(v):
@@ -98,8 +97,10 @@ def csv_value(v):
     return str(v)
 
 
-def write_runs_csv(path, columns, rows):
-    """Write rows as CSV (atomically)."""
+def write_runs_csv(path, schema, rows):
+    """Write rows as ``runs.csv`` (atomically): the header is ``schema.columns``
+    (:class:`campaigns.rows.RowSchema`), a missing entry an empty cell."""
+    columns = schema.columns
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
@@ -190,7 +191,6 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
     args = {"runs": runs, "confidence": confidence, "half_width": half_width}
     # Nothing is written before the first chunk result (the store opens then) and campaign.json
     # comes last, with the outputs: an unreachable scheduler or a kill leaves no half campaign.
-    bound_ids = [b.id for b in registry.BOUNDS]
     t0 = time.perf_counter()
     computed = 0
     if half_width is None:
@@ -203,8 +203,8 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         chunks = chunks_of(n, spec.chunk_size)
         computed += sum(b - a for a, b in chunks if not store.done(a, b))
         execute(spec, chunks, store, workers=workers, scheduler=scheduler, progress=progress)
-        rows = upgrade_rows(store.read(chunks))
-        verdicts = stats.verdicts_of(rows, base.n_followers, bound_ids, level)
+        rows = upgrade_rows(store.read(chunks), spec.schema)
+        verdicts = stats.verdicts_of(rows, spec.schema, level)
         if half_width is not None and stats.narrow_enough(verdicts, half_width):
             stopped_early = n < runs
             break
@@ -248,11 +248,11 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
     # this one is written: a kill in between leaves this campaign's outputs or none, never a mix.
     for name in OUTPUTS:
         _remove(out / name)
-    write_runs_csv(out / "runs.csv", row_columns(spec), rows)
+    write_runs_csv(out / "runs.csv", spec.schema, rows)
     atomic_write_text(out / "summary.json", jsonio.dumps(summary) + "\n")
     from .report import write_ensemble_report
 
-    write_ensemble_report(out, summary, rows, base.n_followers)
+    write_ensemble_report(out, summary, rows, spec.schema)
     # Last: a campaign.json says the outputs beside it are complete and of this spec.
     atomic_write_text(out / "campaign.json", jsonio.dumps(_campaign_doc(spec, store, args)) + "\n")
     return summary

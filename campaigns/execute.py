@@ -1,7 +1,11 @@
-"""Running the chunks of a campaign: in-process, on a LocalCluster, or on a scheduler.
+"""Running the jobs of a campaign: in-process, on a LocalCluster, or on a scheduler.
 
-``workers=1`` (without ``scheduler``) runs every chunk in this process,
-without Dask. Otherwise the chunks are Dask tasks: on a
+:class:`JobRunner` is the one runner of every job of the campaigns: the
+chunks of ensembles and sweeps (:func:`execute`), the chunks of given points
+(:class:`campaigns.points.PointRunner`) and falsification trials
+(:func:`campaigns.falsify.run_falsification`). ``workers=1`` (without
+``scheduler``) runs every job in this process, without Dask. Otherwise the
+jobs are Dask tasks: on a
 ``dask.distributed.LocalCluster`` of ``workers`` single-threaded worker
 processes (default: one per core), or on the cluster of an existing
 scheduler (``scheduler="tcp://HOST:PORT"``). Every finished chunk is written
@@ -26,6 +30,7 @@ closed), and a cluster left without workers for :data:`NO_WORKERS_TIMEOUT_S`.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import logging
 import os
 import time
@@ -36,9 +41,9 @@ from tqdm import tqdm
 from .space import SpaceError
 
 __all__ = ["MAX_SWEEP_POINTS", "MAX_SWEEP_RUNS",
-           "Chunks", "chunks_of", "execute", "run_tasks", "dask_session", "SchedulerError", "CONNECT_TIMEOUT_S",
-           "HEARTBEAT_TIMEOUT_S",
-           "NO_WORKERS_TIMEOUT_S", "MAX_CAMPAIGN_RUNS", "check_campaign_size", "estimate_campaign"]
+           "Chunks", "chunks_of", "execute", "JobRunner", "run_tasks", "dask_session", "SchedulerError",
+           "CONNECT_TIMEOUT_S", "HEARTBEAT_TIMEOUT_S", "NO_WORKERS_TIMEOUT_S",
+           "MAX_CAMPAIGN_RUNS", "check_campaign_size", "estimate_campaign"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up: a reachable
 #: scheduler answers in milliseconds; an unreachable one must fail fast.
@@ -317,6 +322,91 @@ def _n_workers(client):
     return len(client.scheduler_info().get("workers", {}))
 
 
+class JobRunner:
+    """Where the jobs of a campaign run: the one runner of chunks, given points and falsification trials.
+
+    ``workers=1`` without ``scheduler`` runs every job in this process,
+    without Dask; otherwise each job is a Dask task (:func:`run_tasks`) on a
+    LocalCluster of ``workers`` processes or on ``scheduler``'s cluster, the
+    session opened at the first job (or by :meth:`connect`) and closed on
+    exit. A job is ``(key, fn, args, tag)``: ``fn(*args)`` runs in this
+    process or under the task key ``key`` on a worker, so ``fn`` and ``args``
+    are picklable; ``finished(tag, result)`` gets each result, in this
+    process, in completion order.
+
+    Parameters
+    ----------
+    workers : int or None
+        ``1``: in-process; ``None``: one Dask worker process per core.
+    scheduler : str or None
+        Address of an existing Dask scheduler (overrides ``workers``).
+
+    Notes
+    -----
+    Use as a context manager (:func:`dask_session` is entered on it).
+    """
+
+    def __init__(self, workers=None, scheduler=None):
+        self.workers, self.scheduler = workers, scheduler
+        self._stack = contextlib.ExitStack()
+        self._client = None
+
+    @property
+    def in_process(self):
+        """Whether jobs run in this process (no Dask)."""
+        return self.workers == 1 and self.scheduler is None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._stack.close()
+        return False
+
+    def connect(self):
+        """Open the Dask session now (nothing in-process).
+
+        Raises
+        ------
+        SchedulerError
+            No scheduler answering (:func:`_client`).
+        """
+        if not self.in_process and self._client is None:
+            self._client = self._stack.enter_context(dask_session(self.workers, self.scheduler))
+
+    def run(self, jobs, finished):
+        """Run jobs and hand each result to ``finished``.
+
+        Parameters
+        ----------
+        jobs : iterable of (key, fn, args, tag)
+        finished : callable
+            ``finished(tag, result)``.
+
+        Returns
+        -------
+        int
+            Number of jobs run.
+
+        Raises
+        ------
+        SchedulerError
+            See :func:`run_tasks`; what ``finished`` stored is kept.
+        """
+        jobs = iter(jobs)
+        if self.in_process:
+            done = 0
+            for _, fn, args, tag in jobs:
+                finished(tag, fn(*args))
+                done += 1
+            return done
+        first = next(jobs, None)
+        if first is None:
+            return 0
+        self.connect()
+        return run_tasks(self._client, self.scheduler, itertools.chain([first], jobs), finished)
+
+
 def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True):
     """Run the chunks that are not stored yet and store their rows.
 
@@ -326,10 +416,8 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
     chunks : Chunks or list of (int, int)
         All chunks of the campaign; stored ones are skipped (read lazily).
     store : campaigns.store.Store
-    workers : int or None
-        ``1``: in-process; ``None``: one Dask worker process per core.
-    scheduler : str or None
-        Address of an existing Dask scheduler (overrides ``workers``).
+    workers, scheduler
+        See :class:`JobRunner`.
     progress : bool
         tqdm bar (runs, with rate and ETA) on stderr.
 
@@ -364,38 +452,27 @@ def execute(spec, chunks, store, *, workers=None, scheduler=None, progress=True)
     first = next(todo, None)
     if first is None:
         return 0
-    spec_dict = spec.to_dict()
     total = chunks.runs if isinstance(chunks, Chunks) else sum(b - a for a, b in chunks)
-    in_process = workers == 1 and scheduler is None
-    # Connect before the bar appears: an unreachable scheduler is one error line.
-    client, cluster = (None, None) if in_process else _client(workers, scheduler)
-    bar = tqdm(total=total, initial=skipped, unit="run", desc=spec.kind, disable=not progress,
-               dynamic_ncols=True)
 
-    def remaining():
-        yield first
-        yield from todo
+    def jobs():
+        for start, stop in itertools.chain([first], todo):
+            # The spec (a few kB, its parsed space with it) travels inside every task rather than as
+            # scattered data: a scattered copy dies with the worker holding it, and cannot be recomputed.
+            yield f"chunk-{store.key[:12]}-{start}-{stop}", run_chunk, (spec, start, stop), (start, stop)
 
-    # A lost scheduler is reported in one line (_run_dask); the client's own
-    # reconnect attempts, while running and while closing, would first log a
-    # traceback of every refused connection to stderr.
-    client_log = logging.getLogger("distributed.client")
-    level = client_log.level
-    if not in_process:
-        client_log.setLevel(logging.CRITICAL)
-    try:
-        if in_process:
-            done = 0
-            for start, stop in remaining():
-                store.write(start, stop, run_chunk(spec_dict, start, stop))
-                bar.update(stop - start)
-                done += 1
-            return done
-        return _run_dask(client, scheduler, spec_dict, store, remaining(), bar)
-    finally:
-        bar.close()
-        _close(client, cluster)
-        client_log.setLevel(level)
+    def finished(chunk, rows):
+        store.write(*chunk, rows)
+        bar.update(chunk[1] - chunk[0])
+
+    with JobRunner(workers, scheduler) as runner:
+        # Connect before the bar appears: an unreachable scheduler is one error line.
+        runner.connect()
+        bar = tqdm(total=total, initial=skipped, unit="run", desc=spec.kind, disable=not progress,
+                   dynamic_ncols=True)
+        try:
+            return runner.run(jobs(), finished)
+        finally:
+            bar.close()
 
 
 def run_chunk(*args, **kwargs):
@@ -411,25 +488,11 @@ def run_chunk(*args, **kwargs):
     return run(*args, **kwargs)
 
 
-def _run_dask(client, scheduler, spec_dict, store, todo, bar):
-    """The chunks of ``todo`` on Dask, each stored as it finishes (:func:`run_tasks`)."""
-    def tasks():
-        for start, stop in todo:
-            # The spec (a few kB) travels inside every task rather than as scattered data: a
-            # scattered copy dies with the worker holding it, and cannot be recomputed.
-            yield f"chunk-{store.key[:12]}-{start}-{stop}", run_chunk, (spec_dict, start, stop), (start, stop)
-
-    def finished(chunk, rows):
-        store.write(*chunk, rows)
-        bar.update(chunk[1] - chunk[0])
-    return run_tasks(client, scheduler, tasks(), finished)
-
-
 def run_tasks(client, scheduler, tasks, finished):
     """Run tasks on Dask a few at a time, watching the scheduler and the workers.
 
-    The one Dask loop of campaigns (ensemble and sweep chunks, falsification
-    trials): at most :func:`_in_flight` tasks are submitted at once (a
+    The one Dask loop of campaigns (:class:`JobRunner`'s, for chunks, given
+    points and falsification trials): at most :func:`_in_flight` tasks are submitted at once (a
     campaign of 10**9 runs lists no more than that), results are handed to
     ``finished`` as they complete, and every :data:`POLL_S` without a result
     the client's connection and the worker count are looked at.

@@ -24,7 +24,6 @@ from pathlib import Path
 from formation_model import scenario as scenario_mod
 
 from .jobs import EXPLICIT_POINT_KINDS, CampaignSpec, scenario_of_run
-from .space import parse_space
 from .store import StoreError
 
 __all__ = ["export_run", "load_spec", "check_export_path"]
@@ -81,8 +80,7 @@ def _given_point(campaign_dir, spec, k):
     (:data:`campaigns.jobs.EXPLICIT_POINT_KINDS`: rare events, sensitivity), else ``None``."""
     if spec.kind not in EXPLICIT_POINT_KINDS:
         return None
-    base = scenario_mod.from_dict(spec.scenario, {"semantics": spec.semantics})
-    names = parse_space(spec.perturb, base, allow_disturbance=True).names
+    names = spec.schema.space
     with open(Path(campaign_dir) / "runs.csv", encoding="utf-8", newline="") as fh:
         for row in csv.DictReader(fh):
             if int(row["run"]) == k:

@@ -34,6 +34,7 @@ import io
 import json
 import time
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -42,9 +43,11 @@ from formation_model import simulate_batch, simulate_scenario
 from formation_model.scenario import ScenarioError
 from hybrid import jsonio
 
+from .execute import JobRunner
 from .optimizers import OPTIMIZERS, search
 from .space import parse_space
 from .stl import compile_requirement, robustness_of_trace
+from .store import KeyedSpec
 
 __all__ = ["FalsifyError", "Objective", "parse_objective", "FalsifySpec", "Problem", "TrialResult",
            "simulate_runs", "run_trial", "run_falsification", "FalsificationResult", "summarize",
@@ -182,7 +185,7 @@ def simulate_runs(scenarios, semantics, reduce=None):
 
 
 @dataclass(frozen=True)
-class FalsifySpec:
+class FalsifySpec(KeyedSpec):
     """What decides the results of a falsification (JSON-able; :meth:`key` names its store).
 
     Attributes
@@ -228,10 +231,6 @@ class FalsifySpec:
         d = dict(d)
         d["over"] = tuple(d["over"])
         return cls(**d)
-
-    def key(self):
-        """SHA-256 of the canonical JSON of the spec."""
-        return jsonio.canonical_key(self.to_dict())
 
 
 class Problem:
@@ -393,7 +392,8 @@ def run_falsification(spec, store=None, *, workers=1, scheduler=None, progress=F
     store : campaigns.store.Store, optional
         Finished trials are read from and written to it (chunk ``(t, t+1)``).
     workers : int or None
-        ``1``: in-process; otherwise Dask worker processes, one trial per task.
+        ``1``: in-process; otherwise Dask worker processes, one trial per task
+        (:class:`campaigns.execute.JobRunner`, the runner of the campaigns' chunks).
     scheduler : str, optional
         An existing Dask scheduler's address.
     progress : bool
@@ -425,29 +425,29 @@ def run_falsification(spec, store=None, *, workers=1, scheduler=None, progress=F
                disable=not progress, dynamic_ncols=True)
     bar.update(sum(spec.budget for _ in results))
 
-    def finish(t, doc):
+    reported = {}
+
+    def finished(t, doc):
         results[t] = doc
         if store is not None:
             store.write(t, t + 1, [doc])
+        # A trial that stops early frees the rest of its budget.
+        bar.update(spec.budget - reported.pop(t, 0))
+
+    def batch_done(t):
+        def progress(k):
+            reported[t] = reported.get(t, 0) + k
+            bar.update(k)
+        return progress
 
     try:
-        if workers == 1 and scheduler is None:
-            for t in todo:
-                done = []
-                doc = run_trial(spec_dict, t, problem, progress=lambda k: (done.append(k), bar.update(k)))
-                # A trial that stops early frees the rest of its budget.
-                bar.update(spec.budget - sum(done))
-                finish(t, doc)
-        elif todo:
-            from .execute import dask_session, run_tasks
-
-            def finished(t, doc):
-                finish(t, doc)
-                bar.update(spec.budget)
-            tasks = ((f"trial-{spec.key()[:12]}-{t}", run_trial, (spec_dict, t), t) for t in todo)
-            # the campaigns' one Dask loop: a lost scheduler or no workers left is one line
-            with dask_session(workers, scheduler) as client:
-                run_tasks(client, scheduler, tasks, finished)
+        with JobRunner(workers, scheduler) as runner:
+            # In this process a trial reuses the problem built above and moves the bar after each
+            # batch of simulations; a Dask task builds its own and the bar moves when it finishes.
+            jobs = ((f"trial-{spec.key()[:12]}-{t}", run_trial,
+                     (spec_dict, t, problem, batch_done(t)) if runner.in_process else (spec_dict, t), t)
+                    for t in todo)
+            runner.run(jobs, finished)
     finally:
         bar.close()
     return FalsificationResult(spec, [results[t] for t in range(spec.trials)], problem, len(todo))
@@ -559,22 +559,23 @@ def robustness_figure(result):
 
 
 def report_markdown(result, doc):
-    """``report.md``: the statistics, one row per trial, and the figure."""
-    lines = [f"# Falsification of `{doc['objective']['text']}`", "",
-             f"Scenario `{result.problem.base.name}`, {doc['semantics']} semantics; search space "
-             f"`{' '.join(doc['space']['specs'])}` ({len(doc['space']['names'])} coordinates); optimizer "
-             f"`{doc['optimizer']}`, budget {doc['budget']} simulations per trial, seed {doc['seed']}.", "",
-             f"- falsified: **{'yes' if doc['falsified'] else 'no'}**, rate {doc['falsification_rate']:.0%} "
-             f"over {len(doc['trials'])} trials",
-             (f"- simulations of falsified trials: mean {doc['mean_simulations']:g}, median "
-              f"{doc['median_simulations']:g}" if doc["falsified"] else "- no trial was falsified"),
-             f"- best robustness {doc.get('best_robustness')} (the run of `falsifying.toml`), replayed: "
-             f"{doc.get('replay_robustness')}", "",
-             "| trial | falsified | simulations | best robustness | time [s] |",
-             "| --- | --- | --- | --- | --- |"]
-    for k, tr in enumerate(doc["trials"]):
-        lines.append(f"| {k} | {'yes' if tr['falsified'] else 'no'} | {tr['simulations']} | "
-                     f"{tr['best_robustness']} | {tr['time_s']:.2f} |")
-    lines += ["", "![robustness against simulations](figures/robustness.png)", "",
-              "The best run's bound report: [falsifying/report.md](falsifying/report.md).", ""]
-    return "\n".join(lines)
+    """``report.md``: the statistics, one row per trial, and the figure (:func:`reports.page.page_markdown`)."""
+    from reports.page import Bullets, Image, page_markdown, text_table
+
+    facts = Bullets((
+        f"falsified: **{'yes' if doc['falsified'] else 'no'}**, rate {doc['falsification_rate']:.0%} "
+        f"over {len(doc['trials'])} trials",
+        (f"simulations of falsified trials: mean {doc['mean_simulations']:g}, median "
+         f"{doc['median_simulations']:g}" if doc["falsified"] else "no trial was falsified"),
+        f"best robustness {doc.get('best_robustness')} (the run of `falsifying.toml`), replayed: "
+        f"{doc.get('replay_robustness')}"))
+    # untitled: the trials follow the statistics they are counted in
+    trials = text_table("", ["trial", "falsified", "simulations", "best robustness", "time [s]"],
+                        [[k, "yes" if tr["falsified"] else "no", tr["simulations"], tr["best_robustness"],
+                          f"{tr['time_s']:.2f}"] for k, tr in enumerate(doc["trials"])])
+    return page_markdown(f"Falsification of `{doc['objective']['text']}`", [
+        f"Scenario `{result.problem.base.name}`, {doc['semantics']} semantics; search space "
+        f"`{' '.join(doc['space']['specs'])}` ({len(doc['space']['names'])} coordinates); optimizer "
+        f"`{doc['optimizer']}`, budget {doc['budget']} simulations per trial, seed {doc['seed']}.",
+        facts, trials, Image(Path("figures/robustness.png"), "robustness against simulations"),
+        "The best run's bound report: [falsifying/report.md](falsifying/report.md)."])

@@ -22,24 +22,23 @@ docs/design.md §11; Guerra et al. 2015 (the bounds, via
 
 from __future__ import annotations
 
-import copy
 import functools
-import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import InitVar, asdict, dataclass, field
 
 import numpy as np
 
-import hybrid
 from formation_model import (scenario as scenario_mod, signals, simulate_batch, simulate_scenario,
                              verify_trace)
 from reports import registry
 
 from . import monitor
+from .rows import SOLUTION_COLUMNS, RowSchema
 from .space import parse_space
+from .store import KeyedSpec
 
-__all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "row_columns", "upgrade_rows",
+__all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "upgrade_rows",
            "chunk_size_for", "checked", "check_row", "EXPLICIT_POINT_KINDS",
            "SPEC_VERSION", "CHECK_RATE", "CHECK_FACTOR", "CHECK_STREAM",
            "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
@@ -50,6 +49,7 @@ __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_
 #: continuous time changed what a run is (rows of version 1 are not
 #: solutions of the model), and the spec gained ``check_rate``. Rows read by
 #: :func:`upgrade_rows` may still lack ``BOUND_i_applied`` (derived exactly).
+#: The layout itself is :class:`campaigns.rows.RowSchema`.
 SPEC_VERSION = 2
 #: Default fraction of runs whose trace is checked to be a solution of the
 #: model (``formation_model.verify_trace``; docs/design.md §6 and §11), by
@@ -95,8 +95,14 @@ EXPLICIT_POINT_KINDS = ("rare", "sensitivity")
 
 
 @dataclass(frozen=True)
-class CampaignSpec:
+class CampaignSpec(KeyedSpec):
     """What decides the results of a campaign (JSON-able, hashable by :meth:`key`).
+
+    The spec also holds what its runs are made of, built once per spec
+    object from its fields (:attr:`base`, :attr:`space`, :attr:`schema`):
+    pure functions of the spec, so a row still depends only on the spec and
+    the run index, and they travel with it to Dask workers (pickled with
+    the spec) instead of being parsed again there.
 
     Attributes
     ----------
@@ -119,6 +125,10 @@ class CampaignSpec:
     check_rate : float
         Fraction of runs whose trace is checked to be a solution of the model
         (:func:`checked`), in ``[0, 1]``.
+    parsed_space : campaigns.space.Space, optional
+        The space of ``perturb`` when the caller has parsed it already (from
+        the same specs around the same scenario); not a field: :attr:`space`
+        is parsed from ``perturb`` without it.
     """
 
     kind: str
@@ -131,6 +141,40 @@ class CampaignSpec:
     runs_per_point: int = 0
     check_rate: float = 0.0
     version: int = field(default=SPEC_VERSION)
+    parsed_space: InitVar[object] = None
+
+    def __post_init__(self, parsed_space):
+        if parsed_space is not None:
+            # frozen: the cached_property's slot is written as functools.cached_property writes it
+            self.__dict__["space"] = parsed_space
+
+    @functools.cached_property
+    def base(self):
+        """The base scenario of the runs (``scenario`` in ``semantics``), built once per spec object."""
+        return scenario_mod.from_dict(self.scenario, {"semantics": self.semantics})
+
+    @functools.cached_property
+    def space(self):
+        """The perturbation space of ``perturb`` around :attr:`base` (:func:`campaigns.space.parse_space`)."""
+        return parse_space(self.perturb, self.base, allow_disturbance=self.kind in EXPLICIT_POINT_KINDS)
+
+    @functools.cached_property
+    def schema(self):
+        """The :class:`campaigns.rows.RowSchema` of the campaign's rows (``runs.csv`` columns)."""
+        return RowSchema.of(self.base.n_followers, [name for name, _ in self.grid], self.space.names)
+
+    def base_at(self, p):
+        """The base scenario of grid point ``p`` (:attr:`base` for an ensemble).
+
+        The last point's scenario is kept: the runs of a chunk are consecutive,
+        so a sweep validates each point's scenario once per chunk, not per run.
+        """
+        if not self.grid:
+            return self.base
+        last = self.__dict__.get("_point_base")
+        if last is None or last[0] != p:
+            last = self.__dict__["_point_base"] = (p, scenario_mod.with_overrides(self.base, self.grid_values(p)))
+        return last[1]
 
     def to_dict(self):
         """JSON-able dict (``campaign.json`` ``spec``)."""
@@ -146,10 +190,6 @@ class CampaignSpec:
         d["perturb"] = tuple(d["perturb"])
         d["grid"] = tuple((name, tuple(float(v) for v in values)) for name, values in d.get("grid", ()))
         return cls(**d)
-
-    def key(self):
-        """SHA-256 of the canonical JSON of the spec: the name of its store."""
-        return hybrid.jsonio.canonical_key(self.to_dict())
 
     def grid_points(self):
         """Number of grid points (1 for an ensemble)."""
@@ -194,16 +234,6 @@ def chunk_size_for(sc, semantics=None):
     return int(min(MAX_CHUNK_RUNS, max(1, runs)))
 
 
-@functools.lru_cache(maxsize=64)
-def _base(spec_json, p):
-    """Base scenario and space of grid point ``p`` (cached per process)."""
-    spec = CampaignSpec.from_dict(json.loads(spec_json))
-    base = scenario_mod.from_dict(spec.scenario, {"semantics": spec.semantics})
-    if spec.grid:
-        base = scenario_mod.with_overrides(base, spec.grid_values(p))
-    return base, parse_space(spec.perturb, base, allow_disturbance=spec.kind in EXPLICIT_POINT_KINDS)
-
-
 def scenario_of_run(spec, k, point=None):
     """The scenario of run ``k`` of a campaign.
 
@@ -221,7 +251,7 @@ def scenario_of_run(spec, k, point=None):
     RunRecord
     """
     p = k // spec.runs_per_point if spec.grid else 0
-    base, space = _base(json.dumps(spec.to_dict(), sort_keys=True), p)
+    base, space = spec.base_at(p), spec.space
     rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(k,)))
     seed = int(rng.integers(SEED_LIMIT)) if space.seed else int(base.seed)
     point = space.sample(rng) if point is None else np.asarray(point, float)
@@ -229,31 +259,16 @@ def scenario_of_run(spec, k, point=None):
     return RunRecord(k, seed, point, spec.grid_values(p) if spec.grid else {}, sc)
 
 
-def row_columns(spec):
-    """Column names of the rows of a campaign (``runs.csv``)."""
-    base, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
-    probe = _row_layout(base)
-    grid = [name for name, _ in spec.grid]
-    return ["run", "seed", *grid, *space.names, "status", "solution_ok", "solution_residual", "solution_violations",
-            *probe, "min_separation", "wall_time_s"]
-
-
-def _row_layout(base):
-    cols = []
-    for i in range(base.n_followers):
-        cols += [f"final_mode_{i}", f"switches_{i}", f"zeno_{i}"]
-        for b in registry.BOUNDS:
-            cols += [f"{b.id}_{i}_applied", f"{b.id}_{i}_holds", f"{b.id}_{i}_margin"]
-    return cols
-
-
-def reduce_trace(trace):
+def reduce_trace(trace, schema=None):
     """Reduce a trace of the formation model to the verdict part of a row.
 
     Parameters
     ----------
     trace : hybrid.Trace
         From :func:`formation_model.simulate_scenario`.
+    schema : campaigns.rows.RowSchema, optional
+        The campaign's (:attr:`CampaignSpec.schema`); default: the schema of
+        the trace's followers.
 
     Returns
     -------
@@ -272,28 +287,38 @@ def reduce_trace(trace):
         follower to the nearest robot (leader included) or obstacle over the
         run [m].
     """
+    schema = RowSchema.of(len(trace.agents)) if schema is None else schema
     sig = signals(trace)
     # solution_ok: not checked here (check_row sets it for the runs checked picks).
-    return monitor.row_of(trace, registry.evaluate_trace(trace, signals=sig), sig["clearance"])
+    return monitor.row_of(trace, registry.evaluate_trace(trace, signals=sig), sig["clearance"], schema)
 
 
-def upgrade_rows(rows):
+def upgrade_rows(rows, schema):
     """Complete rows of a store written before ``solution_ok`` / ``BOUND_i_applied`` (in place).
 
     ``BOUND_i_applied`` is ``BOUND_i_holds is not None`` (what
     :func:`reduce_trace` writes) and ``solution_ok`` is ``None`` (not
     checked); rows that have them are left as they are.
 
+    Parameters
+    ----------
+    rows : list of dict
+    schema : campaigns.rows.RowSchema
+        The campaign's (:attr:`CampaignSpec.schema`).
+
     Returns
     -------
     list of dict
         ``rows``.
     """
+    pairs = [(schema.holds(b, i), schema.applied(b, i)) for i in range(schema.n_followers)
+             for b in schema.bound_ids]
     for r in rows:
-        for key in ("solution_ok", "solution_residual", "solution_violations"):
+        for key in SOLUTION_COLUMNS:
             r.setdefault(key, None)
-        for key in [k for k in r if k.endswith("_holds")]:
-            r.setdefault(key[:-len("_holds")] + "_applied", r[key] is not None)
+        for holds, applied in pairs:
+            if holds in r:
+                r.setdefault(applied, r[holds] is not None)
     return rows
 
 
@@ -321,7 +346,7 @@ def check_row(trace):
             "solution_violations": counts}
 
 
-def run_chunk(spec_dict, start, stop, points=None, extra=None):
+def run_chunk(spec, start, stop, points=None, extra=None):
     """Simulate runs ``start .. stop-1`` of a campaign and reduce each to a row.
 
     The one function through which campaigns simulate (a Dask task, or a
@@ -333,8 +358,8 @@ def run_chunk(spec_dict, start, stop, points=None, extra=None):
 
     Parameters
     ----------
-    spec_dict : dict
-        :meth:`CampaignSpec.to_dict` (plain data, cheap to ship to workers).
+    spec : CampaignSpec
+        With its parsed space and schema (pickled with it to a worker).
     start, stop : int
         Run indices.
     points : array_like, shape (stop - start, dimension), optional
@@ -347,20 +372,19 @@ def run_chunk(spec_dict, start, stop, points=None, extra=None):
     Returns
     -------
     list of dict
-        One row per run (:func:`row_columns`). ``wall_time_s`` is the run's
+        One row per run (``spec.schema.columns``). ``wall_time_s`` is the run's
         share of the chunk's simulation and reduction time [s] (the chunk's
         time divided by its runs for a batch), the only entry that is not
         reproducible.
     """
-    spec = CampaignSpec.from_dict(copy.deepcopy(spec_dict))
-    _, space = _base(json.dumps(spec.to_dict(), sort_keys=True), 0)
+    schema = spec.schema
     given = [None] * (stop - start) if points is None else np.asarray(points, float).reshape(stop - start, -1)
     records = [scenario_of_run(spec, k, point) for k, point in zip(range(start, stop), given)]
     t0 = time.perf_counter()
     check = {r.run: checked(spec, r.run) for r in records}
 
     def reduce(trace, run):
-        row = reduce_trace(trace)
+        row = reduce_trace(trace, schema)
         if extra is not None:
             row.update(extra(trace))
         if check[run]:
@@ -370,7 +394,7 @@ def run_chunk(spec_dict, start, stop, points=None, extra=None):
         # The chunk's traces are reduced together (campaigns.monitor: the signals of all its runs
         # in one pass, the rows of reduce_trace value for value); checked ones are checked first.
         traces = simulate_batch([r.scenario for r in records], chunk_size=len(records))
-        verdicts = monitor.reduce_chunk(traces)
+        verdicts = monitor.reduce_chunk(traces, schema)
         for rec, trace, row in zip(records, traces, verdicts):
             if extra is not None:
                 row.update(extra(trace))
@@ -387,7 +411,7 @@ def run_chunk(spec_dict, start, stop, points=None, extra=None):
     rows = []
     for rec, verdict, wall in zip(records, verdicts, times):
         row = {"run": rec.run, "seed": rec.seed, **rec.grid}
-        row.update({name: float(v) for name, v in zip(space.names, rec.point)})
+        row.update({name: float(v) for name, v in zip(schema.space, rec.point)})
         row.update(verdict)
         row["wall_time_s"] = wall
         rows.append(row)

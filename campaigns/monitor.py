@@ -46,6 +46,8 @@ from proofs.params import REQUIRED_FOLLOWER, REQUIRED_SCALARS
 from reports import registry
 from reports.checks import tolerances_for
 
+from .rows import SOLUTION_COLUMNS
+
 __all__ = ["reduce_chunk", "row_of"]
 
 #: The parameters ``proofs.check`` reads (its derived quantities depend on nothing else).
@@ -57,12 +59,14 @@ def _key(params, keys):
     return json.dumps(hybrid.jsonio.to_jsonable({k: params.get(k) for k in keys}), sort_keys=True)
 
 
-def reduce_chunk(traces):
+def reduce_chunk(traces, schema):
     """The verdict part of the rows of a chunk's traces: :func:`campaigns.jobs.reduce_trace` of each.
 
     Parameters
     ----------
     traces : sequence of hybrid.Trace
+    schema : campaigns.rows.RowSchema
+        The campaign's (its column names).
 
     Returns
     -------
@@ -79,15 +83,15 @@ def reduce_chunk(traces):
         if sem not in tolerances:
             tolerances[sem] = tolerances_for(tr.semantics)
         if not tr.t.size:
-            rows.append(row_of(tr, [], None))
+            rows.append(row_of(tr, [], None, schema))
             continue
         sig = signals(tr)
         checks = registry.evaluate(tr.t, sig, list(tr.agents), tr.params, derived[key], tolerances=tolerances[sem])
-        rows.append(row_of(tr, checks, sig["clearance"]))
+        rows.append(row_of(tr, checks, sig["clearance"], schema))
     return rows
 
 
-def row_of(trace, checks, clearance):
+def row_of(trace, checks, clearance, schema):
     """The verdict part of a run's row from the registry's checks of its trace.
 
     Parameters
@@ -97,6 +101,8 @@ def row_of(trace, checks, clearance):
         :func:`reports.registry.evaluate` of the trace.
     clearance : array_like or None
         The ``clearance`` signal [m] (None: no samples).
+    schema : campaigns.rows.RowSchema
+        The column names; follower ``i`` is ``trace.agents[i]``.
 
     Returns
     -------
@@ -105,18 +111,18 @@ def row_of(trace, checks, clearance):
     """
     zeno = hybrid.analyze_switching(trace)
     index = {lab: i for i, lab in enumerate(trace.agents)}
-    row = {"status": trace.status, "solution_ok": None, "solution_residual": None, "solution_violations": None}
+    row = {"status": trace.status, **dict.fromkeys(SOLUTION_COLUMNS)}
     modes = np.asarray(trace.modes)
     for i, lab in enumerate(trace.agents):
         agent = zeno.agents[lab]
-        row[f"final_mode_{i}"] = LOCATIONS[modes[-1, i]]
-        row[f"switches_{i}"] = int(agent.switches)
-        row[f"zeno_{i}"] = agent.verdict
+        row[schema.final_mode(i)] = LOCATIONS[modes[-1, i]]
+        row[schema.switches(i)] = int(agent.switches)
+        row[schema.zeno(i)] = agent.verdict
     for c in checks:
         i = index[c.robot]
-        row[f"{c.id}_{i}_applied"] = c.holds is not None
-        row[f"{c.id}_{i}_holds"] = c.holds
-        row[f"{c.id}_{i}_margin"] = None if c.margin is None else float(c.margin)
+        row[schema.applied(c.id, i)] = c.holds is not None
+        row[schema.holds(c.id, i)] = c.holds
+        row[schema.margin(c.id, i)] = None if c.margin is None else float(c.margin)
     clearance = np.empty(0) if clearance is None else np.asarray(clearance, float)
     row["min_separation"] = float(np.min(clearance)) if clearance.size else None
     return row

@@ -4,10 +4,10 @@ Subset simulation (:mod:`campaigns.rare`) asks for the robustness of points
 it draws level after level, and Saltelli's design (:mod:`campaigns.sensitivity`)
 fixes its points in advance. Both go through :class:`PointRunner`: each batch
 of points gets the next run indices, is cut into the campaign's chunks and
-simulated by :func:`campaigns.jobs.run_chunk` (with ``points``), in this
-process or on Dask through :func:`campaigns.execute.run_tasks` (the
-campaigns' one Dask loop), and every finished chunk is written to the
-campaign's :class:`campaigns.store.Store`.
+simulated by :func:`campaigns.jobs.run_chunk` (with ``points``) through
+:class:`campaigns.execute.JobRunner` (the campaigns' one job runner: in this
+process or on Dask), and every finished chunk is written to the campaign's
+:class:`campaigns.store.Store`.
 
 **Resumable.** The points of a campaign are a deterministic function of its
 spec (the seed fixes the algorithm's random stream, and the rows it is fed
@@ -23,10 +23,9 @@ docs/rare-events.md (the contract); docs/design.md §11 (chunks, store).
 
 from __future__ import annotations
 
-import contextlib
-
 import numpy as np
 
+from .execute import JobRunner
 from .jobs import run_chunk
 from .store import StoreError
 
@@ -42,10 +41,8 @@ class PointRunner:
         Of a kind of :data:`campaigns.jobs.EXPLICIT_POINT_KINDS`; its
         ``chunk_size`` cuts every batch.
     store : campaigns.store.Store
-    names : sequence of str
-        The space's coordinate names (the point columns of a row).
     workers, scheduler
-        See :func:`campaigns.execute.execute`.
+        See :class:`campaigns.execute.JobRunner`.
     extra : callable, optional
         Passed to :func:`campaigns.jobs.run_chunk` (further columns).
     progress : callable, optional
@@ -53,34 +50,27 @@ class PointRunner:
 
     Notes
     -----
-    Use as a context manager: a Dask session (:func:`campaigns.execute.dask_session`)
-    is opened at the first chunk that must be computed and closed on exit.
+    Use as a context manager: a Dask session is opened at the first chunk
+    that must be computed and closed on exit (:class:`campaigns.execute.JobRunner`).
     """
 
-    def __init__(self, spec, store, names, *, workers=None, scheduler=None, extra=None, progress=None):
-        self.spec, self.store, self.names = spec, store, list(names)
-        self.workers, self.scheduler, self.extra = workers, scheduler, extra
+    def __init__(self, spec, store, *, workers=None, scheduler=None, extra=None, progress=None):
+        self.spec, self.store = spec, store
+        #: The point columns of a row (the space's coordinate names).
+        self.names = list(spec.schema.space)
+        self.extra = extra
         self.progress = progress or (lambda runs: None)
         #: Run index of the next point.
         self.next_run = 0
         #: Runs simulated in this process (not read from the store).
         self.computed = 0
-        self._stack = contextlib.ExitStack()
-        self._client = None
+        self._runner = JobRunner(workers, scheduler)
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
-        self._stack.close()
-        return False
-
-    def _session(self):
-        if self._client is None:
-            from .execute import dask_session
-
-            self._client = self._stack.enter_context(dask_session(self.workers, self.scheduler))
-        return self._client
+        return self._runner.__exit__(*exc)
 
     def _stored(self, start, stop, points):
         """The stored rows of runs ``start .. stop-1`` if they are of ``points``, ``None`` if not stored."""
@@ -123,20 +113,13 @@ class PointRunner:
             else:
                 results[a] = rows
                 self.progress(b - a)
-        spec_dict = self.spec.to_dict()
 
         def finished(chunk, rows):
             self.store.write(*chunk, rows)
             results[chunk[0]] = rows
             self.computed += chunk[1] - chunk[0]
             self.progress(chunk[1] - chunk[0])
-        if todo and self.workers == 1 and self.scheduler is None:
-            for a, b in todo:
-                finished((a, b), run_chunk(spec_dict, a, b, points[a - first:b - first], self.extra))
-        elif todo:
-            from .execute import run_tasks
-
-            tasks = ((f"{self.spec.kind}-{self.store.key[:12]}-{a}-{b}", run_chunk,
-                      (spec_dict, a, b, points[a - first:b - first], self.extra), (a, b)) for a, b in todo)
-            run_tasks(self._session(), self.scheduler, tasks, finished)
+        jobs = ((f"{self.spec.kind}-{self.store.key[:12]}-{a}-{b}", run_chunk,
+                 (self.spec, a, b, points[a - first:b - first], self.extra), (a, b)) for a, b in todo)
+        self._runner.run(jobs, finished)
         return [row for a, _ in chunks for row in results[a]]

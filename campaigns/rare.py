@@ -44,8 +44,9 @@ from hybrid.provenance import provenance
 
 from . import stats
 from .execute import check_campaign_size
-from .jobs import CampaignSpec, chunk_size_for, row_columns
+from .jobs import CampaignSpec, chunk_size_for
 from .space import SEED_SPEC, SpaceError, parse_space
+from .store import KeyedSpec
 
 __all__ = ["RareSpec", "SubsetResult", "subset_probability", "uniform_distribution", "need_openturns",
            "limit_state_space", "run_rare", "robustness_of_row", "CONDITIONAL_PROBABILITY", "MAX_LEVELS",
@@ -64,6 +65,8 @@ FAILING_POINTS = 5
 OUTPUTS = ("campaign.json", "runs.csv", "summary.json", "report.html", "report.md", "figures")
 #: Version of the spec layout (part of the store key).
 SPEC_VERSION = 1
+#: The column a rare-event campaign adds to its rows (after ``wall_time_s``).
+ROBUSTNESS = "robustness"
 
 
 class MissingLibrary(SpaceError):
@@ -274,7 +277,7 @@ def subset_probability(func, distribution, level, *, samples, seed, p0=CONDITION
 
 
 @dataclass(frozen=True)
-class RareSpec:
+class RareSpec(KeyedSpec):
     """What decides a rare-event campaign (its store key).
 
     Attributes
@@ -304,10 +307,6 @@ class RareSpec:
     def to_dict(self):
         """JSON-able dict (the store's ``spec.json``)."""
         return asdict(self)
-
-    def key(self):
-        """SHA-256 of the canonical JSON of the spec."""
-        return jsonio.canonical_key(self.to_dict())
 
 
 def limit_state_space(perturb, base):
@@ -345,20 +344,21 @@ class _SpecRobustness:
 
         r = float(robustness_of_trace(self.requirement, trace))
         # The store writes non-finite floats as null: keep the sign of an infinite robustness.
-        return {"robustness": r if math.isfinite(r) else repr(r)}
+        return {ROBUSTNESS: r if math.isfinite(r) else repr(r)}
 
 
-def robustness_of_row(row, objective, n_followers):
+def robustness_of_row(row, objective, schema):
     """The robustness of a run's row for an objective (:func:`campaigns.falsify.parse_objective`).
 
     A bound: its margin (``+inf`` where it never applied), the minimum over
-    followers without ``:FOLLOWER``; a formula: the row's ``robustness``.
+    followers without ``:FOLLOWER``; a formula: the row's ``robustness``
+    (:data:`ROBUSTNESS`). ``schema``: the campaign's :class:`campaigns.rows.RowSchema`.
     """
     if objective.kind == "spec":
-        r = row["robustness"]
+        r = row[ROBUSTNESS]
         return float(r) if r is not None else math.nan
-    idx = range(n_followers) if objective.follower is None else (objective.follower,)
-    margins = [row.get(f"{objective.bound_id}_{i}_margin") for i in idx]
+    idx = range(schema.n_followers) if objective.follower is None else (objective.follower,)
+    margins = [row.get(schema.margin(objective.bound_id, i)) for i in idx]
     return min(math.inf if m is None else float(m) for m in margins)
 
 
@@ -441,7 +441,8 @@ def run_rare(base, *, out, runs, level=0.0, bound=None, spec=None, perturb=(), s
     rate = check_rate_of(check_rate, sem)
     check_campaign_size("--runs x levels", runs * max_levels, base, sem, yes)
     campaign = CampaignSpec("rare", scenario_mod.to_raw(base), sem, space.specs, int(seed),
-                            chunk_size_for(base, sem), check_rate=rate)
+                            chunk_size_for(base, sem), check_rate=rate, parsed_space=space)
+    schema = campaign.schema.with_extra(ROBUSTNESS)
     rspec = RareSpec(campaign.to_dict(), bound, spec, float(level), runs, float(p0), int(max_levels))
     store = Store(out, rspec, force=force)
     out = Path(out)
@@ -453,14 +454,14 @@ def run_rare(base, *, out, runs, level=0.0, bound=None, spec=None, perturb=(), s
     def limit_state(X, U):
         got = runner.evaluate(X)
         rows.extend(got)
-        g = [robustness_of_row(r, objective, base.n_followers) for r in got]
+        g = [robustness_of_row(r, objective, schema) for r in got]
         bad = [r["run"] for r, v in zip(got, g) if math.isnan(v)]
         if bad:
             raise SpaceError("robustness", "nan", f"runs {bad[:5]} have no robustness (status "
                              f"{got[0]['status']!r}); a requirement must have a value on every run")
         return g, [r["run"] for r in got]
     try:
-        with PointRunner(campaign, store, space.names, workers=workers, scheduler=scheduler, extra=extra,
+        with PointRunner(campaign, store, workers=workers, scheduler=scheduler, extra=extra,
                          progress=bar.update) as runner:
             result = subset_probability(limit_state, uniform_distribution(space.bounds), float(level),
                                         samples=runs, seed=seed, p0=p0, max_levels=max_levels,
@@ -468,8 +469,8 @@ def run_rare(base, *, out, runs, level=0.0, bound=None, spec=None, perturb=(), s
     finally:
         bar.close()
     wall = time.perf_counter() - t0
-    for r, g in zip(rows, (robustness_of_row(r, objective, base.n_followers) for r in rows)):
-        r["robustness"] = g
+    for r, g in zip(rows, (robustness_of_row(r, objective, schema) for r in rows)):
+        r[ROBUSTNESS] = g
     messages = _messages(result, level, runs, max_levels)
     summary = {
         "kind": "rare", "scenario": base.name, "semantics": sem, "perturb": list(space.specs),
@@ -488,7 +489,7 @@ def run_rare(base, *, out, runs, level=0.0, bound=None, spec=None, perturb=(), s
         _remove(out / name)
     from .ensemble import write_runs_csv
 
-    write_runs_csv(out / "runs.csv", [*row_columns(campaign), "robustness"], rows)
+    write_runs_csv(out / "runs.csv", schema, rows)
     atomic_write_text(out / "summary.json", jsonio.dumps(summary) + "\n")
     _write_report(out, summary)
     doc = {"kind": "rare", "store_key": store.key, "spec": campaign.to_dict(), "rare": rspec.to_dict(),
@@ -524,18 +525,20 @@ def _messages(result, level, runs, max_levels):
 
 def _write_report(out, summary):
     """``report.md`` / ``report.html``: the estimate, the levels figure, the levels and failing points tables."""
-    from .report import _figure, _fresh_figures, _save, _write
+    from reports.page import figures_folder, new_figure, save_figure
 
-    folder = _fresh_figures(out)
+    from .report import write_campaign_page
+
+    folder = figures_folder(out)
     r = summary["rare"]
-    fig, ax = _figure(figsize=(6, 3.5))
+    fig, ax = new_figure(figsize=(6, 3.5))
     ax.semilogy(range(1, len(r["level_probabilities"]) + 1), r["level_probabilities"], "o-")
     for j, (g, p) in enumerate(zip(r["levels"], r["level_probabilities"])):
         ax.annotate(f"{g:.3g}", (j + 1, p), textcoords="offset points", xytext=(4, 4), fontsize=8)
     ax.set_xlabel("level j")
     ax.set_ylabel("P(robustness < gamma_j)")
     ax.set_title(f"{summary['objective']['text']} < {summary['level']:g}: intermediate levels")
-    figs = [_save(fig, folder, "levels")]
+    figs = [save_figure(fig, folder, "levels")]
     obj = summary["objective"]["text"]
     lo, hi = r["interval"]
     head = (f"P({obj} robustness < {summary['level']:g}) = {r['probability']:.3g}, coefficient of variation "
@@ -554,7 +557,7 @@ def _write_report(out, summary):
               for j, (g, p) in enumerate(zip(r["levels"], r["level_probabilities"]))]
     failing = [[f["run"], f"{f['robustness']:.6g}",
                 " ".join(f"{n}={v:.4g}" for n, v in zip(summary["names"], f["point"]))] for f in r["failing"]]
-    _write(out, f"Rare event: {summary['scenario']}", intro, figs,
+    write_campaign_page(out, f"Rare event: {summary['scenario']}", intro, figs,
            [("Intermediate levels", ["level", "threshold gamma_j", "P(robustness < gamma_j)"], levels),
             ("Most likely failing points (formation export DIR --run K --out FILE.toml replays one)",
              ["run", "robustness", "point"], failing)])

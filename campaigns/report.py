@@ -13,49 +13,19 @@ page stands alone. Drawing lives here, apart from the numerics
 
 from __future__ import annotations
 
-import base64
-import html
-import shutil
-from pathlib import Path
-
 import numpy as np
 
-from hybrid.atomic import atomic_write_text
-from reports.content import Table
-from reports.html import table_html
-from reports.markdown import table_markdown
 from reports.matrix import count_text, verdict_matrix_data, verdict_matrix_plot
+from reports.page import Image, figures_folder, new_figure, save_figure, text_table, write_page
 
-__all__ = ["write_ensemble_report", "write_sweep_report"]
-
-#: Figure resolution [dots per inch]: legible, and a report stays well under 1 MB.
-DPI = 90
-
-
-def _figure(nrows=1, ncols=1, figsize=(6, 4), squeeze=True):
-    """A ``matplotlib.figure.Figure`` and its axes (no pyplot, no backend selected).
-
-    The constrained layout places labels while the figure is drawn for
-    saving, in that one pass: ``tight_layout`` plus ``bbox_inches="tight"``
-    laid every text out three times, most of a report's seconds (issue 19).
-    """
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    return fig, fig.subplots(nrows, ncols, squeeze=squeeze)
-
-
-def _save(fig, folder, name):
-    path = Path(folder) / f"{name}.png"
-    fig.savefig(path, dpi=DPI)
-    return path
+__all__ = ["write_ensemble_report", "write_sweep_report", "write_campaign_page"]
 
 
 def _matrix_figure(verdicts, folder):
     """The verdict matrix of :mod:`reports.matrix` (the report opens with it)."""
     fig = verdict_matrix_plot(verdict_matrix_data(verdicts),
                               title="runs where the verdict holds / runs where it applied (of runs counted)")
-    return _save(fig, folder, "verdict_matrix")
+    return save_figure(fig, folder, "verdict_matrix")
 
 
 def _fractions_figure(verdicts, folder):
@@ -65,7 +35,7 @@ def _fractions_figure(verdicts, folder):
     f = np.array([np.nan if v["fraction"] is None else v["fraction"] for v in verdicts], float)
     lo = np.array([np.nan if v["ci"] is None else v["ci"][0] for v in verdicts], float)
     hi = np.array([np.nan if v["ci"] is None else v["ci"][1] for v in verdicts], float)
-    fig, ax = _figure(figsize=(7, 0.22 * len(verdicts) + 1))
+    fig, ax = new_figure(figsize=(7, 0.22 * len(verdicts) + 1))
     y = np.arange(len(verdicts))
     ax.errorbar(f[ev], y[ev], xerr=[f[ev] - lo[ev], hi[ev] - f[ev]], fmt="o", ms=3, capsize=2)
     for k in np.flatnonzero(~ev):
@@ -74,7 +44,7 @@ def _fractions_figure(verdicts, folder):
     ax.invert_yaxis()
     ax.set_xlim(-0.02, 1.02)
     ax.set_xlabel("fraction of the runs where it applied (Clopper-Pearson interval)")
-    return _save(fig, folder, "verdict_fractions")
+    return save_figure(fig, folder, "verdict_fractions")
 
 
 #: Bins of a margin histogram.
@@ -89,105 +59,74 @@ def _margin_bins(m):
     return MARGIN_BINS if hi - lo > 1e-9 * max(1.0, abs(lo), abs(hi)) else 1
 
 
-def _margin_figure(rows, n_followers, bound_ids, folder):
-    shown = [b for b in bound_ids if any(r.get(f"{b}_{i}_margin") is not None for r in rows
-                                         for i in range(n_followers))]
+def _margin_figure(rows, schema, folder):
+    n = schema.n_followers
+    shown = [b for b in schema.bound_ids if any(r.get(schema.margin(b, i)) is not None for r in rows
+                                                for i in range(n))]
     if not shown:
         return None
     cols = 3
     nrows = -(-len(shown) // cols)
-    fig, axes = _figure(nrows, cols, figsize=(11, 2.6 * nrows), squeeze=False)
+    fig, axes = new_figure(nrows, cols, figsize=(11, 2.6 * nrows), squeeze=False)
     for ax, b in zip(axes.flat, shown):
-        for i in range(n_followers):
-            m = [r[f"{b}_{i}_margin"] for r in rows if r.get(f"{b}_{i}_margin") is not None]
+        for i in range(n):
+            m = [v for v in (r.get(schema.margin(b, i)) for r in rows) if v is not None]
             if m:
                 # one filled outline per histogram (ax.hist draws a patch per bin)
                 counts, edges = np.histogram(m, bins=_margin_bins(m))
-                ax.stairs(counts, edges, fill=True, alpha=0.5, label=f"follower[{i}]")
+                ax.stairs(counts, edges, fill=True, alpha=0.5, label=schema.robot(i))
         ax.axvline(0.0, color="red", lw=1, label="bound (margin 0)")
         ax.set_title(b, fontsize=8)
         ax.set_xlabel("margin (bound - signal)", fontsize=7)
     for ax in list(axes.flat)[len(shown):]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=6)
-    return _save(fig, folder, "margins")
+    return save_figure(fig, folder, "margins")
 
 
-def _switches_figure(rows, n_followers, folder):
-    fig, ax = _figure(figsize=(6, 3))
-    for i in range(n_followers):
-        s = [r[f"switches_{i}"] for r in rows]
-        ax.hist(s, bins=np.arange(min(s), max(s) + 2) - 0.5, alpha=0.5, label=f"follower[{i}]")
+def _switches_figure(rows, schema, folder):
+    fig, ax = new_figure(figsize=(6, 3))
+    for i in range(schema.n_followers):
+        s = [r[schema.switches(i)] for r in rows]
+        ax.hist(s, bins=np.arange(min(s), max(s) + 2) - 0.5, alpha=0.5, label=schema.robot(i))
     ax.set_xlabel("supervisor switches per run")
     ax.set_ylabel("runs")
     ax.legend(fontsize=7)
-    return _save(fig, folder, "switches")
+    return save_figure(fig, folder, "switches")
 
 
 def _speed_figure(rows, summary, folder):
-    fig, ax = _figure(figsize=(6, 3))
+    fig, ax = new_figure(figsize=(6, 3))
     ax.hist([r["wall_time_s"] for r in rows], bins=20)
     rate = summary.get("runs_per_s")
     ax.set_title(f"runs per second (this invocation): {rate:.3g}" if rate else "all runs resumed from the store")
     ax.set_xlabel("wall time of one run (simulation + reduction) [s]")
-    return _save(fig, folder, "runs_per_second")
-
-
-def _fresh_figures(out_dir):
-    folder = Path(out_dir) / "figures"
-    if folder.exists():
-        shutil.rmtree(folder)
-    folder.mkdir(parents=True)
-    return folder
-
-
-def _html_img(path):
-    data = base64.b64encode(Path(path).read_bytes()).decode()
-    return f'<figure><img alt="{path.stem}" src="data:image/png;base64,{data}"></figure>'
+    return save_figure(fig, folder, "runs_per_second")
 
 
 def _fmt(x):
     return "" if x is None else f"{x:.4g}" if isinstance(x, float) else str(x)
 
 
-_STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:auto}img{max-width:100%}"
-          "table{border-collapse:collapse;font-size:12px}td,th{border:1px solid #ccc;padding:2px 6px}")
+def write_campaign_page(out_dir, title, intro, figures, tables):
+    """``report.html`` and ``report.md`` of a campaign (:func:`reports.page.write_page`).
+
+    The first figure (the verdict matrix, or the admissible region) opens the
+    page, then the ``intro`` paragraphs, the other figures and the tables
+    (``(caption, header, rows)``, any cell values).
+    """
+    images = [Image(f) for f in figures]
+    write_page(out_dir, title, [*images[:1], *intro, *images[1:],
+                                *(text_table(caption, header, rows) for caption, header, rows in tables)])
 
 
-def _write(out_dir, title, intro, figures, tables):
-    """report.html (figures inline) and report.md (figures linked)."""
-    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-             f"<style>{_STYLE}</style></head><body><h1>{html.escape(title)}</h1>"]
-    md = [f"# {title}", ""]
-    # The first figure (the verdict matrix, or the admissible region) opens the page.
-    if figures:
-        parts.append(_html_img(figures[0]))
-        md += [f"![{figures[0].stem}](figures/{figures[0].name})", ""]
-        figures = figures[1:]
-    for text in intro:
-        parts.append(f"<p>{html.escape(text)}</p>")
-        md += [text, ""]
-    for fig in figures:
-        parts.append(_html_img(fig))
-        md += [f"![{fig.stem}](figures/{fig.name})", ""]
-    for caption, header, rows in tables:
-        # through the reports' one table writer (cells escaped in both forms)
-        tab = Table(caption, [str(h) for h in header], [[str(c) for c in r] for r in rows])
-        parts += table_html(tab)
-        md += table_markdown(tab)
-    parts.append("</body></html>")
-    atomic_write_text(Path(out_dir) / "report.html", "".join(parts))
-    atomic_write_text(Path(out_dir) / "report.md", "\n".join(md))
-
-
-def write_ensemble_report(out_dir, summary, rows, n_followers):
-    """Figures, ``report.html`` and ``report.md`` of an ensemble."""
-    folder = _fresh_figures(out_dir)
+def write_ensemble_report(out_dir, summary, rows, schema):
+    """Figures, ``report.html`` and ``report.md`` of an ensemble (``schema``: its
+    :class:`campaigns.rows.RowSchema`, the columns of ``rows``)."""
+    folder = figures_folder(out_dir)
     verdicts = summary["verdicts"]
-    bound_ids = list(dict.fromkeys(v["id"] for v in verdicts if v["robot"] is not None
-                                   and v["id"] not in ("zeno_none", "final_following")))
     figs = [_matrix_figure(verdicts, folder), _fractions_figure(verdicts, folder),
-            _margin_figure(rows, n_followers, bound_ids, folder), _switches_figure(rows, n_followers, folder),
+            _margin_figure(rows, schema, folder), _switches_figure(rows, schema, folder),
             _speed_figure(rows, summary, folder)]
     intro = [f"Scenario {summary['scenario']}, {summary['semantics']} semantics, {summary['runs']} runs "
              f"perturbed by {', '.join(summary['perturb'])} (campaign seed {summary['seed']}). A verdict is "
@@ -214,7 +153,7 @@ def write_ensemble_report(out_dir, summary, rows, n_followers):
     table = [[v["id"], v["robot"] or "", count_text(v), "n/e" if v["fraction"] is None else f"{v['fraction']:.3f}",
               "-" if v["ci"] is None else f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", _fmt(v["worst_margin"]),
               _fmt(v["worst_run"]), _fmt((v["quantiles"] or {}).get("0.5"))] for v in verdicts]
-    _write(out_dir, f"Ensemble: {summary['scenario']}", intro, [f for f in figs if f is not None],
+    write_campaign_page(out_dir, f"Ensemble: {summary['scenario']}", intro, [f for f in figs if f is not None],
            [("Verdicts", header, table)])
 
 
@@ -349,13 +288,13 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
     fractions : dict of str to ndarray or None
         Verdict column -> fraction over the grid (with ``--runs``).
     """
-    folder = _fresh_figures(out_dir)
+    folder = figures_folder(out_dir)
     figs = []
     dependent = list(summary.get("dependent_conditions", margins))
     independent = list(summary.get("independent_conditions", []))
     admissible = np.asarray(first_failed) == ""
     if len(grid_names) in (1, 2):
-        figs.append(_save(_sweep_figure(grid_names, axes, margins, dependent, independent, admissible), folder,
+        figs.append(save_figure(_sweep_figure(grid_names, axes, margins, dependent, independent, admissible), folder,
                           "admissible"))
     if len(grid_names) == 2:
         x, y = axes[1], axes[0]
@@ -365,7 +304,7 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
         if varying:
             cols = min(3, len(varying))
             nrows = -(-len(varying) // cols)
-            fig, axs = _figure(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
+            fig, axs = new_figure(nrows, cols, figsize=(4.2 * cols, 3.4 * nrows), squeeze=False)
             for ax, (col, f) in zip(axs.flat, varying.items()):
                 im = ax.pcolormesh(x, y, f, cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
                 ax.set_xlabel(grid_names[1], fontsize=7)
@@ -374,17 +313,17 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
             for ax in list(axs.flat)[len(varying):]:
                 ax.axis("off")
             fig.colorbar(im, ax=axs, fraction=0.02, label="fraction of runs")
-            figs.append(_save(fig, folder, "fractions"))
+            figs.append(save_figure(fig, folder, "fractions"))
     elif len(grid_names) == 1 and fractions:
         x = axes[0]
-        fig, ax = _figure(figsize=(7, 4))
+        fig, ax = new_figure(figsize=(7, 4))
         for col, f in fractions.items():
             ax.plot(x, f, marker="o", ms=3, label=col)
         ax.set_ylim(-0.02, 1.02)
         ax.set_xlabel(grid_names[0])
         ax.set_ylabel("fraction of runs")
         ax.legend(fontsize=5)
-        figs.append(_save(fig, folder, "fractions"))
+        figs.append(save_figure(fig, folder, "fractions"))
     counts = {}
     for name in np.asarray(first_failed).ravel():
         counts[name or "(admissible)"] = counts.get(name or "(admissible)", 0) + 1
@@ -419,4 +358,4 @@ def write_sweep_report(out_dir, summary, grid_names, axes, margins, first_failed
                        ["condition", "equation", "margin", "holds"],
                        [[c["id"], c["equation"], _fmt(c["margin"]), "yes" if c["holds"] else "NO"]
                         for c in independent]))
-    _write(out_dir, f"Sweep: {summary['scenario']}", intro, figs, tables)
+    write_campaign_page(out_dir, f"Sweep: {summary['scenario']}", intro, figs, tables)

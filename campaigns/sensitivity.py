@@ -40,13 +40,13 @@ from formation_model import scenario as scenario_mod
 from hybrid import jsonio
 from hybrid.atomic import atomic_write_text
 from hybrid.provenance import provenance
-from reports import registry
 
 from . import stats
 from .execute import check_campaign_size
-from .jobs import CampaignSpec, chunk_size_for, row_columns
+from .jobs import CampaignSpec, chunk_size_for
 from .rare import MissingLibrary, limit_state_space
 from .space import SpaceError
+from .store import KeyedSpec
 
 __all__ = ["SensitivitySpec", "groups_of", "base_samples", "sobol_indices", "run_sensitivity", "need_salib",
            "MIN_BASE_SAMPLES", "RESAMPLES"]
@@ -137,7 +137,7 @@ def sobol_indices(problem, Y, *, confidence=0.95, seed=0, resamples=RESAMPLES):
 
 
 @dataclass(frozen=True)
-class SensitivitySpec:
+class SensitivitySpec(KeyedSpec):
     """What decides a sensitivity campaign (its store key)."""
 
     campaign: dict
@@ -150,25 +150,22 @@ class SensitivitySpec:
         """JSON-able dict (the store's ``spec.json``)."""
         return asdict(self)
 
-    def key(self):
-        """SHA-256 of the canonical JSON of the spec."""
-        return jsonio.canonical_key(self.to_dict())
 
-
-def _outputs(rows, n_followers):
+def _outputs(rows, schema):
     """``(output, id, robot, values or None, note)`` of every bound x follower and switch count."""
     out = []
-    for i in range(n_followers):
-        robot = f"follower[{i}]"
-        for b in registry.BOUNDS:
-            m = [r.get(f"{b.id}_{i}_margin") for r in rows]
+    for i in range(schema.n_followers):
+        robot = schema.robot(i)
+        for b in schema.bound_ids:
+            m = [r.get(schema.margin(b, i)) for r in rows]
             applied = sum(v is not None for v in m)
             if applied < len(rows):
-                out.append((f"{b.id}_{i}", b.id, robot, None, f"applied in {applied} of {len(rows)} runs: no "
+                out.append((f"{b}_{i}", b, robot, None, f"applied in {applied} of {len(rows)} runs: no "
                             "value to decompose where it did not apply"))
             else:
-                out.append((f"{b.id}_{i}", b.id, robot, np.array(m, float), ""))
-        out.append((f"switches_{i}", "switches", robot, np.array([r[f"switches_{i}"] for r in rows], float), ""))
+                out.append((f"{b}_{i}", b, robot, np.array(m, float), ""))
+        switches = schema.switches(i)
+        out.append((switches, "switches", robot, np.array([r[switches] for r in rows], float), ""))
     return out
 
 
@@ -216,7 +213,7 @@ def run_sensitivity(base, *, out, runs, perturb, semantics=None, seed=0, confide
     check_campaign_size("--runs", N * (G + 2), base, sem, yes)
     rate = check_rate_of(check_rate, sem)
     campaign = CampaignSpec("sensitivity", scenario_mod.to_raw(base), sem, space.specs, int(seed),
-                            chunk_size_for(base, sem), check_rate=rate)
+                            chunk_size_for(base, sem), check_rate=rate, parsed_space=space)
     sspec = SensitivitySpec(campaign.to_dict(), N, float(confidence))
     store = Store(out, sspec, force=force)
     out = Path(out)
@@ -228,14 +225,14 @@ def run_sensitivity(base, *, out, runs, perturb, semantics=None, seed=0, confide
     bar = tqdm(total=len(X), unit="run", desc="sensitivity", disable=not progress, dynamic_ncols=True)
     t0 = time.perf_counter()
     try:
-        with PointRunner(campaign, store, space.names, workers=workers, scheduler=scheduler,
+        with PointRunner(campaign, store, workers=workers, scheduler=scheduler,
                          progress=bar.update) as runner:
             rows = runner.evaluate(X)
     finally:
         bar.close()
     wall = time.perf_counter() - t0
     indices = []
-    for name, bid, robot, Y, note in _outputs(rows, base.n_followers):
+    for name, bid, robot, Y, note in _outputs(rows, campaign.schema):
         entry = {"output": name, "id": bid, "robot": robot, "evaluable": False, "note": note}
         if Y is not None and np.ptp(Y) <= CONSTANT_RTOL * max(1.0, float(np.max(np.abs(Y)))):
             entry["note"] = f"the same value {Y[0]:.6g} in every run (to round-off): no variance to decompose"
@@ -254,7 +251,7 @@ def run_sensitivity(base, *, out, runs, perturb, semantics=None, seed=0, confide
     store.open()
     for name in OUTPUTS:
         _remove(out / name)
-    write_runs_csv(out / "runs.csv", row_columns(campaign), rows)
+    write_runs_csv(out / "runs.csv", campaign.schema, rows)
     atomic_write_text(out / "summary.json", jsonio.dumps(summary) + "\n")
     _write_report(out, summary)
     atomic_write_text(out / "campaign.json", jsonio.dumps({"kind": "sensitivity", "store_key": store.key,
@@ -266,15 +263,17 @@ def run_sensitivity(base, *, out, runs, perturb, semantics=None, seed=0, confide
 
 def _write_report(out, summary):
     """Bars of S1 and ST with their intervals, one panel per evaluable output, and the table."""
-    from .report import _figure, _fresh_figures, _save, _write
+    from reports.page import figures_folder, new_figure, save_figure
 
-    folder = _fresh_figures(out)
+    from .report import write_campaign_page
+
+    folder = figures_folder(out)
     ev = [e for e in summary["indices"] if e["evaluable"]]
     figs = []
     if ev:
         cols = min(3, len(ev))
         nrows = math.ceil(len(ev) / cols)
-        fig, axes = _figure(nrows, cols, figsize=(4.2 * cols, 2.6 * nrows), squeeze=False)
+        fig, axes = new_figure(nrows, cols, figsize=(4.2 * cols, 2.6 * nrows), squeeze=False)
         x = np.arange(len(summary["groups"]))
         for ax, e in zip(axes.flat, ev):
             ax.bar(x - 0.2, e["S1"], 0.4, yerr=e["S1_conf"], capsize=2, label="first order S")
@@ -285,7 +284,7 @@ def _write_report(out, summary):
         for ax in list(axes.flat)[len(ev):]:
             ax.set_visible(False)
         axes.flat[0].legend(fontsize=7)
-        figs.append(_save(fig, folder, "sobol_indices"))
+        figs.append(save_figure(fig, folder, "sobol_indices"))
     intro = [f"Scenario {summary['scenario']}, {summary['semantics']} semantics, perturbed by "
              f"{', '.join(summary['perturb'])}; Sobol groups {', '.join(summary['groups'])}.",
              f"{summary['runs']} runs: Saltelli's design with N = {summary['base_samples']} base points "
@@ -300,7 +299,7 @@ def _write_report(out, summary):
         for k, g in enumerate(e["groups"]):
             table.append([e["id"], e["robot"], g, f"{e['S1'][k]:.3f} +- {e['S1_conf'][k]:.3f}",
                           f"{e['ST'][k]:.3f} +- {e['ST_conf'][k]:.3f}", ""])
-    _write(out, f"Sensitivity: {summary['scenario']}", intro, figs,
+    write_campaign_page(out, f"Sensitivity: {summary['scenario']}", intro, figs,
            [("Sobol indices", ["id", "robot", "group", "first order S", "total S_T", "note"], table)])
 
 

@@ -170,19 +170,20 @@ def _verdict(vid, robot, holds, applied, runs_idx, margins, confidence):
     return Verdict(vid, robot, k, n, a, k / a, clopper_pearson(k, a, confidence), worst, run, quant)
 
 
-def _applied(row, bound, i):
+def _applied(row, schema, bound, i):
     """Whether bound ``bound`` applied to follower ``i`` in ``row``.
 
     Rows written before the ``BOUND_i_applied`` column existed derive it as
     ``holds is not None`` (what the column records); a row where the two
     disagree is refused.
     """
-    h = row.get(f"{bound}_{i}_holds")
-    a = row.get(f"{bound}_{i}_applied")
+    holds, applied = schema.holds(bound, i), schema.applied(bound, i)
+    h = row.get(holds)
+    a = row.get(applied)
     if a is None:
         return h is not None
     if bool(a) != (h is not None):
-        raise ValueError(f"run {row.get('run')}: {bound}_{i}_applied = {a!r} but {bound}_{i}_holds = {h!r} "
+        raise ValueError(f"run {row.get('run')}: {applied} = {a!r} but {holds} = {h!r} "
                          "(a bound applied exactly when its holds is true or false)")
     return bool(a)
 
@@ -202,7 +203,7 @@ def narrow_enough(verdicts, half_width):
     return all(v.ci[1] - v.ci[0] <= 2 * half_width for v in verdicts if v.ci is not None)
 
 
-def verdicts_of(rows, n_followers, bound_ids, confidence):
+def verdicts_of(rows, schema, confidence):
     """Every verdict of an ensemble with its frequency over the runs where it applied.
 
     Parameters
@@ -212,8 +213,8 @@ def verdicts_of(rows, n_followers, bound_ids, confidence):
         false are left out of every verdict (:func:`solution_failed` lists
         them); rows without ``BOUND_i_applied`` (older stores) derive it
         from ``BOUND_i_holds``.
-    n_followers : int
-    bound_ids : sequence of str
+    schema : campaigns.rows.RowSchema
+        The columns read: its followers and bounds.
     confidence : float
 
     Returns
@@ -234,15 +235,15 @@ def verdicts_of(rows, n_followers, bound_ids, confidence):
     runs_idx = [r["run"] for r in rows]
     every = [True] * len(rows)
     out = []
-    for i in range(n_followers):
-        robot = f"follower[{i}]"
-        for b in bound_ids:
-            applied = [_applied(r, b, i) for r in rows]
-            out.append(_verdict(b, robot, [r.get(f"{b}_{i}_holds") is True for r in rows], applied,
-                                runs_idx, [r.get(f"{b}_{i}_margin") for r in rows], confidence))
-        out.append(_verdict("zeno_none", robot, [r[f"zeno_{i}"] == "none" for r in rows], every,
+    for i in range(schema.n_followers):
+        robot = schema.robot(i)
+        for b in schema.bound_ids:
+            applied = [_applied(r, schema, b, i) for r in rows]
+            out.append(_verdict(b, robot, [r.get(schema.holds(b, i)) is True for r in rows], applied,
+                                runs_idx, [r.get(schema.margin(b, i)) for r in rows], confidence))
+        out.append(_verdict("zeno_none", robot, [r[schema.zeno(i)] == "none" for r in rows], every,
                             runs_idx, None, confidence))
-        out.append(_verdict("final_following", robot, [r[f"final_mode_{i}"] == "following" for r in rows],
+        out.append(_verdict("final_following", robot, [r[schema.final_mode(i)] == "following" for r in rows],
                             every, runs_idx, None, confidence))
     out.append(_verdict("finished", None, [r["status"] == "finished" for r in rows], every, runs_idx,
                         None, confidence))

@@ -40,7 +40,7 @@ from pathlib import Path
 from hybrid import jsonio
 from hybrid.atomic import OutputError, atomic_write_text, check_campaign_dir
 
-__all__ = ["Store", "StoreError", "CAMPAIGN_ENTRIES", "rows_digest", "chunk_problem"]
+__all__ = ["Store", "StoreError", "KeyedSpec", "CAMPAIGN_ENTRIES", "rows_digest", "chunk_problem"]
 
 #: What a campaign writes at the top of its folder (ensemble, sweep; falsify's
 #: DIR.partial holds the store alone): anything else there is someone's file,
@@ -63,6 +63,18 @@ class StoreError(OutputError):
     def __init__(self, field, value, rule):
         self.field, self.value, self.rule = field, value, rule
         super().__init__(f"{field} = {value!r}: {rule}")
+
+
+class KeyedSpec:
+    """The key of a spec that names its store: every campaign kind's spec derives from it.
+
+    A subclass gives ``to_dict()`` (JSON-able, everything that decides its
+    results); the key is the SHA-256 of its canonical JSON.
+    """
+
+    def key(self):
+        """SHA-256 of the canonical JSON of :meth:`to_dict`: the name of the spec's store."""
+        return jsonio.canonical_key(self.to_dict())
 
 
 def _canonical(obj):

@@ -46,12 +46,11 @@ from proofs.symbols import FOLLOWER as P_FOLLOWER
 from proofs.symbols import SCALAR as P_SCALAR
 from formation_model import scenario as scenario_mod
 from formation_model.scenario import FOLLOWER_PARAMS, SCALAR_PARAMS
-from reports import registry
 
 from . import stats
 from .ensemble import csv_value, write_runs_csv
 from .execute import MAX_SWEEP_POINTS, MAX_SWEEP_RUNS, check_campaign_size, chunks_of, execute
-from .jobs import CHECK_RATE, CampaignSpec, chunk_size_for, row_columns
+from .jobs import CHECK_RATE, CampaignSpec, chunk_size_for
 from .space import FIXED_GRID, FIXED_GRID_RULE, SpaceError, check_parameter_value, parse_range
 from .store import Store
 
@@ -336,11 +335,10 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
         chunks = chunks_of(points * runs, spec.chunk_size)
         execute(spec, chunks, store, workers=workers, scheduler=scheduler, progress=progress)
         run_rows = store.read(chunks)
-        write_runs_csv(out / "runs.csv", row_columns(spec), run_rows)
-        bound_ids = [b.id for b in registry.BOUNDS]
+        write_runs_csv(out / "runs.csv", spec.schema, run_rows)
         fractions = {}
         for p in range(points):
-            vs = stats.verdicts_of(run_rows[p * runs:(p + 1) * runs], base.n_followers, bound_ids, confidence)
+            vs = stats.verdicts_of(run_rows[p * runs:(p + 1) * runs], spec.schema, confidence)
             for v in vs:
                 col = f"fraction_{v.id}" + (f"_{v.robot}" if v.robot else "")
                 # A verdict that applied in none of the point's runs has no fraction: empty cell, nan on the map.

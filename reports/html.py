@@ -50,10 +50,10 @@ def _figure(f: ReportFigure) -> str:
 
 
 def table_html(tab: Table) -> list[str]:
-    """A `Table` as HTML parts (its title an ``h2``, cells escaped): the one
-    HTML table writer."""
+    """A `Table` as HTML parts (its title an ``h2``, none for an empty title;
+    cells escaped): the one HTML table writer."""
     e = html.escape
-    parts = [f"<h2>{e(tab.title)}</h2>"]
+    parts = [f"<h2>{e(tab.title)}</h2>"] if tab.title else []
     if tab.note:
         parts.append(f"<p class='note'>{e(tab.note)}</p>")
     parts.append("<table><thead><tr>" + "".join(f"<th>{e(h)}</th>" for h in tab.header) + "</tr></thead><tbody>")

@@ -26,9 +26,10 @@ def _figure(f: ReportFigure, figure_dir: str) -> list[str]:
 
 
 def table_markdown(tab: Table) -> list[str]:
-    """A `Table` as Markdown lines (its title a level-2 heading; ``|`` and
-    newlines inside cells escaped): the one Markdown table writer."""
-    out = [f"## {tab.title}", ""]
+    """A `Table` as Markdown lines (its title a level-2 heading, none for an
+    empty title; ``|`` and newlines inside cells escaped): the one Markdown
+    table writer."""
+    out = [f"## {tab.title}", ""] if tab.title else []
     if tab.note:
         out += [tab.note, ""]
     out.append("| " + " | ".join(_cell(h) for h in tab.header) + " |")

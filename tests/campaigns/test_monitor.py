@@ -14,7 +14,7 @@ import pytest
 
 from campaigns import monitor
 from campaigns.ensemble import ensemble_spec
-from campaigns.jobs import reduce_trace, row_columns, run_chunk, scenario_of_run
+from campaigns.jobs import reduce_trace, run_chunk, scenario_of_run
 from formation_model import scenario, simulate_batch
 
 #: Long enough for every follower to visit the three modes of the supervisor.
@@ -51,7 +51,7 @@ def test_chunk_rows_equal_trace_rows_on_100_runs(traces):
     assert len(traces) == 100
     expected = [reduce_trace(tr) for tr in traces]
     # one stacked reduction over all 100 runs and both leader paths
-    got = monitor.reduce_chunk(traces)
+    got = monitor.reduce_chunk(traces, _spec().schema)
     assert len(got) == 100
     for k, (want, row) in enumerate(zip(expected, got)):
         assert row.keys() == want.keys(), k
@@ -71,13 +71,13 @@ def test_run_chunk_rows_are_reduce_trace_rows():
     # each run simulated alone and reduced by reduce_trace (the solution check on, at rate 1).
     base = scenario.load("paper", overrides={"duration": 4.0, "semantics": "sampled"})
     spec = ensemble_spec(base, semantics="sampled", perturb=("seed", "poses=0.2"), seed=5, check_rate=1.0)
-    rows = run_chunk(spec.to_dict(), 3, 7)
+    rows = run_chunk(spec, 3, 7)
     assert [r["run"] for r in rows] == [3, 4, 5, 6]
     from campaigns.jobs import check_row
 
     for row in rows:
         trace = simulate_batch([scenario_of_run(spec, row["run"]).scenario])[0]
         want = {**reduce_trace(trace), **check_row(trace)}
-        assert set(row) == set(row_columns(spec)), set(row) ^ set(row_columns(spec))
+        assert sorted(row) == sorted(spec.schema.columns), set(row) ^ set(spec.schema.columns)
         bad = {key: (want[key], row[key]) for key in want if not _same(want[key], row[key])}
         assert not bad, (row["run"], bad)

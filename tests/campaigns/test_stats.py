@@ -6,6 +6,10 @@ import pytest
 from scipy.stats import binom
 
 from campaigns import stats
+from campaigns.rows import RowSchema
+
+#: One follower checked against one bound ``b``.
+SCHEMA = RowSchema(1, ("b",))
 
 
 def test_zero_of_29_upper_bound_two_sided_95():
@@ -53,7 +57,7 @@ def test_verdicts_count_rows():
     rows = [{"run": k, "status": "finished" if k % 3 else "zeno", "zeno_0": "none", "final_mode_0": "following",
              "b_0_holds": [True, False, None][k % 3], "b_0_margin": [0.5, -0.25, None][k % 3],
              "min_separation": 1.0, "switches_0": 1} for k in range(9)]
-    vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, 1, ["b"], 0.95)}
+    vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, SCHEMA, 0.95)}
     b = vs[("b", "follower[0]")]
     # Applied in 6 of 9 runs (the 3 others are not counted), held in 3 of them.
     assert (b.holds, b.runs, b.applicable) == (3, 9, 6)
@@ -78,7 +82,7 @@ def _rows(n, holds, applied=None, **extra):
 
 def test_a_bound_applied_in_no_run_is_not_evaluable():
     rows = _rows(10, [None] * 10, [False] * 10)
-    vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, 1, ["b"], 0.95)}
+    vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, SCHEMA, 0.95)}
     b = vs[("b", "follower[0]")]
     assert (b.holds, b.applicable, b.runs) == (0, 0, 10)
     assert b.fraction is None and b.ci is None and not b.evaluable
@@ -95,19 +99,19 @@ def test_applied_in_7_held_in_5_is_5_of_7_with_the_exact_interval():
 
     holds = [True] * 5 + [False] * 2 + [None] * 3
     rows = _rows(10, holds, [h is not None for h in holds])
-    (b,) = [v for v in stats.verdicts_of(rows, 1, ["b"], 0.95) if v.id == "b"]
+    (b,) = [v for v in stats.verdicts_of(rows, SCHEMA, 0.95) if v.id == "b"]
     assert (b.holds, b.applicable, b.runs) == (5, 7, 10)
     assert b.fraction == 5 / 7
     ci = binomtest(5, 7).proportion_ci(confidence_level=0.95, method="exact")
     assert b.ci == (ci.low, ci.high)
     # An old row without the _applied column: applied is derived from holds (not None).
-    assert stats.verdicts_of(_rows(10, holds), 1, ["b"], 0.95)[0] == b
+    assert stats.verdicts_of(_rows(10, holds), SCHEMA, 0.95)[0] == b
 
 
 def test_applied_and_holds_must_agree():
     rows = _rows(2, [True, None], [True, True])
     with pytest.raises(ValueError, match=r"run 1: b_0_applied"):
-        stats.verdicts_of(rows, 1, ["b"], 0.95)
+        stats.verdicts_of(rows, SCHEMA, 0.95)
 
 
 def test_runs_whose_solution_failed_are_excluded_and_listed():
@@ -116,7 +120,7 @@ def test_runs_whose_solution_failed_are_excluded_and_listed():
                  solution_ok=[True, False, None, False, True, True],
                  status=["finished", "zeno", "finished", "finished", "finished", "finished"])
     assert stats.solution_failed(rows) == [1, 3]
-    vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, 1, ["b"], 0.95)}
+    vs = {(v.id, v.robot): v for v in stats.verdicts_of(rows, SCHEMA, 0.95)}
     b = vs[("b", "follower[0]")]
     # Runs 0, 2, 4, 5 are counted; b applied in 0, 2, 5 and held in all three.
     assert (b.holds, b.applicable, b.runs) == (3, 3, 4)
@@ -126,12 +130,12 @@ def test_runs_whose_solution_failed_are_excluded_and_listed():
 
 def test_all_runs_failed_leaves_every_verdict_not_evaluable():
     rows = _rows(3, [True] * 3, [True] * 3, solution_ok=[False] * 3)
-    vs = stats.verdicts_of(rows, 1, ["b"], 0.95)
+    vs = stats.verdicts_of(rows, SCHEMA, 0.95)
     assert all(v.runs == 0 and v.applicable == 0 and v.fraction is None and v.ci is None for v in vs)
 
 
 def test_sequential_stop_ignores_not_evaluable_verdicts():
     rows = _rows(40, [None] * 40, [False] * 40)
-    vs = stats.verdicts_of(rows, 1, ["b"], 0.95)
+    vs = stats.verdicts_of(rows, SCHEMA, 0.95)
     assert stats.narrow_enough(vs, 0.1)
     assert not stats.narrow_enough(vs, 0.01)
