@@ -260,9 +260,11 @@ class _Callbacks:
 
     def guard(self, edge, agent, t, x, tol, cache=None):
         """Whether ``edge``'s guard holds for ``agent`` (``cache``: `Guard.holds`'s, one point)."""
-        h = edge.guard.holds(t, self._x(x), self.p, tol, cache)
-        h = np.ravel(np.asarray(h))
-        return bool(h[agent.copy] if h.size > 1 else h[0])
+        return _for_copy(self.guard_values(edge, t, x, tol, cache), agent)
+
+    def guard_values(self, edge, t, x, tol, cache=None):
+        """``edge``'s guard at one point, flat: one entry per copy of a family (or one)."""
+        return np.ravel(np.asarray(edge.guard.holds(t, self._x(x), self.p, tol, cache)))
 
     def reset(self, edge, agent, t, x):
         if edge.reset is None:
@@ -481,7 +483,15 @@ def _check_events(system, trace, cb, tol, rel, viol):
 
 
 def _check_sampled(system, trace, cb, sem, viol, rel, owners):
-    """Rule 4; one `SegmentCheck` per run of hold steps with one jump count."""
+    """Rule 4; one `SegmentCheck` per run of hold steps with one jump count.
+
+    Two passes: the hold step into every instant and the urgency after its
+    jumps (the declaration's callbacks, sample by sample), then the
+    residuals of all regular samples at once and the violations and
+    segments in sample order. The last state of an instant is one array for
+    its urgency check and the hold step from it, so that a model
+    remembering work per state array (docs/design.md §4) does it once.
+    """
     t, j, x, modes = trace.t, trace.j, trace.x, trace.modes
     n = t.size
     ts, stol = float(sem["ts"]), float(sem["surface_tol"])
@@ -489,42 +499,51 @@ def _check_sampled(system, trace, cb, sem, viol, rel, owners):
     # groups of samples at one instant: the regular sample, then the post-jump ones
     starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
     ends = np.r_[starts[1:], n] - 1
-    t_end = float(t[-1])
     finished = trace.status == "finished"
-    segs, cur = [], None
+    # refs[g - 1]: the hold step into instant g from the last state of instant g - 1
+    refs = np.empty((starts.size - 1, x.shape[1]))
+    last = None
     for g, (a, b) in enumerate(zip(starts, ends)):
+        if g:
+            p = ends[g - 1]
+            mp = np.array(modes[p])
+            S = _sides(cb, t[p], last, mp, stol)
+            refs[g - 1] = cb.hold_step(float(t[p]), float(t[a] - t[p]), last, mp, S, sem)
+        last = np.array(x[b])
+        # urgency: after the jumps of this instant no guard holds
+        if b < n - 1 or finished:
+            _urgent(system, cb, float(t[b]), last, modes[b], b, viol)
+    res = np.abs(x[starts[1:]] - refs) / (rel * (1.0 + np.abs(refs)))
+    finite = np.isfinite(res)
+    # the worst component of a sample, or its first non-finite one
+    worst = np.where(finite.all(axis=1), np.argmax(res, axis=1), np.argmax(~finite, axis=1)).tolist()
+    t_end = float(t[-1])
+    segs, cur = [], None
+    for g, a in enumerate(starts.tolist()):
         k_t = min(t0 + g * ts, t_end) if g else t0
         if t[a] != k_t and not (abs(t[a] - k_t) <= 1e-9 * ts):
             viol.add("zoh", t[a], None, f"sample {a} at t={float(t[a])!r} is not on the grid t0 + {g} ts = {k_t!r}")
-        if g:
-            p = ends[g - 1]
-            xp = np.array(x[p])
-            mp = np.array(modes[p])
-            S = _sides(cb, t[p], xp, mp, stol)
-            ref = cb.hold_step(float(t[p]), float(t[a] - t[p]), xp, mp, S, sem)
-            res = np.abs(np.asarray(x[a]) - ref) / (rel * (1.0 + np.abs(ref)))
-            comp = int(np.argmax(res)) if np.all(np.isfinite(res)) else int(np.flatnonzero(~np.isfinite(res))[0])
-            r = float(res[comp]) if np.isfinite(res[comp]) else math.inf
-            if j[a] != j[p] or not np.array_equal(modes[a], modes[p]):
-                viol.add("zoh", t[a], None, f"regular sample {a}: jump count or modes differ from the held ones")
-            if r > 1.0:
-                agent = _owner(system, owners, comp)
-                viol.add("zoh", t[a], agent, f"regular sample {a}: differs from the hold step from "
-                                             f"t={float(t[p])!r} by "
-                                             f"{abs(float(x[a][comp]) - float(ref[comp])):.3g} at x[{comp}] "
-                                             f"(residual {r:.3g} zoh_tol (1 + |x|))")
-            if cur is None or cur["j"] != int(j[a]):
-                if cur is not None:
-                    segs.append(_seg(cur))
-                cur = {"start": float(t[p]), "j": int(j[a]), "n": 1, "worst": 0.0, "wt": float(t[p]),
-                       "comp": None, "agent": None, "cause": "hold"}
-            cur["n"] += 1
-            cur["end"] = float(t[a])
-            if r > cur["worst"]:
-                cur.update(worst=r, wt=float(t[a]), comp=comp, agent=_owner(system, owners, comp))
-        # urgency: after the jumps of this instant no guard holds
-        if b < n - 1 or finished:
-            _urgent(system, cb, trace, b, viol)
+        if not g:
+            continue
+        p, comp, ref = ends[g - 1], worst[g - 1], refs[g - 1]
+        r = float(res[g - 1, comp]) if finite[g - 1, comp] else math.inf
+        if j[a] != j[p] or not np.array_equal(modes[a], modes[p]):
+            viol.add("zoh", t[a], None, f"regular sample {a}: jump count or modes differ from the held ones")
+        if r > 1.0:
+            agent = _owner(system, owners, comp)
+            viol.add("zoh", t[a], agent, f"regular sample {a}: differs from the hold step from "
+                                         f"t={float(t[p])!r} by "
+                                         f"{abs(float(x[a][comp]) - float(ref[comp])):.3g} at x[{comp}] "
+                                         f"(residual {r:.3g} zoh_tol (1 + |x|))")
+        if cur is None or cur["j"] != int(j[a]):
+            if cur is not None:
+                segs.append(_seg(cur))
+            cur = {"start": float(t[p]), "j": int(j[a]), "n": 1, "worst": 0.0, "wt": float(t[p]),
+                   "comp": None, "agent": None, "cause": "hold"}
+        cur["n"] += 1
+        cur["end"] = float(t[a])
+        if r > cur["worst"]:
+            cur.update(worst=r, wt=float(t[a]), comp=comp, agent=_owner(system, owners, comp))
     if cur is not None:
         segs.append(_seg(cur))
     return segs
@@ -547,15 +566,25 @@ def _sides(cb, t, x, modes, stol):
     return np.where(used & (np.abs(values) > stol), np.sign(values), 0.0)
 
 
-def _urgent(system, cb, trace, k, viol):
-    """After the last jump at sample ``k``'s instant, no outgoing guard holds (tolerance 0)."""
-    x = cb._x(np.array(trace.x[k]))
-    cache = {}
+def _for_copy(held, agent):
+    """An agent's entry of a guard's flat values (one per copy of its family, or one)."""
+    return bool(held[agent.copy] if held.size > 1 else held[0])
+
+
+def _urgent(system, cb, t, x, modes, k, viol):
+    """After the last jump at sample ``k``'s instant (state ``x``, ``modes``),
+    no outgoing guard holds (tolerance 0). Each edge's guard is evaluated
+    once for the copies of a family in its source location."""
+    x = cb._x(x)
+    cache, held = {}, {}
     for i, ag in enumerate(system.agents):
-        for e in ag.automaton.outgoing[trace.modes[k, i]]:
-            if cb.guard(e, ag, float(trace.t[k]), x, 0.0, cache):
-                viol.add("guard", trace.t[k], ag.label, f"edge {e.name!r} enabled at sample {k} but not taken "
-                                                        "(urgent edges fire at the sample)")
+        for e in ag.automaton.outgoing[modes[i]]:
+            h = held.get(id(e))
+            if h is None:
+                h = held[id(e)] = cb.guard_values(e, t, x, 0.0, cache)
+            if _for_copy(h, ag):
+                viol.add("guard", t, ag.label, f"edge {e.name!r} enabled at sample {k} but not taken "
+                                               "(urgent edges fire at the sample)")
                 break
 
 
