@@ -168,3 +168,38 @@ def test_continuous_semantics_point_equals_the_run_alone():
     z1 = signals(simulate_scenario(pr.scenario(pr.space.from_unit([0.25, 0.5, 1.0])),
                                    semantics="continuous"))["z1"][:, 2]
     assert status == ["finished"] and r[0] == pytest.approx(10 - z1.max(), abs=1e-12)
+
+
+def test_trials_and_chunks_go_through_the_one_job_runner(monkeypatch, tmp_path):
+    from campaigns import execute
+    from campaigns.ensemble import run_ensemble
+
+    keys = []
+    real = execute.JobRunner.run
+
+    def spy(self, jobs, finished):
+        jobs = list(jobs)
+        keys.extend(key.split("-")[0] for key, *_ in jobs)
+        return real(self, jobs, finished)
+
+    monkeypatch.setattr(execute.JobRunner, "run", spy)
+    run_falsification(_spec(spec="always(clearance_2 >= 0.4)", budget=2, trials=2), workers=1)
+    base = scenario.load("paper", overrides={"duration": 1.0, "semantics": "sampled"})
+    run_ensemble(base, runs=2, out=tmp_path / "e", workers=1, progress=False)
+    assert keys == ["trial", "trial", "chunk"]
+
+
+def test_a_trial_job_gives_the_same_result_in_process_and_on_local_processes():
+    from campaigns.execute import JobRunner
+    from campaigns.falsify import run_trial
+
+    spec = _spec(spec="always(clearance_2 >= 0.4)", optimizer="de", budget=3, trials=2)
+    jobs = [(f"trial-test-{t}", run_trial, (spec.to_dict(), t), t) for t in range(2)]
+    got = {}
+    for workers in (1, 2):  # in this process; a LocalCluster of two processes on 127.0.0.1
+        out = {}
+        with JobRunner(workers) as runner:
+            assert runner.in_process == (workers == 1)
+            assert runner.run(jobs, out.__setitem__) == 2
+        got[workers] = {t: {k: v for k, v in doc.items() if k != "time_s"} for t, doc in out.items()}
+    assert got[1] == got[2] and sorted(got[1]) == [0, 1]
