@@ -8,8 +8,10 @@ an optimizer (:mod:`campaigns.optimizers`), a budget of simulations per trial
 and a number of trials. Trial ``t`` draws all its randomness from
 ``numpy.random.SeedSequence(seed).spawn(trials)[t]``, so its history does not
 depend on the number of workers nor on the order in which trials finish.
-Trials are the jobs: each finished trial is stored (:class:`campaigns.store.Store`,
-one file per trial), and the same call resumes after an interruption.
+Trials are the jobs, run by the campaigns' one job runner
+(:class:`campaigns.execute.JobRunner`: in-process or one Dask task per
+trial): each finished trial is stored (:class:`campaigns.store.Store`, one
+file per trial), and the same call resumes after an interruption.
 
 The statistics are those of ARCH-COMP's falsification category: the
 falsification rate over the trials and the mean and median number of
@@ -425,27 +427,28 @@ def run_falsification(spec, store=None, *, workers=1, scheduler=None, progress=F
                disable=not progress, dynamic_ncols=True)
     bar.update(sum(spec.budget for _ in results))
 
-    reported = {}
+    shown = 0  # simulations of the trial running in this process already on the bar
+
+    def simulated(k):
+        nonlocal shown
+        shown += k
+        bar.update(k)
 
     def finished(t, doc):
+        nonlocal shown
         results[t] = doc
         if store is not None:
             store.write(t, t + 1, [doc])
         # A trial that stops early frees the rest of its budget.
-        bar.update(spec.budget - reported.pop(t, 0))
-
-    def batch_done(t):
-        def progress(k):
-            reported[t] = reported.get(t, 0) + k
-            bar.update(k)
-        return progress
+        bar.update(spec.budget - shown)
+        shown = 0
 
     try:
         with JobRunner(workers, scheduler) as runner:
             # In this process a trial reuses the problem built above and moves the bar after each
             # batch of simulations; a Dask task builds its own and the bar moves when it finishes.
             jobs = ((f"trial-{spec.key()[:12]}-{t}", run_trial,
-                     (spec_dict, t, problem, batch_done(t)) if runner.in_process else (spec_dict, t), t)
+                     (spec_dict, t, problem, simulated) if runner.in_process else (spec_dict, t), t)
                     for t in todo)
             runner.run(jobs, finished)
     finally:

@@ -6,9 +6,12 @@ it holds, ``holds/applicable (of runs)`` and its interval in the cell; grey
 ``n/e`` where it applied in no run), then the
 figures (fractions with interval whiskers, margin histograms against the
 bound, switch counts, runs per second; sweep heatmaps), then the tables.
-Figures are PNG files in ``figures/``; the HTML inlines them (base64) so the
-page stands alone. Drawing lives here, apart from the numerics
-(:mod:`campaigns.stats`, :mod:`campaigns.sweep`).
+Figures are PNG files in ``figures/``; the page is written by
+:mod:`reports.page` (the HTML inlines the figures, base64, so that it stands
+alone), :func:`write_campaign_page` giving the campaigns' layout. Drawing
+lives here, apart from the numerics (:mod:`campaigns.stats`,
+:mod:`campaigns.sweep`); the columns read are those of the campaign's
+:class:`campaigns.rows.RowSchema`.
 """
 
 from __future__ import annotations

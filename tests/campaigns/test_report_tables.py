@@ -23,7 +23,7 @@ def _columns(line):
 
 def test_a_cell_with_a_pipe_keeps_the_row_width(tmp_path):
     rows = [["always(a >= 0 | b >= 0)", "0.5"], ["two\nlines", "<b>"]]
-    report._write(tmp_path, "t", ["intro"], [], [("specs", ["spec", "value"], rows)])
+    report.write_campaign_page(tmp_path, "t", ["intro"], [], [("specs", ["spec", "value"], rows)])
     md = (tmp_path / "report.md").read_text().splitlines()
     table = [ln for ln in md if ln.startswith("|") and not ln.startswith("|---")]
     assert len(table) == 3                       # header and two rows, each on one line
