@@ -218,22 +218,24 @@ class _BatchedCallbacks(_Callbacks):
 
     def candidates(self, t, X, M, tol, cache):
         """Boolean ``(m,)``: runs in which some agent may have an enabled edge."""
-        sys, P = self.sys, self.P
+        P = self.P
         mask = np.zeros(X.shape[0], dtype=bool)
-        base = 0
-        for a in sys.automata:
+        for a, base, _ in self._slots:
             Ma = M[:, base:base + a.copies]
-            for li in range(len(a.locations)):
-                if not a.outgoing[li]:
+
+            def violation(atom, copies=a.copies):
+                return _batch_violation(atom, t, X, P, cache, copies)
+            for li, edges in enumerate(a.outgoing):
+                if not edges:
                     continue
                 here = Ma == li
                 if not here.any():
                     continue
-                for e in a.outgoing[li]:
-                    h = e.guard.truth(
-                        lambda atom: _batch_violation(atom, t, X, P, cache, a.copies), tol)
-                    mask |= (here & h).any(axis=1)
-            base += a.copies
+                # the copies of this location for which some edge holds, then the runs
+                enabled = edges[0].guard.truth(violation, tol)
+                for e in edges[1:]:
+                    enabled = enabled | e.guard.truth(violation, tol)
+                mask |= (here & enabled).any(axis=1)
         return mask
 
     def row_eval(self, row, cache):
