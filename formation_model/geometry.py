@@ -38,8 +38,16 @@ from scipy.spatial import cKDTree
 from .scalar import compiled, maximum, minimum
 
 __all__ = ["wrap", "leader_relative", "Neighbours", "participation_weight", "participation_weights",
-           "meeting_bearing", "dense_block", "DENSE_LIMIT"]
+           "meeting_bearing", "fading_meetings", "dense_block", "DENSE_LIMIT", "EXACT_BELOW"]
 
+#: Total weight of the other participants of a meeting point below which
+#: ``gamma_i`` and ``d_ci`` are taken from ``sum_j w_j (p_j - p_i)``
+#: (:func:`fading_meeting`) rather than from ``c - p_i``: as the last
+#: participant fades out the point collapses onto the robot and ``c - p_i``
+#: keeps only the rounding of ``c`` (its bearing is off by about
+#: ``1e-16 |c| / (W d)`` rad, ~1e-9 at this weight for the paper's
+#: distances), so the two forms agree to that level where they meet.
+EXACT_BELOW = 1e-6
 #: Number of robots up to which neighbour queries use a dense distance matrix:
 #: below it the O(N^2) numpy block beats building a cKDTree at every call.
 DENSE_LIMIT = 64
@@ -93,6 +101,90 @@ def meeting_bearing(cx, cy, xi, yi, theta):
     ``gamma_i = theta_i - (atan2(y_c - y_i, x_c - x_i) + pi)`` wrapped."""
     rx, ry = cx - xi, cy - yi
     return wrap_scalar(theta - (np.arctan2(ry, rx) + math.pi)), np.hypot(rx, ry)
+
+
+@compiled
+def fading_meeting(P, O, i, theta, radius, band):
+    """``gamma_i`` [rad] and ``d_ci`` [m] of follower ``i`` from the weighted
+    offsets of the others, without cancellation, and their limit where no
+    weight remains.
+
+    ``r = sum_j w_j (p_j - p_i)`` over the other robots and obstacles of the
+    run (:func:`participation_weight` of their distance), ``W = sum_j w_j``;
+    then ``c - p_i = r / (1 + W)``, so ``gamma_i`` is :func:`meeting_bearing`'s
+    for the direction of ``r`` and ``d_ci = |r| / (1 + W)``. Where ``W = 0``
+    (the robot at or beyond the participation radius) the values are the
+    limit of the meeting point as its last participant -- the nearest robot
+    or obstacle -- fades out: the bearing of the nearest, and ``d_ci =
+    w_0 / (1 + w_0) |p_nearest - p_i|`` with ``w_0`` the weight at the
+    radius itself (0 for a positive ``band``: the point collapses onto the
+    robot; 1 for ``band = 0``: the midpoint). That limit is the continuous
+    extension of U3 beyond the exit guard that a continuous-time solver
+    evaluates (docs/design.md §2, rule 7).
+
+    Parameters
+    ----------
+    P : ndarray, shape (N, 2)
+        Robot positions of the run, leader first [m].
+    O : ndarray, shape (n_o, 2)
+        Obstacle positions [m].
+    i : int
+        Follower (0-based among followers).
+    theta : float
+        Heading of follower ``i`` [rad].
+    radius, band : float
+        Participation radius and fading band [m].
+
+    Returns
+    -------
+    gamma, d_c : float
+    """
+    N = P.shape[0]
+    xi, yi = P[i + 1, 0], P[i + 1, 1]
+    rx, ry, W = 0.0, 0.0, 0.0
+    best, bx, by = math.inf, 0.0, 0.0
+    for j in range(N + O.shape[0]):
+        if j == i + 1:
+            continue
+        if j < N:
+            dx, dy = P[j, 0] - xi, P[j, 1] - yi
+        else:
+            dx, dy = O[j - N, 0] - xi, O[j - N, 1] - yi
+        d = math.hypot(dx, dy)
+        w = participation_weight(d, radius, band)
+        rx += w * dx
+        ry += w * dy
+        W += w
+        if d < best:
+            best, bx, by = d, dx, dy
+    if W == 0.0:
+        w0 = participation_weight(radius, radius, band)
+        return wrap_scalar(theta - (math.atan2(by, bx) + math.pi)), w0 / (1.0 + w0) * best
+    return wrap_scalar(theta - (math.atan2(ry, rx) + math.pi)), math.hypot(rx, ry) / (1.0 + W)
+
+
+@compiled
+def fading_meetings(P, O, b_idx, i_idx, theta, radius, band, gamma, d_c):
+    """:func:`fading_meeting` for followers ``(b_idx[k], i_idx[k])`` of a
+    batch, written into ``gamma`` and ``d_c`` in place.
+
+    Parameters
+    ----------
+    P : ndarray, shape (B, N, 2)
+        [m]
+    O : ndarray, shape (1, n_o, 2) or (B, n_o, 2)
+        Obstacles, shared or per run [m].
+    b_idx, i_idx : ndarray of int, shape (k,)
+    theta, radius : ndarray, shape (B, n)
+        [rad], [m]
+    band : ndarray, shape (B,)
+        [m]
+    gamma, d_c : ndarray, shape (B, n)
+    """
+    for k in range(b_idx.shape[0]):
+        b, i = b_idx[k], i_idx[k]
+        ob = 0 if O.shape[0] == 1 else b
+        gamma[b, i], d_c[b, i] = fading_meeting(P[b], O[ob], i, theta[b, i], radius[b, i], band[b])
 
 
 @compiled
@@ -169,6 +261,8 @@ class Neighbours:
         obstacles = np.asarray(obstacles, dtype=float)
         self._obst = obstacles if obstacles.ndim == 3 else obstacles.reshape(1, -1, 2)
         self.obstacles = self._obst[0] if obstacles.ndim < 3 else self._obst
+        #: ``(1, n_o, 2)`` (one set for every run) or ``(B, n_o, 2)``.
+        self.obstacle_sets = self._obst
         self.n_obstacles = self._obst.shape[1]
         self.dense = n_robots <= DENSE_LIMIT
         # Obstacles never move: their trees (one per run) are built once.

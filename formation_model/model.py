@@ -75,7 +75,7 @@ import numpy as np
 from hybrid import Memo
 
 from .disturbance import Disturbance, hold_index
-from .geometry import Neighbours, participation_weights
+from .geometry import EXACT_BELOW, Neighbours, fading_meetings, participation_weights
 from .kernels import (AVOIDANCE, FOLLOWING, LAW_CODES, LAW_PARAMS, RENDEZVOUS, bearing_kernel, laws_kernel,
                       meeting_finish_kernel, plant_kernel, positions_kernel, rk4_kernel, surfaces_kernel)
 from .leader import LeaderPath
@@ -193,12 +193,19 @@ class _Disturbances:
         return held + self.chi * math.sin(t)
 
 
-def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None):
+def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None, extend=False):
     """``gamma_i`` and ``d_ci`` of section 3.4 where somebody takes part.
 
+    Followers whose other participants weigh less than
+    :data:`~formation_model.geometry.EXACT_BELOW` in all (the last one
+    fading out) get them from the weighted offsets, without the
+    cancellation of ``c - p_i`` (:func:`~formation_model.geometry.fading_meeting`).
     Followers with nobody within ``radius`` get placeholders ``gamma = 0``,
-    ``d_c = inf`` instead of a neighbour query (in the model they cannot be
-    in ``avoidance``: they would have left it).
+    ``d_c = inf`` (nobody takes part: the signals' reading), or with
+    ``extend`` the limit of the meeting point as its last participant fades
+    out, so that U3 and the surfaces of ``avoidance`` are continuous across
+    the exit guard, where a continuous-time solver evaluates them (the
+    stages of the step that crosses it; docs/design.md §2, rule 7).
 
     Parameters
     ----------
@@ -215,6 +222,9 @@ def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None):
         ``neighbours.clearance(P)`` [m].
     sq : ndarray, optional
         ``neighbours.sq_distances(P)`` (dense case).
+    extend : bool
+        The continuous extension beyond ``radius`` (the model's callbacks)
+        instead of the placeholders (the signals).
 
     Returns
     -------
@@ -225,14 +235,23 @@ def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None):
     """
     gamma = np.zeros(theta.shape)
     d_c = np.full(theta.shape, np.inf)
-    b_idx, i_idx = np.nonzero(clear <= radius)
+    inside = clear <= radius
+    b_idx, i_idx = np.nonzero(inside)
+    fading = ~inside if extend else np.zeros(theta.shape, dtype=bool)
     if b_idx.size:
         if len(P) == 1 and sq is not None and np.ndim(band) == 0:
-            c = _single_meeting_points(neighbours, P[0], i_idx, radius[0, i_idx], band, sq[0])
+            c, M = _single_meeting_points(neighbours, P[0], i_idx, radius[0, i_idx], band, sq[0])
         else:
-            c, _ = neighbours.meeting_points(P, (b_idx, i_idx), radius[b_idx, i_idx],
+            c, M = neighbours.meeting_points(P, (b_idx, i_idx), radius[b_idx, i_idx],
                                              _per_run_subset(band, b_idx), sq)
         meeting_finish_kernel(c, P, b_idx, i_idx, theta, gamma, d_c)
+        # M = 1 + W, the follower's own weight first
+        fading[b_idx, i_idx] = M - 1.0 < EXACT_BELOW
+    if fading.any():
+        f_b, f_i = np.nonzero(fading)
+        bands = np.broadcast_to(np.asarray(band, dtype=float).reshape(-1), (len(P),))
+        fading_meetings(P, neighbours.obstacle_sets, f_b, f_i, theta, np.ascontiguousarray(radius),
+                        np.ascontiguousarray(bands), gamma, d_c)
     return gamma, d_c
 
 
@@ -244,8 +263,10 @@ def _single_meeting_points(neighbours, P0, i_idx, radius, band, sq):
 
     Returns
     -------
-    ndarray, shape (len(i_idx), 2)
+    c : ndarray, shape (len(i_idx), 2)
         The meeting points [m].
+    M : ndarray, shape (len(i_idx),)
+        ``1 + sum_j w_j``.
     """
     w = participation_weights(np.sqrt(sq[i_idx]), radius[:, None], band)
     n_r = P0.shape[0]
@@ -257,7 +278,7 @@ def _single_meeting_points(neighbours, P0, i_idx, radius, band, sq):
         w_o = w[:, n_r:]
         num += np.matmul(w_o[:, None, :], neighbours.obstacles)[:, 0]
         M += w_o.sum(axis=1)
-    return num / M[:, None]
+    return num / M[:, None], M
 
 
 def _parameters(records, n):
@@ -544,10 +565,11 @@ class FormationModel:
         return self.neighbours.clearance(P), P, None
 
     def _avoid_geometry(self, t, x):
-        """``gamma_i`` and ``d_ci`` (section 3.4), each (B, n): :func:`avoidance_geometry`."""
+        """``gamma_i`` and ``d_ci`` (section 3.4), each (B, n): :func:`avoidance_geometry`,
+        continued beyond the exit guard."""
         clear, P, sq = self._clear(t, x)
         TH = self._rows(x)[:, 2 * self.n:3 * self.n]
-        return avoidance_geometry(self.neighbours, P, TH, self._r_exit, self.meeting_band, clear, sq)
+        return avoidance_geometry(self.neighbours, P, TH, self._r_exit, self.meeting_band, clear, sq, extend=True)
 
     def _location_surfaces(self, loc, t, x):
         """Both surfaces of location ``loc`` for every follower, (B, n, 2)."""

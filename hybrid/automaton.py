@@ -25,6 +25,11 @@ Rules of the extension contract (what the engine assumes of callbacks):
    remember work for ``(t, x)`` by ``x is x_prev and t == t_prev``
    (:class:`hybrid.Memo`). An equal state in another array (the Filippov
    rates probe copies) is recognised only by value. docs/design.md §4.
+7. A location's flow and surfaces are defined, and continuous, a little
+   beyond its exit guards: continuous time evaluates them there (the stages
+   of the solver step that crosses a guard, and the event location inside
+   that step interpolates them), so a flow that jumps at its own exit guard
+   makes the state at the event inaccurate. docs/design.md §2.
 """
 
 import numbers

@@ -68,5 +68,5 @@ def test_callbacks_do_not_depend_on_what_the_memos_have_seen():
             ref += [fresh.control(t, x, rec, modes, sigma), fresh.plant(t, x, rec, modes, u)]
             for a, b in zip(got, ref):
                 assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
-            participants += int(np.isfinite(fresh._avoid(t, x)[1]).sum())
+            participants += int((fresh.clearance(t, x, rec) <= fresh.r_exit).sum())
     assert participants > 20

@@ -33,10 +33,13 @@ def test_avoidance_signals_equal_the_per_sample_model():
             clear = model.clearance(tr.t[s], tr.x[s], rec)
             gamma, d_c = (a[0] for a in model._avoid(tr.t[s], tr.x[s]))   # one run: row 0
             assert sig["clearance"][s].tobytes() == clear.tobytes()
-            assert sig["d_c"][s].tobytes() == d_c.tobytes()
-            finite = np.isfinite(d_c)
-            assert sig["gamma"][s][finite].tobytes() == gamma[finite].tobytes()
-            assert np.all(np.isnan(sig["gamma"][s][~finite]))
+            # where nobody takes part the signals say so (d_c = inf, gamma
+            # NaN); the model's callbacks hold the continuous extension there
+            inside = clear <= model.r_exit
+            assert sig["d_c"][s][inside].tobytes() == d_c[inside].tobytes()
+            assert sig["gamma"][s][inside].tobytes() == gamma[inside].tobytes()
+            assert np.all(np.isinf(sig["d_c"][s][~inside])) and np.all(np.isnan(sig["gamma"][s][~inside]))
+            assert np.all(np.isfinite(d_c))
         # most samples have somebody within r_exit: the meeting points were used
         assert np.isfinite(sig["d_c"]).mean() > 0.5
 
