@@ -46,7 +46,7 @@ from proofs.params import REQUIRED_FOLLOWER, REQUIRED_SCALARS
 from reports import registry
 from reports.checks import tolerances_for
 
-from .rows import SOLUTION_COLUMNS
+from .rows import SOLUTION_COLUMNS, RowSchema
 
 __all__ = ["reduce_chunk", "row_of"]
 
@@ -59,20 +59,23 @@ def _key(params, keys):
     return json.dumps(hybrid.jsonio.to_jsonable({k: params.get(k) for k in keys}), sort_keys=True)
 
 
-def reduce_chunk(traces, schema):
+def reduce_chunk(traces, schema=None):
     """The verdict part of the rows of a chunk's traces: :func:`campaigns.jobs.reduce_trace` of each.
 
     Parameters
     ----------
     traces : sequence of hybrid.Trace
-    schema : campaigns.rows.RowSchema
-        The campaign's (its column names).
+    schema : campaigns.rows.RowSchema, optional
+        The campaign's (its column names); default: the schema of the
+        traces' followers.
 
     Returns
     -------
     list of dict
         One row per trace, in order, equal to ``reduce_trace(trace)``.
     """
+    if schema is None and traces:
+        schema = RowSchema.of(len(traces[0].agents))
     rows, derived, tolerances = [], {}, {}
     for tr in traces:
         key = _key(tr.params, _PROOF_KEYS)

@@ -72,6 +72,7 @@ def test_margin_histogram_of_margins_a_few_ulps_apart(tmp_path):
     # the closest approach at lambda itself (an event) in many runs: margins
     # 0.5 and 0.5 + 1 ulp; numpy refuses 20 bins there, the report crashed
     from campaigns import report
+    from campaigns.rows import RowSchema
     rows = [{"m_0_margin": 0.5 + (k % 2) * 1.1102230246251565e-16} for k in range(10)]
-    path = report._margin_figure(rows, 1, ["m"], tmp_path)
+    path = report._margin_figure(rows, RowSchema(1, ("m",)), tmp_path)
     assert path is not None and (tmp_path / "margins.png").exists()
