@@ -557,10 +557,10 @@ def _write_report(out, summary):
               for j, (g, p) in enumerate(zip(r["levels"], r["level_probabilities"]))]
     failing = [[f["run"], f"{f['robustness']:.6g}",
                 " ".join(f"{n}={v:.4g}" for n, v in zip(summary["names"], f["point"]))] for f in r["failing"]]
-    write_campaign_page(out, f"Rare event: {summary['scenario']}", intro, figs,
-           [("Intermediate levels", ["level", "threshold gamma_j", "P(robustness < gamma_j)"], levels),
-            ("Most likely failing points (formation export DIR --run K --out FILE.toml replays one)",
-             ["run", "robustness", "point"], failing)])
+    tables = [("Intermediate levels", ["level", "threshold gamma_j", "P(robustness < gamma_j)"], levels),
+              ("Most likely failing points (formation export DIR --run K --out FILE.toml replays one)",
+               ["run", "robustness", "point"], failing)]
+    write_campaign_page(out, f"Rare event: {summary['scenario']}", intro, figs, tables)
 
 
 def _remove(path):

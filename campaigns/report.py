@@ -157,7 +157,7 @@ def write_ensemble_report(out_dir, summary, rows, schema):
               "-" if v["ci"] is None else f"[{v['ci'][0]:.3f}, {v['ci'][1]:.3f}]", _fmt(v["worst_margin"]),
               _fmt(v["worst_run"]), _fmt((v["quantiles"] or {}).get("0.5"))] for v in verdicts]
     write_campaign_page(out_dir, f"Ensemble: {summary['scenario']}", intro, [f for f in figs if f is not None],
-           [("Verdicts", header, table)])
+                        [("Verdicts", header, table)])
 
 
 def _merged_ids(ids):

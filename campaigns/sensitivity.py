@@ -299,8 +299,8 @@ def _write_report(out, summary):
         for k, g in enumerate(e["groups"]):
             table.append([e["id"], e["robot"], g, f"{e['S1'][k]:.3f} +- {e['S1_conf'][k]:.3f}",
                           f"{e['ST'][k]:.3f} +- {e['ST_conf'][k]:.3f}", ""])
-    write_campaign_page(out, f"Sensitivity: {summary['scenario']}", intro, figs,
-           [("Sobol indices", ["id", "robot", "group", "first order S", "total S_T", "note"], table)])
+    header = ["id", "robot", "group", "first order S", "total S_T", "note"]
+    write_campaign_page(out, f"Sensitivity: {summary['scenario']}", intro, figs, [("Sobol indices", header, table)])
 
 
 def _remove(path):
