@@ -12,7 +12,9 @@ Rows (``what``, ``now``, ``reference`` measured in the same run, ``target``, ``m
 - ``formation ensemble paper --semantics sampled --runs N --workers 1``:
   runs/s of the whole process; reference: one chunk of 64 runs in-process,
   the engine alone, with the chunk reduction (:mod:`campaigns.monitor`) and
-  with the trace-by-trace reduction (``campaigns.jobs.reduce_trace``);
+  with the trace-by-trace reduction (``campaigns.jobs.reduce_trace``), and
+  the solution check of one run (``formation_model.verify_trace``) with its
+  share of a run at ``campaigns.jobs.CHECK_RATE``;
 - the same with 2 local workers: ratio to one worker (target >= 1.8x);
 - ``formation --help`` and ``formation check paper`` (whole process, best
   of 3; reference: ``check`` with an empty result cache);
@@ -64,8 +66,8 @@ def _chunk_reference(runs=64):
     """Runs/s of one in-process chunk: engine alone, + chunk reduction, + trace-by-trace reduction."""
     from campaigns import monitor
     from campaigns.ensemble import ensemble_spec
-    from campaigns.jobs import reduce_trace, scenario_of_run
-    from formation_model import scenario, simulate_batch
+    from campaigns.jobs import CHECK_FACTOR, CHECK_RATE, reduce_trace, scenario_of_run
+    from formation_model import scenario, simulate_batch, verify_trace
 
     base = scenario.load("paper", overrides={"semantics": "sampled"})
     spec = ensemble_spec(base, semantics="sampled", perturb=PERTURB, seed=0)
@@ -81,8 +83,12 @@ def _chunk_reference(runs=64):
     for tr in traces:
         reduce_trace(tr)
     per_trace = time.perf_counter() - t
+    t = time.perf_counter()
+    verify_trace(traces[0], factor=CHECK_FACTOR)
+    check = time.perf_counter() - t
     return {"engine": runs / engine, "monitor": runs / (engine + chunk), "reduce_trace": runs / (engine + per_trace),
-            "reduce_ms": (1e3 * chunk / runs, 1e3 * per_trace / runs)}
+            "reduce_ms": (1e3 * chunk / runs, 1e3 * per_trace / runs),
+            "check": (check, 1e3 * check * CHECK_RATE["sampled"])}
 
 
 def _report_time(folder, n_followers=3):
@@ -130,7 +136,8 @@ def main():
         row(f"ensemble sampled --runs {runs} --workers 1 (whole process)", f"{r1:.1f} runs/s ({w1:.0f} s)",
             f"chunk of 64 in-process: engine alone {ref['engine']:.1f}, + chunk reduction {ref['monitor']:.1f}, "
             f"+ reduce_trace {ref['reduce_trace']:.1f} runs/s (reduction {ref['reduce_ms'][0]:.1f} vs "
-            f"{ref['reduce_ms'][1]:.1f} ms/run)", ">= 40 runs/s", r1 >= 40)
+            f"{ref['reduce_ms'][1]:.1f} ms/run); solution check of one run {ref['check'][0]:.2f} s "
+            f"({ref['check'][1]:.0f} ms a run at the check rate)", ">= 40 runs/s", r1 >= 40)
         w2, _ = _cli(*ens, "--workers", 2, "--out", tmp / "w2")
         r2 = runs / w2
         row("same, 2 local workers", f"{r2:.1f} runs/s = {r2 / r1:.2f}x one worker", "1 worker above",
