@@ -24,6 +24,7 @@ Guerra, Efimov, Zheng, Perruquetti, IFAC MICNON 2015, section 2 (assumption
 
 import bisect
 import math
+import threading
 from collections import OrderedDict
 
 import numpy as np
@@ -35,6 +36,8 @@ __all__ = ["LeaderPath"]
 #: traces of a campaign chunk share one leader path and one time grid.
 _EACH_TABLES = 4
 _each = OrderedDict()
+# a Dask worker may run several chunks in threads of one process
+_each_lock = threading.Lock()
 
 
 class LeaderPath:
@@ -186,13 +189,16 @@ class LeaderPath:
         """
         instants, inverse = np.unique(np.asarray(t, dtype=float), return_inverse=True)
         key = (self._key, instants.tobytes())
-        table = _each.get(key)
+        with _each_lock:
+            table = _each.get(key)
+            if table is not None:
+                _each.move_to_end(key)
         if table is None:
-            table = _each[key] = np.array([self.state(ti) for ti in instants.tolist()]).reshape(-1, 5)
-            while len(_each) > _EACH_TABLES:
-                _each.popitem(last=False)
-        else:
-            _each.move_to_end(key)
+            table = np.array([self.state(ti) for ti in instants.tolist()]).reshape(-1, 5)
+            with _each_lock:
+                _each[key] = table
+                while len(_each) > _EACH_TABLES:
+                    _each.popitem(last=False)
         return table[inverse.reshape(-1)]
 
     def states(self, t):
