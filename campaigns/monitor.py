@@ -11,18 +11,18 @@ set, the tolerances once per semantics. The signals stay those of
 run's bounds those of the registry (:func:`reports.registry.evaluate`), the
 one home of every bound.
 
-Where a sampled run's reduction goes (about 30 ms of CPU on the
-developers' machine, issue 19): ``signals`` ~17 ms, of which ~10 ms
-evaluate the leader's pose sample by sample (``LeaderPath.state``, the
-operands the supervisor saw) and ~7 ms recompute the clearance and the
-avoidance geometry the supervisor already computed at every sample; the
-registry ~12 ms (a formula call per mode visit and bound). What would
-remove most of it lives in the model (docs/design.md §11, a campaign's flow):
-the supervisor recording per sample what it computes anyway (clearance,
-``gamma``, ``d_c``), and the leader's poses evaluated once per instant of a
-batch; a stacked copy of ``signals`` here measured 12-18 against 17-21 ms a
-run, not enough to keep a second home of the signals while the model is
-being rewritten.
+Where a sampled run's reduction goes (about 21 ms of CPU a 60 s ``paper``
+run in a chunk of 32 on the developers' machine, issue 19): ``signals``
+~7 ms, of which ~4 ms recompute the clearance and the avoidance geometry
+the supervisor already computed at every sample (the leader's pose, the
+operands the supervisor saw, is ``LeaderPath.state_each``: one evaluation
+per instant for the whole chunk, ~0.4 ms a run where it was ~12 ms sample
+by sample); the registry ~14 ms (a formula call per mode visit and bound).
+What would remove the geometry lives in the model (docs/design.md §11, a
+campaign's flow): the supervisor recording per sample what it computes
+anyway (clearance, ``gamma``, ``d_c``); a stacked copy of ``signals``
+here measured 12-18 against 17-21 ms a run, not enough to keep a second
+home of the signals while the model is being rewritten.
 
 Every step is per run, so a run's values do not depend on the other runs of
 the chunk (tests/campaigns/test_monitor.py holds the rows equal to
