@@ -16,6 +16,11 @@ the last one fading out) that value is unbounded, so ``omega_i`` is
 saturated at ``+-omega_max``, the followers' angular speed bound of section 2.
 The output of eq. 3 is ``z_2i = max(0, (1 + Lambda_i)/(1 + d_ci) - 1)``.
 
+Kinks (where U3 is continuous but not smooth, which continuous time stops
+at): the weights of the meeting point reaching 0 and 1 (``d_ij = radius``
+and ``radius - meeting_band``) and the gain reaching ``omega_max``
+(:func:`saturation_margin`).
+
 Discontinuity surfaces of the ``avoidance`` location: ``sin(gamma_i)`` for
 ``sign(gamma_i)`` (zero at ``gamma_i = 0`` and, repelling, at ``+-pi``) and
 the gate ``cos(gamma_i) - cos(k pi)`` (positive where ``|gamma_i| <= k pi``),
@@ -39,7 +44,7 @@ import numpy as np
 from . import constants
 from .scalar import compiled, divide, minimum
 
-__all__ = ["u3", "surfaces", "avoidance_control", "z2"]
+__all__ = ["u3", "saturation_margin", "surfaces", "avoidance_control", "z2"]
 
 
 @compiled
@@ -72,6 +77,19 @@ def u3(sigma_gamma, sigma_gate, d_c, v_max, rho_2, d_min, d_max, omega_max, lite
     rho_ca = divide(v_max * (1.0 + d_max), d_c)
     gain = minimum((rho_ca + rho_2) / constants.denominator(d_min, literal), omega_max)
     return (0.5 * v_max) * (1.0 + sigma_gate), -gain * sigma_gamma
+
+
+@compiled
+def saturation_margin(d_c, v_max, rho_2, d_min, d_max, omega_max, literal):
+    """Where the gain of :func:`u3` reaches its saturation, for one follower.
+
+    ``v_max (1 + d_max) - d_c (omega_max den - rho_2)`` [m^2/s]: zero where
+    ``(rho_ca + rho_2) / den = omega_max``, positive where ``omega_i`` is
+    saturated; ``omega_i`` is continuous there but not smooth (a kink of
+    U3, ``hybrid.Location(kinks=...)``). Written without ``rho_ca``, which
+    is unbounded at ``d_c = 0``.
+    """
+    return v_max * (1.0 + d_max) - d_c * (omega_max * constants.denominator(d_min, literal) - rho_2)
 
 
 @compiled

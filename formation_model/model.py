@@ -74,6 +74,7 @@ import numpy as np
 
 from hybrid import Memo
 
+from .avoidance import saturation_margin
 from .disturbance import Disturbance, hold_index
 from .geometry import EXACT_BELOW, Neighbours, fading_meetings, participation_weights
 from .kernels import (AVOIDANCE, FOLLOWING, LAW_CODES, LAW_PARAMS, RENDEZVOUS, bearing_kernel, laws_kernel,
@@ -191,6 +192,10 @@ class _Disturbances:
         if len(self.dists) == 1:
             return held + self.dists[0].chi * math.sin(t)
         return held + self.chi * math.sin(t)
+
+
+#: :func:`~formation_model.avoidance.saturation_margin` over arrays of followers.
+_saturation_margin = np.vectorize(saturation_margin, otypes=[float])
 
 
 def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None, extend=False):
@@ -628,6 +633,38 @@ class FormationModel:
     def s_gate_ca(self, t, x, p):
         """``cos(gamma_i) - cos(k pi)``: the gate of eq. 19."""
         return self._out(x, self._surf[AVOIDANCE](t, x)[..., 1])
+
+    @_on_active_runs
+    def k_avoidance(self, t, x, p):
+        """Kinks of U3 (``hybrid.Location(kinks=...)``), per follower.
+
+        For every other robot (leader first) and obstacle ``j``, ``r_exit -
+        d_ij`` and ``r_exit - meeting_band - d_ij`` (its weight in the meeting
+        point reaching 0 and 1: the clip of
+        :func:`~formation_model.geometry.participation_weight`), then the
+        gain's :func:`~formation_model.avoidance.saturation_margin`.
+
+        Returns
+        -------
+        ndarray, shape (n, 2 (N + n_o - 1) + 1) or (B, n, ...)
+            [m], [m], [m^2/s].
+        """
+        clear, P, sq = self._clear(t, x)
+        if sq is None:
+            sq = self.neighbours.sq_distances(P)
+        B, n = clear.shape
+        own = np.arange(n) + 1
+        others = np.ones(sq.shape[1:], dtype=bool)
+        others[np.arange(n), own] = False
+        d = np.sqrt(sq[:, others].reshape(B, n, -1))
+        r = self._r_exit[:, :, None]
+        band = np.broadcast_to(np.asarray(self.meeting_band, dtype=float).reshape(-1, 1, 1), (B, 1, 1))
+        prm = self._law_prm
+        cols = {k: prm[:, LAW_PARAMS.index(k), None] for k in ("v_max", "rho_2", "d_min", "d_max", "omega_max")}
+        literal = (self._law_codes[:, 0] == LAW_CODES[0][1].index("literal"))[:, None]
+        sat = _saturation_margin(self._avoid(t, x)[1], cols["v_max"], cols["rho_2"], cols["d_min"], cols["d_max"],
+                                 cols["omega_max"], literal)
+        return self._out(x, np.concatenate((r - d, r - band - d, sat[:, :, None]), axis=2))
 
     @_on_active_runs
     def all_surfaces(self, t, x, p, modes):

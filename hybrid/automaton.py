@@ -29,7 +29,10 @@ Rules of the extension contract (what the engine assumes of callbacks):
    beyond its exit guards: continuous time evaluates them there (the stages
    of the solver step that crosses a guard, and the event location inside
    that step interpolates them), so a flow that jumps at its own exit guard
-   makes the state at the event inaccurate. docs/design.md §2.
+   makes the state at the event inaccurate. Where a flow is continuous but
+   not smooth, the location declares the set as ``kinks``: a solver step
+   across a kink keeps an error its estimate does not see (an explicit
+   Runge-Kutta step assumes a smooth flow). docs/design.md §2.
 """
 
 import numbers
@@ -72,9 +75,15 @@ class Location:
         Discontinuity surfaces ``s_j(t, x, p)`` of the ``sign()`` terms.
     surface_names : sequence of str, optional
         Names of the surfaces for the trace (default ``s0, s1, ...``).
+    kinks : callable, optional
+        ``kinks(t, x, p)`` returning an array of shape ``(m,)`` (``(copies,
+        m)`` for a family): functions whose zero sets are where the flow of
+        this location is continuous but not smooth (a ``min``, a clipped
+        weight). Continuous time stops where one changes sign, with no
+        discrete change, so that no solver step spans a kink (rule 7).
     """
 
-    def __init__(self, name, flow=None, control=None, surfaces=(), surface_names=None):
+    def __init__(self, name, flow=None, control=None, surfaces=(), surface_names=None, kinks=None):
         if not isinstance(name, str) or not name:
             raise DeclarationError(f"Location name: {name!r} must be a non-empty string")
         self.name = name
@@ -88,6 +97,9 @@ class Location:
                 f"Location {name!r} surface_names: {len(surface_names)} names for "
                 f"{len(self.surfaces)} surfaces; they must match")
         self.surface_names = list(surface_names)
+        if kinks is not None and not callable(kinks):
+            raise DeclarationError(f"Location {name!r} kinks: {kinks!r} must be callable kinks(t, x, p)")
+        self.kinks = kinks
         if control is not None and flow is None:
             raise DeclarationError(f"Location {name!r}: a control law needs a plant flow(t, x, p, u)")
 

@@ -15,8 +15,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .automaton import pick
-from .engine import (BREAK_LEFT, LOOKAHEAD, SIDE_BAND, SURFACE_JUMP, _DictEval, _NonFinite, _Progress, _Run, _Stop,
-                     integrate)
+from .engine import (BREAK_LEFT, KINK_REPEATS, LOOKAHEAD, SIDE_BAND, SURFACE_JUMP, _DictEval, _NonFinite, _Progress,
+                     _Run, _Stop, integrate)
 from .filippov import equivalent_sigma, probe_plan, side_rates
 from .watchdog import Watchdog
 
@@ -29,9 +29,11 @@ class _Watched:
 
     Attributes
     ----------
-    kind : {'atom', 'surface', 'exit'}
-        Guard atom crossing, discontinuity surface crossing, or the sliding
-        weight leaving ``[-1, 1]``.
+    kind : {'atom', 'surface', 'side', 'exit', 'kink'}
+        Guard atom crossing, discontinuity surface crossing, the side
+        invariant, the sliding weight leaving ``[-1, 1]``, or a kink of the
+        flow (``Location(kinks=...)``: the integration restarts there,
+        nothing discrete changes).
     agent : int
     slot : int or None
         Surface slot (surface and exit events).
@@ -62,6 +64,7 @@ class _Continuous:
         self._break_left = None               # the instant the flow is evaluated at for it
         self._memo = None
         self._plan = (None, None)             # (modes bytes, sliding set) -> probe plan
+        self._kink_stops = {}                 # kink stall key -> (time of its last stop, stops in a row)
         self.progress = _Progress(progress, run.t1 - run.t0, "s", run.t0, run.t1)
 
     def rhs_raw(self, t, x, modes, sigma):
@@ -240,6 +243,19 @@ class _Continuous:
                     side = float(r.sigma[i, jj])
                     fns.append(_side_function(g, side, band))
                     watched.append(_Watched("side", i, slot=jj, stall_key=("side", i, jj)))
+            loc = ag.automaton.locations[r.modes[i]]
+            if loc.kinks is not None:
+                # one event function per kink of this agent's location
+                width = np.atleast_2d(np.asarray(loc.kinks(t0, x0, r.p), dtype=float)).shape[-1]
+                for c in range(width):
+                    last, row = self._kink_stops.get(("kink", i, c), (-np.inf, 0))
+                    if row >= KINK_REPEATS and t0 - last < self.watch.dwell:
+                        # a motion that stays on the kink (sliding along it,
+                        # chattering): not watched until the dwell has passed
+                        continue
+                    g = _member(loc.kinks, r.p, ag.copy, memos, id(loc.kinks), c)
+                    fns.append(self._disarmed(g, t0, x0, f0, ("kink", i, c)))
+                    watched.append(_Watched("kink", i, slot=None, stall_key=("kink", i, c)))
         for n, key in enumerate(self.sliding):
             def exit_fn(t, y, n=n):
                 return 1.0 - abs(self._slide(t, y)[0][n])
@@ -294,9 +310,17 @@ class _Continuous:
                     # a break of the flow in time: restart there, nothing discrete changes
                     t, x, first_step = t_new, x_new, None
                     continue
-                r.nevents += 1
                 hit = [watched[n] for n in fired]
                 self.watch.stall(t, t_new, hit)
+                if all(w.kind == "kink" for w in hit):
+                    # a kink of the flow: restart there, as at a break
+                    r.nkinks += 1
+                    for w in hit:
+                        last, row = self._kink_stops.get(w.stall_key, (-np.inf, 0))
+                        self._kink_stops[w.stall_key] = (t_new, row + 1 if t_new - last < self.watch.dwell else 1)
+                    t, x, first_step = t_new, x_new, None
+                    continue
+                r.nevents += 1
                 before = self._discrete_state()
                 t_prev, t, x = t, t_new, x_new
                 kept = self._on_events(t, x, hit, watched)
@@ -549,10 +573,11 @@ def _side_function(g, side, band):
     return fn
 
 
-def _member(fn, p, k, memos, key):
-    """Scalar event function ``(t, y) -> fn(t, y, p)[k]`` with a one-entry memo
-    shared (through ``memos[key]``) by the copies of a family, so that they
-    share one vectorized evaluation per (t, y)."""
+def _member(fn, p, k, memos, key, column=None):
+    """Scalar event function ``(t, y) -> fn(t, y, p)[k]`` (``[..., column]``
+    of that copy's row for functions of several values, the kinks) with a
+    one-entry memo shared (through ``memos[key]``) by the copies of a
+    family, so that they share one vectorized evaluation per (t, y)."""
     memo = memos.setdefault(key, [None, None, None])
 
     def g(t, y):
@@ -561,7 +586,10 @@ def _member(fn, p, k, memos, key):
         else:
             v = fn(t, y, p)
             memo[0], memo[1], memo[2] = t, np.array(y, copy=True), v
-        return pick(v, k)
+        if column is None:
+            return pick(v, k)
+        v = np.atleast_2d(v)
+        return float(v[k if v.shape[0] > 1 else 0, column])
     return g
 
 

@@ -75,6 +75,13 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   piece that land on its closing break evaluate the flow `BREAK_LEFT`
   (relative) before it, the left limit of the held input, so each piece
   integrates one smooth flow.
+- **Kinks** (continuous). The ``kinks`` of the current locations
+  (``Location(kinks=...)``: where a flow is continuous but not smooth) are
+  watched like surfaces; a stop at one changes nothing discrete (no jump,
+  no side, not an idle stop) and the solver restarts there, so no step spans
+  a kink (``trace.stats['kink_stops']``). A kink that stops it
+  `KINK_REPEATS` times in a row within the Zeno dwell (a motion along it) is
+  not watched until the dwell has passed.
 - **Crawl** (continuous, `Watchdog.crawl`). More than ``max_crawl_evals``
   right-hand-side evaluations while simulated time advances by less than
   ``CRAWL_RTOL * max(1, |t|)`` end the run as ``'stalled'``, naming the
@@ -145,6 +152,11 @@ BREAK_LEFT = 1e-8
 #: Default ``zeno_dwell`` as a fraction of the time span: a geometric tail of
 #: intervals shorter than this is an accumulation, not fast switching.
 ZENO_DWELL_FRACTION = 1e-4
+#: A kink that stopped the integration this many times in a row, each less
+#: than the Zeno dwell after the previous, is not watched until the dwell has
+#: passed (Kinks): the motion stays on it, and each restart would cost a
+#: fresh initial step for no accuracy.
+KINK_REPEATS = 3
 #: Relative span of simulated time of the crawl test: more than
 #: ``Continuous.max_crawl_evals`` right-hand-side evaluations within
 #: ``CRAWL_RTOL * max(1, |t|)`` end a run as ``'stalled'`` (the solver's step
@@ -235,6 +247,7 @@ class _Run:
         self.nstep = 0
         self.nevents = 0
         self.nprobed = 0
+        self.nkinks = 0
         self.rec_t, self.rec_j, self.rec_x, self.rec_m = [], [], [], []
         self.events = []
         self.sliding = []
@@ -352,7 +365,8 @@ class _Run:
                      agents=sys.labels, location_names=[ag.automaton.location_names for ag in sys.agents],
                      events=self.events, sliding=self.sliding,
                      stats={"nfev": self.nfev, "nstep": self.nstep, "nevents": self.nevents,
-                            "probed_events": self.nprobed, "njumps": self.j,
+                            "probed_events": self.nprobed, "kink_stops": self.nkinks,
+                            "njumps": self.j,
                             "side_corrections": self.side_corrections, "wall_time_s": wall},
                      params=to_jsonable(self.p), semantics=self.sem.to_dict(), status=self.status,
                      message=self.message, zeno_detected=self.zeno)

@@ -20,7 +20,10 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    sliding set are held; the sliding surfaces get the Filippov equivalent
    value (:func:`hybrid.filippov.equivalent_sigma`). A surface that never
    leaves the zero band on a segment (just after a sliding exit, say) has
-   no side to read: both sides are tried and the better one is kept. A
+   no side to read: both sides are tried and the better one is kept; so is
+   a run of two or more samples in the zero band (a crossing located at the
+   first, a return or a sliding start at the last: no sample tells the side
+   between), the segment being cut at both ends of the run. A
    surface function that jumps across zero at a sample (a first-order
    look-ahead of ``LOOKAHEAD * max(1, |t|)`` from it has the new sign) is
    crossed there: that sample is the crossing node.
@@ -28,7 +31,9 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    of the trace's ``rtol``/``atol``) from the segment's first sample
    through its samples, restarted from the trace's own sample every
    ``window`` samples (the windows overlap by one sample, so every sample
-   but a segment's first is predicted from an earlier one). The residual
+   but a segment's first is predicted from an earlier one), and at every
+   sample where a declared kink of the flow (``Location(kinks=...)``) sits
+   in the zero band, where the engine restarted the solver. The residual
    of a sample is ``max_i |x_i - x_ref_i| / (atol + rtol |x_ref_i|)`` with
    the trace's own tolerances; a sample passes when it is at most
    ``factor``. Under ``sliding='none'`` / ``'boundary_layer'`` the sides
@@ -720,7 +725,7 @@ class _Continuous:
         parts.append((start, b, None, skip))
         out = []
         part_cause = cause
-        for s0, s1, next_cause, skipped in parts:
+        for s0, s1, next_cause, skipped in _zero_runs_cut(parts, sign, a, keys):
             sides = {}
             for key in keys:
                 first = s0 + 1 if key in skipped else s0
@@ -789,6 +794,28 @@ class _Continuous:
             return equivalent_sigma(sys, cb.p, raw, t, x, modes, sigma, sliding)[1]
         return f
 
+    def _kink_samples(self, a, b, modes):
+        """Samples strictly inside ``a..b`` where a declared kink of the
+        agents' locations (``Location(kinks=...)``) sits in the zero band:
+        the reference restarts there, as the engine did (rule 1)."""
+        tr, sys = self.tr, self.sys
+        fns = [(ag.copy, sys.location(i, modes[i]).kinks) for i, ag in enumerate(sys.agents)
+               if sys.location(i, modes[i]).kinks is not None]
+        if not fns or b - a < 2:
+            return np.zeros(0, dtype=int)
+        out = []
+        for k in range(a + 1, b):
+            values = {}
+            for copy, fn in fns:
+                v = values.get(id(fn))
+                if v is None:
+                    v = values[id(fn)] = np.atleast_2d(np.asarray(fn(float(tr.t[k]), np.array(tr.x[k]), self.cb.p),
+                                                                  dtype=float))
+                if np.any(np.abs(v[copy if v.shape[0] > 1 else 0]) <= self.band):
+                    out.append(k)
+                    break
+        return np.array(out, dtype=int)
+
     def _residuals(self, a, b, modes, sides, sliding):
         tr = self.tr
         sigma = np.zeros((self.sys.n_agents, max(1, self.sys.n_slots)))
@@ -797,9 +824,14 @@ class _Continuous:
         f = self._rhs(modes, sigma, sliding)
         step = (b - a) if not self.window else int(self.window)
         worst, wt, comp, bad = 0.0, float(tr.t[a]), None, []
+        kinks = self._kink_samples(a, b, modes)
         w0 = a
         while w0 < b:
             w1 = min(b, w0 + step)
+            # a window never spans a kink of the flow (the engine stops there)
+            nk = np.searchsorted(kinks, w0, side="right")
+            if nk < kinks.size:
+                w1 = min(w1, int(kinks[nk]))
             ts = tr.t[w0:w1 + 1]
             if ts[-1] == ts[0]:
                 w0 = w1
@@ -828,6 +860,34 @@ class _Continuous:
                 bad.append((w1, math.inf, 0))
             w0 = w1
         return worst, wt, comp, bad
+
+
+def _zero_runs_cut(parts, sign, a, keys):
+    """Parts cut at both ends of every run of two or more samples where a
+    surface sits in the zero band (rule 1): between two samples on the
+    surface the motion may have been on either side (a crossing located at
+    the first, a return or a sliding start at the second), which no sample
+    tells, so the side there is unknown and both are tried."""
+    out = []
+    for s0, s1, next_cause, skipped in parts:
+        cuts = set()
+        for key in keys:
+            zero = sign[s0 - a:s1 - a + 1, key[0], key[1]] == 0.0
+            k = 0
+            while k < zero.size:
+                if not zero[k]:
+                    k += 1
+                    continue
+                r0 = k
+                while k < zero.size and zero[k]:
+                    k += 1
+                if k - r0 >= 2:
+                    cuts.update(c for c in (s0 + r0, s0 + k - 1) if s0 < c < s1)
+        bounds = [s0] + sorted(cuts) + [s1]
+        for n, (c0, c1) in enumerate(zip(bounds[:-1], bounds[1:])):
+            last = n == len(bounds) - 2
+            out.append((c0, c1, next_cause if last else "zero band", skipped if n == 0 else set()))
+    return out
 
 
 def _in_sorted(values, v):

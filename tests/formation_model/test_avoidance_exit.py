@@ -58,3 +58,25 @@ def test_u3_and_surfaces_continuous_at_the_exit(eps):
         assert u[name][1, 0] == pytest.approx(-rec["omega_max"] * sigma[0, 0]), name
         assert u[name][1, 1] == pytest.approx(-rec["omega_max"] * sigma[1, 0]), name
     assert np.max(np.abs(u["inside"] - u["outside"])) < 1e-9
+
+
+def test_kinks_of_u3_by_hand():
+    """``k_avoidance``: where the weights of the meeting point reach 0 and 1
+    and where the gain reaches ``omega_max``, from the positions."""
+    rec = scenario.load("paper").record()
+    m = FormationModel(rec, probes=True)
+    d = 0.68                                   # inside the fading band (0.65, 0.7)
+    x, pos = _state(m, d)
+    k = np.asarray(m.k_avoidance(0.0, x, rec))
+    r, band = float(m.r_exit[0]), float(rec["meeting_band"])
+    others = m.n + len(m.obstacles)            # leader, the other followers, the obstacles
+    assert k.shape == (m.n, 2 * others + 1)
+    # follower 0's columns: leader, follower 1, follower 2, obstacles
+    assert k[0, 1] == pytest.approx(r - d, abs=1e-12)
+    assert k[0, others + 1] == pytest.approx(r - band - d, abs=1e-12)
+    # only follower 1 takes part, with weight w = (r - d)/band: d_c = w d / (1 + w)
+    w = (r - d) / band
+    d_c = w * d / (1 + w)
+    den = 1.0 + rec["d_min"] if rec["variants"]["denominator"] == "corrected" else 1.0 - rec["d_min"]
+    sat = rec["v_max"] * (1 + rec["d_max"]) - d_c * (rec["omega_max"] * den - rec["rho_2"])
+    assert k[0, -1] == pytest.approx(sat, rel=1e-9)

@@ -1,0 +1,43 @@
+"""The solution check where a surface sits at zero on two samples in a row.
+
+A crossing located at one sample and a sliding start at the next leave no
+sample on the side the motion took between them; the check must not carry
+the side of the samples before the crossing over that interval.
+
+Closed form: ``x' = a(t) - sigma`` with ``a(t) = 1.5 - t`` and the surface
+``s = x`` from ``x(0) = -0.1``. On side -1, ``x`` reaches 0 at ``t_1 = 2.5 -
+sqrt(6.05)`` where both side rates are positive (a crossing); on side +1,
+``x' = 0.5 - t`` brings it back to 0 at ``t_2 = 1 - t_1``, where the sides
+point at each other: sliding with ``sigma_eq = a(t)`` until ``a`` leaves
+``(-1, 1)`` at ``t = 2.5``.
+"""
+
+import math
+
+import numpy as np
+
+import hybrid
+
+
+def _flow(t, x, p, sigma):
+    return np.array([1.5 - t - sigma[0]])
+
+
+def _s(t, x, p):
+    return x[0]
+
+
+def test_a_crossing_then_a_sliding_start_with_no_sample_between():
+    a = hybrid.Automaton("a", [hybrid.Location("on", flow=_flow, surfaces=[_s], surface_names=["s"])])
+    tr = hybrid.simulate(a, [-0.1], "on", (0.0, 2.0), semantics=hybrid.Continuous(),
+                         t_eval=np.array([0.0, 1.0, 2.0]))
+    assert tr.status == "finished", tr.message
+    t1 = 2.5 - math.sqrt(6.05)
+    t2 = 1.0 - t1
+    near = [float(tr.t[np.argmin(np.abs(tr.t - tt))]) for tt in (t1, t2)]
+    assert abs(near[0] - t1) < 1e-7 and abs(near[1] - t2) < 1e-7
+    # no sample strictly between the crossing and the sliding start
+    assert not np.any((tr.t > near[0] + 1e-9) & (tr.t < near[1] - 1e-9))
+    assert [iv.start for iv in tr.sliding] == [near[1]]
+    check = hybrid.check_solution(hybrid.System(a), tr)
+    assert check.ok, check.message
