@@ -91,7 +91,7 @@ def _chunk_reference(runs=64):
             "check": (check, 1e3 * check * CHECK_RATE["sampled"])}
 
 
-def _report_time(folder, n_followers=3):
+def _report_time(folder):
     """Seconds to write the campaign report (figures and HTML) of an ensemble folder, from its store."""
     from campaigns.jobs import CampaignSpec, upgrade_rows
     from campaigns.execute import chunks_of
@@ -100,10 +100,10 @@ def _report_time(folder, n_followers=3):
 
     summary = json.loads((folder / "summary.json").read_text())
     spec = CampaignSpec.from_dict(json.loads((folder / "campaign.json").read_text())["spec"])
-    rows = upgrade_rows(Store(folder, spec).read(chunks_of(summary["runs"], spec.chunk_size)))
+    rows = upgrade_rows(Store(folder, spec).read(chunks_of(summary["runs"], spec.chunk_size)), spec.schema)
     with tempfile.TemporaryDirectory() as out:
         t = time.perf_counter()
-        write_ensemble_report(out, summary, rows, n_followers)
+        write_ensemble_report(out, summary, rows, spec.schema)
         return time.perf_counter() - t
 
 
