@@ -33,7 +33,7 @@ from formation_model import scenario as scenario_mod
 
 from . import stats
 from .execute import check_campaign_size, chunks_of, execute
-from .jobs import CHECK_FACTOR, CHECK_RATE, CampaignSpec, chunk_size_for, upgrade_rows
+from .jobs import CHECK_FACTOR, CHECK_RATE, CampaignSpec, chunk_size_for, upgrade_rows, with_stored_chunk_size
 from .space import SpaceError, parse_space
 from .store import Store
 
@@ -77,13 +77,21 @@ def seed_and_semantics(base, seed, semantics):
     return int(seed), sem
 
 
-def ensemble_spec(base, *, semantics=None, perturb=(), seed=0, check_rate=None):
-    """The :class:`campaigns.jobs.CampaignSpec` of an ensemble (perturbations validated)."""
+def ensemble_spec(base, *, semantics=None, perturb=(), seed=0, check_rate=None, chunk_size=None):
+    """The :class:`campaigns.jobs.CampaignSpec` of an ensemble (perturbations validated).
+
+    ``chunk_size`` (runs per job, an integer >= 1) defaults to
+    :func:`campaigns.jobs.chunk_size_for`; rows do not depend on it, the store key does.
+    """
     seed, sem = seed_and_semantics(base, seed, semantics)
     rate = check_rate_of(check_rate, sem)
+    if chunk_size is None:
+        chunk_size = chunk_size_for(base, sem)
+    elif isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise SpaceError("chunk_size", chunk_size, "must be an integer >= 1")
     space = parse_space(perturb, base)
     return CampaignSpec("ensemble", scenario_mod.to_raw(base), sem, space.specs, int(seed),
-                        chunk_size_for(base, sem), check_rate=rate, parsed_space=space)
+                        chunk_size, check_rate=rate, parsed_space=space)
 
 
 def csv_value(v):
@@ -129,7 +137,8 @@ def solution_check_summary(spec, rows):
 
 
 def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confidence=0.95, half_width=None,
-                 workers=None, scheduler=None, force=False, progress=True, check_rate=None, yes=False):
+                 workers=None, scheduler=None, force=False, progress=True, check_rate=None, yes=False,
+                 chunk_size=None):
     """Run (or resume) an ensemble and write its outputs.
 
     Parameters
@@ -162,6 +171,11 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         :data:`campaigns.jobs.CHECK_RATE` of the semantics.
     yes : bool
         Allow more than :data:`campaigns.execute.MAX_CAMPAIGN_RUNS` runs.
+    chunk_size : int, optional
+        Runs per job. Default: the chunk size of this spec's store in
+        ``out`` if there is one (a campaign stored with an older default is
+        resumed, not refused), else :func:`campaigns.jobs.chunk_size_for`.
+        Rows do not depend on it.
 
     Returns
     -------
@@ -184,7 +198,10 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
         Bad input or unusable output folder, before any run.
     """
     check_ensemble_args(runs, confidence, half_width, workers)
-    spec = ensemble_spec(base, semantics=semantics, perturb=perturb, seed=seed, check_rate=check_rate)
+    spec = ensemble_spec(base, semantics=semantics, perturb=perturb, seed=seed, check_rate=check_rate,
+                         chunk_size=chunk_size)
+    if chunk_size is None:
+        spec = with_stored_chunk_size(spec, out)
     check_campaign_size("--runs", runs, base, spec.semantics, yes)
     store = Store(out, spec, force=force)
     out = Path(out)
@@ -196,14 +213,17 @@ def run_ensemble(base, *, runs, out, semantics=None, perturb=(), seed=0, confide
     if half_width is None:
         sizes, level = [runs], confidence
     else:
-        sizes = stats.look_schedule(runs, spec.chunk_size)
+        sizes = stats.look_schedule(runs)
         level = 1.0 - (1.0 - confidence) / len(sizes)
     stopped_early = False
     for n in sizes:
-        chunks = chunks_of(n, spec.chunk_size)
+        # The chunks of the whole campaign holding runs 0 .. n-1 (one layout for every look and
+        # every --half-width, so a store serves them all); a look counts its n runs only
+        # (campaigns.stats.look_schedule), the rest of its last chunk waits for the next look.
+        chunks = chunks_of(min(runs, math.ceil(n / spec.chunk_size) * spec.chunk_size), spec.chunk_size)
         computed += sum(b - a for a, b in chunks if not store.done(a, b))
         execute(spec, chunks, store, workers=workers, scheduler=scheduler, progress=progress)
-        rows = upgrade_rows(store.read(chunks), spec.schema)
+        rows = upgrade_rows(store.read(chunks)[:n], spec.schema)
         verdicts = stats.verdicts_of(rows, spec.schema, level)
         if half_width is not None and stats.narrow_enough(verdicts, half_width):
             stopped_early = n < runs

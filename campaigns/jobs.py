@@ -22,13 +22,17 @@ docs/design.md §11; Guerra et al. 2015 (the bounds, via
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import json
 import math
 import time
 from dataclasses import InitVar, asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from hybrid import jsonio
 from formation_model import (scenario as scenario_mod, signals, simulate_batch, simulate_scenario,
                              verify_trace)
 from reports import registry
@@ -36,12 +40,14 @@ from reports import registry
 from . import monitor
 from .rows import SOLUTION_COLUMNS, RowSchema
 from .space import parse_space
-from .store import KeyedSpec
+from .store import SPEC_FILE, STORE_DIR, KeyedSpec
 
 __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "upgrade_rows",
            "chunk_size_for", "checked", "check_row", "EXPLICIT_POINT_KINDS",
            "SPEC_VERSION", "CHECK_RATE", "CHECK_FACTOR", "CHECK_STREAM",
-           "SEED_LIMIT", "CHUNK_SAMPLES", "BATCH_RUNS", "MAX_CHUNK_RUNS"]
+           "SEED_LIMIT", "CHUNK_SAMPLES", "SAMPLED_CHUNK_RUNS", "MAX_CHUNK_RUNS", "STATE_PER_FOLLOWER",
+           "CHUNK_BYTES_PER_STATE_SAMPLE", "WORKER_BASE_BYTES", "WORKER_MEMORY_BYTES", "chunk_peak_bytes",
+           "with_stored_chunk_size"]
 
 #: Version of the spec and row layout; part of the store key, so a store
 #: written by an older layout is never mixed with new rows. Version 2: the
@@ -73,20 +79,43 @@ CHECK_STREAM = 2 ** 31
 #: Disturbance seeds are drawn in ``[0, SEED_LIMIT)``: the scenario schema
 #: wants a non-negative integer, and 2**31 keeps it a TOML/JSON-safe int.
 SEED_LIMIT = 2 ** 31
-#: Samples of simulated work per chunk (continuous runs, and the floor for
-#: sampled ones). A sampled ``paper`` run advances about 5 000 samples per
-#: second on this machine (reduction included), so 2 000 samples are ~0.4 s:
-#: far above Dask's ~1 ms per task, so scheduling stays cheap (a job of at
-#: least ~100 ms, docs/design.md §11).
+#: Samples of simulated work per chunk of continuous runs. A continuous
+#: ``paper`` run advances a few hundred samples per second, so a chunk is far
+#: above Dask's ~1 ms per task and scheduling stays cheap (a job of at least
+#: ~100 ms, docs/design.md §11). Sampled chunks are sized by memory instead
+#: (:func:`chunk_size_for`).
 CHUNK_SAMPLES = 2000
-#: Runs per chunk in sampled semantics at least: they share one vectorized
-#: batch (formation_model.simulate_batch). Measured per worker on a 2-core
-#: x86_64 machine (sampled paper runs, reduction included): 6.4 runs/s in
-#: chunks of 16, 9.2 of 32, 12.1 of 64. 32 is also the first look of the
-#: sequential stopping rule (campaigns.stats), which a larger chunk would overrun.
-BATCH_RUNS = 32
-#: Most runs per chunk: bounds the work lost when a chunk is interrupted.
+#: Most runs per sampled chunk: they share one vectorized batch
+#: (formation_model.simulate_batch), which amortises the engine's per-sample
+#: Python work. Measured per worker on a 2-core x86_64 machine (sampled
+#: ``paper`` runs of 60 s, reduction included, no solution check; loaded, best
+#: of 2): ~94 ms a run in chunks of 32, ~91 of 64, ~84 of 128, ~58 of 256.
+#: 256 runs of ``paper`` would take a worker above :data:`WORKER_MEMORY_BYTES`
+#: (1.07 GB measured), so 128 (670 MB).
+SAMPLED_CHUNK_RUNS = 128
+#: Most runs per continuous chunk: bounds the work lost when a chunk is interrupted.
 MAX_CHUNK_RUNS = 64
+#: State entries of one follower in a run's state vector (pose, and the
+#: differentiator's two estimates of the leader's pose;
+#: ``formation_model.model.FormationModel.n_state`` is ``9 n``).
+STATE_PER_FOLLOWER = 9
+#: Peak bytes a sampled chunk holds per run, sample and state entry, beyond
+#: the worker's own :data:`WORKER_BASE_BYTES`: the traces (``x`` is 8 bytes
+#: per entry; ``t``, ``j`` and the modes add ~20 %), the batch's working
+#: arrays and the signals of the chunk's reduction. Fit of the peak RSS
+#: (``/usr/bin/time -v``) of one chunk of sampled ``paper`` runs in a fresh
+#: process (x86_64): 60 s runs (6 001 samples, 27 entries) 471 / 670 / 1 067 MB
+#: at 64 / 128 / 256 runs, i.e. 3.10 MB a run above 273 MB (19.6 bytes an
+#: entry-sample); 30 s runs 472 / 673 MB at 128 / 256, 1.57 MB a run above
+#: 271 MB (19.8 bytes).
+CHUNK_BYTES_PER_STATE_SAMPLE = 20
+#: Resident memory of a worker before its chunk (numpy, numba's kernels, the
+#: model and the campaign modules loaded): 271-284 MB measured in-process,
+#: rounded up for a Dask worker's own.
+WORKER_BASE_BYTES = 300e6
+#: Resident memory a worker running one sampled chunk may reach (issue 19:
+#: at most 1 GB a worker at any ``--runs``; the margin covers the estimate's error).
+WORKER_MEMORY_BYTES = 800e6
 #: Campaign kinds whose run points are given by the caller (:func:`run_chunk`'s
 #: ``points``: subset simulation, Saltelli samples; docs/rare-events.md), not drawn
 #: from the run's stream; their spaces may hold ``disturbance=K`` coordinates
@@ -224,14 +253,72 @@ class RunRecord:
     scenario: object
 
 
+def chunk_peak_bytes(sc, runs):
+    """Estimated peak memory of a sampled chunk of ``runs`` runs of ``sc``, beyond the worker's own.
+
+    Runs x samples x state entries x :data:`CHUNK_BYTES_PER_STATE_SAMPLE`
+    (a fit of measured peaks; the events a run adds, ~1 % of its samples in
+    ``paper``, are within the fit).
+
+    Parameters
+    ----------
+    sc : formation_model.Scenario
+    runs : int
+
+    Returns
+    -------
+    float
+        Bytes.
+    """
+    samples = sc.duration / sc.params["t_s"] + 1
+    return runs * samples * STATE_PER_FOLLOWER * max(1, sc.n_followers) * CHUNK_BYTES_PER_STATE_SAMPLE
+
+
 def chunk_size_for(sc, semantics=None):
-    """Runs per job: about :data:`CHUNK_SAMPLES` samples, and at least
-    :data:`BATCH_RUNS` runs for sampled semantics (one vectorized batch)."""
-    samples = sc.duration / sc.params["t_s"] * max(1, sc.n_followers) / 3
-    runs = math.ceil(CHUNK_SAMPLES / samples)
+    """Runs per job (part of the spec, so of the store key).
+
+    Sampled semantics: as many runs as fit in one vectorized batch with the
+    worker below :data:`WORKER_MEMORY_BYTES` (:func:`chunk_peak_bytes` over
+    :data:`WORKER_BASE_BYTES`), at most :data:`SAMPLED_CHUNK_RUNS`, at least
+    one: shorter runs get chunks at least as large as longer ones. Continuous
+    semantics: about :data:`CHUNK_SAMPLES` samples, at most :data:`MAX_CHUNK_RUNS`.
+    """
     if (semantics or sc.semantics) == "sampled":
-        runs = max(runs, BATCH_RUNS)
-    return int(min(MAX_CHUNK_RUNS, max(1, runs)))
+        fit = int((WORKER_MEMORY_BYTES - WORKER_BASE_BYTES) // chunk_peak_bytes(sc, 1))
+        return max(1, min(SAMPLED_CHUNK_RUNS, fit))
+    samples = sc.duration / sc.params["t_s"] * max(1, sc.n_followers) / 3
+    return int(min(MAX_CHUNK_RUNS, max(1, math.ceil(CHUNK_SAMPLES / samples))))
+
+
+def with_stored_chunk_size(spec, out):
+    """``spec`` with the chunk size of the store in ``out`` when that store is of ``spec`` otherwise.
+
+    Rows do not depend on the chunk size, but the chunk size is part of the
+    spec and so of the store key: a campaign stored with another default
+    chunk size (an older :func:`chunk_size_for`) is resumed in its own
+    chunks rather than refused as another campaign's. A store that cannot be
+    read, or of another spec, leaves ``spec`` as it is (the store then says why).
+
+    Parameters
+    ----------
+    spec : CampaignSpec
+    out : path-like
+        The campaign's output folder.
+
+    Returns
+    -------
+    CampaignSpec
+    """
+    try:
+        stored = json.loads((Path(out) / STORE_DIR / SPEC_FILE).read_text(encoding="utf-8"))["spec"]
+        size = stored["chunk_size"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return spec
+    if isinstance(size, bool) or not isinstance(size, int) or size < 1 or size == spec.chunk_size:
+        return spec
+    if jsonio.canonical_key({**stored, "chunk_size": spec.chunk_size}) != spec.key():
+        return spec
+    return dataclasses.replace(spec, chunk_size=size, parsed_space=spec.space)
 
 
 def scenario_of_run(spec, k, point=None):

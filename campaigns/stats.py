@@ -17,16 +17,17 @@ Chernoff-Hoeffding bound needs for the same half-width, for comparison.
 
 Sequential stopping (``--half-width H``): the ensemble is evaluated only at
 the sizes of :func:`look_schedule` (doubling), at most ``L`` looks fixed in
-advance by ``--runs``; at each look every interval is computed at confidence
-``1 - alpha / L`` (Bonferroni over the looks), and the campaign stops at the
-first look where every interval is narrower than ``2 H``
-(:func:`narrow_enough`). Not-evaluable verdicts have no interval to narrow
-and do not hold the campaign back (they are reported as not evaluable); a
-verdict that applied in a few runs only has a wide interval and keeps the
-campaign going up to ``--runs``. By the union bound the reported intervals
-then cover their fractions with probability at least ``1 - alpha`` jointly
-over the looks (per verdict, conditionally on the runs where it applied;
-across verdicts they are not corrected).
+advance by ``--runs`` (not by the chunks the runs are computed in); at each
+look every interval is computed at confidence ``1 - alpha / L`` (Bonferroni
+over the looks), and the campaign stops at the first look where every
+interval is narrower than ``2 H`` (:func:`narrow_enough`). Not-evaluable
+verdicts have no interval to narrow and do not hold the campaign back (they
+are reported as not evaluable); a verdict that applied in a few runs only
+has a wide interval and keeps the campaign going up to ``--runs``. By the
+union bound the reported intervals then cover their fractions with
+probability at least ``1 - alpha`` jointly over the looks (per verdict,
+conditionally on the runs where it applied; across verdicts they are not
+corrected).
 
 References
 ----------
@@ -83,19 +84,22 @@ def hoeffding_runs(half_width, confidence):
     return math.ceil(math.log(2.0 / alpha) / (2.0 * half_width ** 2))
 
 
-def look_schedule(max_runs, chunk_size):
+def look_schedule(max_runs):
     """Ensemble sizes at which a sequential campaign looks at its intervals.
 
-    Doubling from :data:`FIRST_LOOK` (rounded up to whole chunks), ending at
-    ``max_runs``.
+    Doubling from :data:`FIRST_LOOK`, ending at ``max_runs``: fixed by
+    ``max_runs`` alone, before any run, whatever the chunk size. A look at
+    ``n`` runs reads runs ``0 .. n-1`` once the chunks holding them are
+    stored (campaigns.ensemble), so a chunk may run past a look: its further
+    runs are counted from the next look on, never at this one.
     """
     sizes = []
     n = FIRST_LOOK
     while n < max_runs:
-        sizes.append(min(max_runs, math.ceil(n / chunk_size) * chunk_size))
+        sizes.append(n)
         n *= 2
     sizes.append(max_runs)
-    return sorted(set(sizes))
+    return sizes
 
 
 @dataclass(frozen=True)

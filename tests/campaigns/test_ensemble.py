@@ -9,6 +9,7 @@ scenario), and fractions recounted from runs.csv.
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from campaigns.ensemble import csv_value, run_ensemble
+from campaigns.ensemble import csv_value, ensemble_spec, run_ensemble
 from campaigns.execute import SchedulerError
 from campaigns.export import export_run
 from campaigns.jobs import reduce_trace
@@ -29,7 +30,10 @@ from formation_model import scenario, simulate_scenario
 ROOT = Path(__file__).resolve().parents[2]
 DURATION = 2.0
 PERTURB = ["seed", "poses=0.1", "headings=0.1"]
-#: Runs of the reference ensemble: two chunks (a sampled chunk holds 32 runs).
+#: Runs per chunk of the reference ensemble, given explicitly (the default,
+#: campaigns.jobs.chunk_size_for, holds every run of these short runs in one chunk).
+CHUNK = 32
+#: Runs of the reference ensemble: two chunks (32 + 8 runs).
 RUNS = 40
 #: Bound on waiting for subprocesses (a loaded 2-core machine).
 WAIT_S = 120
@@ -54,7 +58,8 @@ def _rows(out):
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     out = tmp_path_factory.mktemp("ref") / "ens"
-    summary = run_ensemble(_base(), runs=RUNS, out=out, perturb=PERTURB, seed=7, workers=1, progress=False)
+    summary = run_ensemble(_base(), runs=RUNS, out=out, perturb=PERTURB, seed=7, workers=1, progress=False,
+                           chunk_size=CHUNK)
     return out, summary
 
 
@@ -64,7 +69,7 @@ def test_contract_and_fractions_recounted_from_runs_csv(reference):
                 "provenance"):
         assert key in summary
     assert summary["runs"] == RUNS and summary["hoeffding_runs"] == 738
-    assert summary["chunk_size"] < RUNS  # more than one job
+    assert summary["chunk_size"] == CHUNK < RUNS  # more than one job
     assert json.loads((out / "summary.json").read_text())["runs"] == RUNS
     assert {p.name for p in out.iterdir()} >= {"campaign.json", "runs.csv", "summary.json", "report.html",
                                                 "report.md", "figures", "store"}
@@ -104,8 +109,13 @@ def test_a_row_depends_only_on_its_index_and_the_spec(reference, tmp_path):
     out, _ = reference
     # 5 runs: one chunk [0, 5) instead of [0, 32): same rows for the same indices.
     short = tmp_path / "short"
-    run_ensemble(_base(), runs=5, out=short, perturb=PERTURB, seed=7, workers=1, progress=False)
+    run_ensemble(_base(), runs=5, out=short, perturb=PERTURB, seed=7, workers=1, progress=False,
+                 chunk_size=CHUNK)
     assert _rows(short) == _rows(out)[:5]
+    # The default chunk size: all 40 runs in one batch instead of 32 + 8, the same rows.
+    default = tmp_path / "default"
+    s = run_ensemble(_base(), runs=RUNS, out=default, perturb=PERTURB, seed=7, workers=1, progress=False)
+    assert s["chunk_size"] > RUNS and _rows(default) == _rows(out)
     other = tmp_path / "other_seed"
     run_ensemble(_base(), runs=2, out=other, perturb=PERTURB, seed=8, workers=1, progress=False)
     assert _rows(other) != _rows(out)[:2]
@@ -114,8 +124,24 @@ def test_a_row_depends_only_on_its_index_and_the_spec(reference, tmp_path):
 def test_same_rows_with_two_local_workers(reference, tmp_path):
     out, _ = reference
     two = tmp_path / "two"
-    run_ensemble(_base(), runs=RUNS, out=two, perturb=PERTURB, seed=7, workers=2, progress=False)
+    run_ensemble(_base(), runs=RUNS, out=two, perturb=PERTURB, seed=7, workers=2, progress=False,
+                 chunk_size=CHUNK)
     assert _rows(two) == _rows(out)
+
+
+def test_a_store_of_another_chunk_size_is_resumed_in_its_chunks(reference, tmp_path):
+    """A store written with another chunk size (an older default) is resumed, not refused."""
+    out, _ = reference
+    resumed = tmp_path / "resumed"
+    shutil.copytree(out, resumed)
+    assert ensemble_spec(_base(), perturb=PERTURB, seed=7).chunk_size != CHUNK
+    s = run_ensemble(_base(), runs=RUNS, out=resumed, perturb=PERTURB, seed=7, workers=1, progress=False)
+    assert s["chunk_size"] == CHUNK and s["runs_computed"] == 0
+    assert _rows(resumed) == _rows(out)
+    # An explicit chunk size is the caller's spec: another store key, refused without --force.
+    with pytest.raises(StoreError, match="another campaign spec"):
+        run_ensemble(_base(), runs=RUNS, out=resumed, perturb=PERTURB, seed=7, workers=1, progress=False,
+                     chunk_size=2 * CHUNK)
 
 
 def test_same_rows_on_a_real_scheduler_with_a_worker_killed(reference, tmp_path):
@@ -140,7 +166,8 @@ def test_same_rows_on_a_real_scheduler_with_a_worker_killed(reference, tmp_path)
         cluster = tmp_path / "cluster"
         result = {}
         campaign = threading.Thread(target=lambda: result.setdefault("summary", run_ensemble(
-            _base(), runs=RUNS, out=cluster, perturb=PERTURB, seed=7, scheduler=address, progress=False)))
+            _base(), runs=RUNS, out=cluster, perturb=PERTURB, seed=7, scheduler=address, progress=False,
+            chunk_size=CHUNK)))
         campaign.start()
         # As soon as the first chunk is stored, kill a worker: the other chunk is in flight
         # on one of them; whatever it held is rerun by the scheduler on the survivor.
@@ -175,7 +202,11 @@ def test_export_replays_a_run_bit_for_bit(reference, tmp_path):
         export_run(out, 99, tmp_path / "x.toml")
 
 
-def _cli(out, runs=48):
+#: Runs of the interrupted command line campaign: two chunks of the default size.
+CLI_RUNS = ensemble_spec(_base(), seed=3).chunk_size + 16
+
+
+def _cli(out, runs=CLI_RUNS):
     return [sys.executable, "-m", "formation", "ensemble", "paper", "--duration", str(DURATION), "--semantics",
             "sampled", "--runs", str(runs), "--seed", "3", "--workers", "1", "--no-progress", "--out", str(out)]
 
@@ -207,7 +238,7 @@ def test_interrupt_then_kill_then_resume_equals_uninterrupted(tmp_path):
     done = subprocess.run(_cli(out), cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=WAIT_S)
     assert done.returncode == 0, done.stderr
     fresh = tmp_path / "fresh"
-    run_ensemble(_base(), runs=48, out=fresh, perturb=[], seed=3, workers=1, progress=False)
+    run_ensemble(_base(), runs=CLI_RUNS, out=fresh, perturb=[], seed=3, workers=1, progress=False)
     assert _rows(out) == _rows(fresh)
     # Another spec into the same folder: refused (exit 2) unless --force.
     other = _cli(out)
@@ -229,15 +260,20 @@ def test_bad_input_refused_before_work(tmp_path):
     assert time.time() - t0 < 30  # a connect timeout, not a hang
 
 
-def test_sequential_stop_at_the_first_look_with_bonferroni_confidence(tmp_path):
+@pytest.mark.parametrize("chunk_size", [None, CHUNK])
+def test_sequential_stop_at_the_first_look_with_bonferroni_confidence(tmp_path, chunk_size):
     from scipy.stats import binom
 
     # Looks at 32 and 64 runs (campaigns.stats.look_schedule): each at 1 - 0.05/2.
     # At 32 runs every exact interval at 97.5 % is narrower than 2H = 0.8
     # (the widest, k = 16, is about 0.4), so the campaign stops there.
-    s = run_ensemble(_base(), runs=64, out=tmp_path / "seq", half_width=0.4, workers=1, progress=False)
+    # The looks are the same whatever the chunk size: with the default one the
+    # 64 runs are one chunk, and the look at 32 counts its first 32.
+    s = run_ensemble(_base(), runs=64, out=tmp_path / "seq", half_width=0.4, workers=1, progress=False,
+                     chunk_size=chunk_size)
     assert s["runs"] == 32 and s["stopping"]["stopped_early"] is True
     assert s["stopping"]["looks"] == [32, 64]
+    assert s["runs_computed"] == min(64, s["chunk_size"])
     assert s["interval_confidence"] == pytest.approx(1 - 0.05 / 2)
     for v in s["verdicts"]:
         if not v["evaluable"]:  # applied in none of the 32 runs: no interval, not waited for

@@ -46,11 +46,11 @@ def test_hoeffding_runs_738_for_005_at_95():
 
 
 def test_look_schedule_doubles_and_ends_at_max():
-    sizes = stats.look_schedule(1000, 4)
-    assert sizes == [32, 64, 128, 256, 512, 1000]
-    assert stats.look_schedule(10, 4) == [10]
-    # Looks are whole chunks (chunk 5: 32 -> 35).
-    assert stats.look_schedule(100, 5)[0] == 35
+    # Fixed by the maximum alone (not by the chunk size the runs are computed in).
+    assert stats.look_schedule(1000) == [32, 64, 128, 256, 512, 1000]
+    assert stats.look_schedule(100) == [32, 64, 100]
+    assert stats.look_schedule(64) == [32, 64]
+    assert stats.look_schedule(10) == [10]
 
 
 def test_verdicts_count_rows():

@@ -32,8 +32,6 @@ from formation.cli import main
 from formation_model import scenario
 
 DURATION = 2.0
-#: Runs of the module's reference ensemble: two sampled chunks (32 + 8 runs).
-RUNS = 40
 SEED = 7
 #: A port where no Dask scheduler listens (discard): connecting fails at once.
 NO_SCHEDULER = "tcp://127.0.0.1:9"
@@ -53,6 +51,12 @@ def _base():
 
 def _spec(seed=SEED):
     return ensemble_spec(_base(), seed=seed)
+
+
+#: Runs per chunk of the command line's ensembles (the default, campaigns.jobs.chunk_size_for).
+CHUNK = _spec().chunk_size
+#: Runs of the module's reference ensemble: two sampled chunks (a full one + 8 runs).
+RUNS = CHUNK + 8
 
 
 def _rows(start, stop):
@@ -242,7 +246,7 @@ def test_ensemble_unreachable_scheduler_writes_nothing(tmp_path):
 
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
-    """A finished ensemble (seed 7, 40 runs) made by :func:`_cli`: copied by the tests that change it."""
+    """A finished ensemble (seed 7, RUNS runs) made by :func:`_cli`: copied by the tests that change it."""
     out = tmp_path_factory.mktemp("finished") / "ens"
     assert main(_cli(out)) == 0
     return out
@@ -273,7 +277,7 @@ def _csv(out):
 @pytest.mark.parametrize("name", ["a missing row", "an edited value", "truncated"])
 def test_cli_recomputes_a_corrupted_chunk_to_the_same_campaign(finished, tmp_path, capsys, name):
     out = _copy(finished, tmp_path)
-    path = _chunk(out, 32, 40)
+    path = _chunk(out, CHUNK, RUNS)
     if name == "truncated":
         CORRUPTIONS[name](path)
     else:
@@ -285,7 +289,7 @@ def test_cli_recomputes_a_corrupted_chunk_to_the_same_campaign(finished, tmp_pat
     assert len(warnings) == 1 and WARNING.match(warnings[0]) and str(path) in warnings[0], cap.err
     assert cap.out.startswith(f"{RUNS} runs")
     assert _csv(out) == _csv(finished)
-    assert json.loads((out / "summary.json").read_text())["runs_computed"] == 8
+    assert json.loads((out / "summary.json").read_text())["runs_computed"] == RUNS - CHUNK
 
 
 def test_cli_garbage_spec_json_is_one_line_exit_2(finished, tmp_path, capsys):
@@ -321,7 +325,7 @@ def test_killed_force_over_another_spec_leaves_no_old_output(finished, tmp_path,
         run_ensemble(_base(), runs=RUNS, out=out, seed=SEED + 1, workers=1, force=True, progress=False)
     # Killed after the new spec's first chunk: only the new store, nothing of the old campaign.
     assert sorted(p.name for p in out.iterdir()) == ["store"]
-    assert sorted(p.name for p in (out / "store").iterdir()) == ["chunk-00000000-00000032.json", "spec.json"]
+    assert sorted(p.name for p in (out / "store").iterdir()) == [_chunk(out, 0, CHUNK).name, "spec.json"]
     key = json.loads((out / "store" / "spec.json").read_text())["key"]
     assert key == _spec(SEED + 1).key() != old_key
 
@@ -336,7 +340,7 @@ def test_killed_before_the_first_chunk_leaves_the_old_campaign_whole(finished, t
 
 
 def test_killed_while_writing_outputs_leaves_no_output_of_the_other_size(finished, tmp_path, monkeypatch):
-    """Same spec, fewer runs: the 40-run outputs go before the 32-run ones are written."""
+    """Same spec, fewer runs: the RUNS-run outputs go before the CHUNK-run ones are written."""
     import campaigns.report
 
     out = _copy(finished, tmp_path)
@@ -346,11 +350,11 @@ def test_killed_while_writing_outputs_leaves_no_output_of_the_other_size(finishe
 
     monkeypatch.setattr(campaigns.report, "write_ensemble_report", killed)
     with pytest.raises(Killed):
-        main(_cli(out, runs=32))
+        main(_cli(out, runs=CHUNK))
     names = {p.name for p in out.iterdir()}
     assert not names & {"campaign.json", "report.html", "report.md", "figures"}
     if "runs.csv" in names:
-        assert len(_csv(out)) == 32
+        assert len(_csv(out)) == CHUNK
     if "summary.json" in names:
-        assert json.loads((out / "summary.json").read_text())["runs"] == 32
+        assert json.loads((out / "summary.json").read_text())["runs"] == CHUNK
     assert len(list((out / "store").glob("chunk-*.json"))) == 2  # the store is untouched
