@@ -607,6 +607,7 @@ class _Continuous:
         self.owners = owners
         self.mode = sem.get("sliding", "filippov")
         self.width = float(sem.get("boundary_width") or 1e-3)
+        self._kinks_of = {}           # (first, last sample) -> samples at a kink
 
     def _sliding_keys(self, modes, ta, tb):
         """(agent, slot) slid on over ``[ta, tb]`` by ``trace.sliding``."""
@@ -798,6 +799,9 @@ class _Continuous:
         """Samples strictly inside ``a..b`` where a declared kink of the
         agents' locations (``Location(kinks=...)``) sits in the zero band:
         the reference restarts there, as the engine did (rule 1)."""
+        cached = self._kinks_of.get((a, b))
+        if cached is not None:
+            return cached
         tr, sys = self.tr, self.sys
         fns = [(ag.copy, sys.location(i, modes[i]).kinks) for i, ag in enumerate(sys.agents)
                if sys.location(i, modes[i]).kinks is not None]
@@ -814,7 +818,9 @@ class _Continuous:
                 if np.any(np.abs(v[copy if v.shape[0] > 1 else 0]) <= self.band):
                     out.append(k)
                     break
-        return np.array(out, dtype=int)
+        # the same samples for every trial of sides of the segment
+        self._kinks_of[(a, b)] = np.array(out, dtype=int)
+        return self._kinks_of[(a, b)]
 
     def _residuals(self, a, b, modes, sides, sliding):
         tr = self.tr
