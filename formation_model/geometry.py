@@ -33,12 +33,19 @@ Guerra et al. 2015, eq. (2), (3), (9), sections 3.2-3.4, Remark 4.
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .scalar import compiled, maximum, minimum
 
 __all__ = ["wrap", "leader_relative", "Neighbours", "participation_weight", "participation_weights",
            "meeting_bearing", "fading_meetings", "dense_block", "DENSE_LIMIT", "EXACT_BELOW"]
+
+def _kdtree(points):
+    """``scipy.spatial.cKDTree(points)``, scipy.spatial loaded on first use
+    (most of the command line's start-up otherwise)."""
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points)
+
 
 #: Total weight of the other participants of a meeting point below which
 #: ``gamma_i`` and ``d_ci`` are taken from ``sum_j w_j (p_j - p_i)``
@@ -266,7 +273,7 @@ class Neighbours:
         self.n_obstacles = self._obst.shape[1]
         self.dense = n_robots <= DENSE_LIMIT
         # Obstacles never move: their trees (one per run) are built once.
-        self._otrees = ([cKDTree(o) for o in self._obst] if self.n_obstacles and not self.dense
+        self._otrees = ([_kdtree(o) for o in self._obst] if self.n_obstacles and not self.dense
                         else [None] * len(self._obst))
 
     def _obstacles_of(self, b):
@@ -340,7 +347,7 @@ class Neighbours:
 
     def _tree_clearance(self, P, b):
         F = P[1:]
-        d, _ = cKDTree(P).query(F, k=2)
+        d, _ = _kdtree(P).query(F, k=2)
         # Column 0 is the robot itself (distance 0) unless two robots coincide,
         # in which case both columns are 0 and 0 is the right answer.
         best = d[:, 1]
@@ -423,7 +430,7 @@ class Neighbours:
             Pb = P[b]
             Fi = Pb[i_idx[rows] + 1]
             otree = self._otrees[b if len(self._otrees) > 1 else 0]
-            sources = [(cKDTree(Pb), Pb)] + ([(otree, self._obstacles_of(b))] if otree is not None else [])
+            sources = [(_kdtree(Pb), Pb)] + ([(otree, self._obstacles_of(b))] if otree is not None else [])
             for tr, Q in sources:
                 groups = tr.query_ball_point(Fi, radius[rows], return_sorted=False)
                 for k, (row, g) in enumerate(zip(rows, groups)):

@@ -14,7 +14,6 @@ Guerra et al. 2015, section 3 (the sets ``X_lambda_i``, ``X_Lambda_i``).
 import math
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from .scenario_checks import ScenarioError, _array, _number, _require, _unknown_keys
 
@@ -137,6 +136,8 @@ def _leader_path_warnings(leader, obstacles, lam_min, duration):
         m = int(np.argmin(dist))
         # refine the closest approach between the neighbouring samples
         lo, hi = t[max(m - 1, 0)], t[min(m + 1, n - 1)]
+        from scipy.optimize import minimize_scalar   # loaded on first use (start-up time)
+
         best = minimize_scalar(lambda s: math.hypot(*(leader.state(s)[:2] - ob)), bounds=(lo, hi),
                                method="bounded", options={"xatol": 1e-9})
         t_c, d_c = (best.x, best.fun) if best.fun < dist[m] else (t[m], dist[m])

@@ -14,7 +14,6 @@ Guerra et al. 2015, eq. (2), (3), (9), sections 3.3-3.4.
 
 import hybrid
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .avoidance import z2 as z2_output
 from .differentiator import leader_velocity_estimates
@@ -182,6 +181,8 @@ def min_pair_distances(P):
         iu = np.triu_indices(N, 1)
         diff = P[:, iu[0], :] - P[:, iu[1], :]
         return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff).min(axis=1))
+    from scipy.spatial import cKDTree   # loaded on first use (start-up time)
+
     return np.array([cKDTree(Pk).query(Pk, k=2)[0][:, 1].min() for Pk in P])
 
 

@@ -38,7 +38,6 @@ Rules of the extension contract (what the engine assumes of callbacks):
 import numbers
 from dataclasses import dataclass
 
-import networkx as nx
 import numpy as np
 
 from .guards import Guard
@@ -204,6 +203,8 @@ class Automaton:
             ) from None
 
     def _build_graph(self):
+        import networkx as nx   # loaded where a graph is asked for (start-up time)
+
         g = nx.MultiDiGraph(name=self.name)
         for loc in self.locations:
             g.add_node(loc.name, location=loc, surfaces=list(loc.surface_names))

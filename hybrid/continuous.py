@@ -12,7 +12,6 @@ import time as _time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .automaton import pick
 from .engine import (BREAK_LEFT, KINK_REPEATS, LOOKAHEAD, SIDE_BAND, SURFACE_JUMP, _DictEval, _NonFinite, _Progress,
@@ -562,6 +561,8 @@ def _brent(fn, interp, a, b):
         return b
     if fa == 0.0 or np.sign(fa) == np.sign(fb):
         return None
+    from scipy.optimize import brentq   # loaded on first use (start-up time)
+
     return brentq(lambda tt: fn(tt, interp(tt)), a, b, xtol=4 * np.finfo(float).eps)
 
 

@@ -102,7 +102,6 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
 import time as _time
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .jsonio import to_jsonable
 from .trace import Event, SlidingInterval, Trace
@@ -409,12 +408,23 @@ class _DictEval:
         return e.reset(t, x, self.p, ag.copy) if ag.automaton.copies > 1 else e.reset(t, x, self.p)
 
 
+def __getattr__(name):
+    # scipy.integrate (which loads scipy.special) is most of the start-up
+    # time of the command line: imported at the first solver call
+    if name == "solve_ivp":
+        from scipy.integrate import solve_ivp
+        globals()["solve_ivp"] = solve_ivp
+        return solve_ivp
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def integrate(fun, t_span, y0, **kwargs):
     """``scipy.integrate.solve_ivp(fun, t_span, y0, **kwargs)``: the one
     call of the ODE solver, for both semantics (the continuous segments and
     an adaptive sampled plant), so that a test can substitute the solver in
-    one place (``hybrid.engine.solve_ivp``)."""
-    return solve_ivp(fun, t_span, y0, **kwargs)
+    one place (``hybrid.engine.solve_ivp``, loaded on first use)."""
+    solver = globals().get("solve_ivp") or __getattr__("solve_ivp")
+    return solver(fun, t_span, y0, **kwargs)
 
 
 # The two semantics, at the end: their modules import the shared run logic

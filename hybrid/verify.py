@@ -77,7 +77,6 @@ import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .automaton import Automaton, DeclarationError, System, pick
 from .batch import BatchParams
@@ -310,6 +309,7 @@ class _Callbacks:
                 xx = rk4_step(f, t + s * hh, hh, xx)
             return xx[0] if self.batched else xx
         fun = f if not self.batched else (lambda tt, y: f(tt, y[None, :])[0])
+        from scipy.integrate import solve_ivp   # loaded on first use (start-up time)
         sol = solve_ivp(fun, (t, t + h), x, method=sem["plant_method"], rtol=sem["rtol"], atol=sem["atol"])
         return sol.y[:, -1]
 
@@ -844,6 +844,7 @@ class _Continuous:
                 continue
             # equal times in a window (none expected with one j): keep the first
             sol = None
+            from scipy.integrate import solve_ivp   # loaded on first use (start-up time)
             try:
                 sol = solve_ivp(f, (float(ts[0]), float(ts[-1])), np.array(tr.x[w0]), method="DOP853",
                                 rtol=self.r_rtol, atol=self.r_atol, t_eval=np.unique(ts), dense_output=False)

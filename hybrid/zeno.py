@@ -23,7 +23,6 @@ from collections import Counter
 from dataclasses import asdict, dataclass, field
 from itertools import product
 
-import networkx as nx
 import numpy as np
 
 __all__ = ["AgentSwitching", "SwitchingReport", "analyze_switching", "zeno_candidates",
@@ -216,6 +215,8 @@ def zeno_candidates(automaton, params=None):
     """
     g = automaton.graph
     out = []
+    import networkx as nx   # loaded where cycles are asked for (start-up time)
+
     for nodes in nx.simple_cycles(nx.DiGraph(g)):
         hops = list(zip(nodes, nodes[1:] + nodes[:1]))
         choices = [[d["edge"] for d in g.get_edge_data(u, v).values()] for u, v in hops]

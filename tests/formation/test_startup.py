@@ -12,7 +12,10 @@ import proofs
 from formation_model import scenario
 
 #: Loaded by commands that need them, never to build the parser or print the help.
-HEAVY = ("sympy", "dask", "distributed", "scipy.stats", "matplotlib")
+HEAVY = ("sympy", "dask", "distributed", "scipy.stats", "matplotlib",
+         # and, since the engine and the geometry load them on first use, scipy's
+         # solvers and trees and networkx (~0.6 s of CPU of `formation --help`)
+         "scipy.integrate", "scipy.optimize", "scipy.spatial", "scipy.special", "networkx")
 
 
 def _loaded_after(code):
