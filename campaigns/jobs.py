@@ -94,8 +94,9 @@ CHUNK_SAMPLES = 2000
 #: (1.07 GB measured), so 128 (670 MB); a power-of-two multiple of the first
 #: look (campaigns.stats.FIRST_LOOK), every look from 128 on ends a chunk.
 #: Whole process, ``formation ensemble paper --semantics sampled --runs 400``,
-#: best of 3 alternated: one worker 53 s in chunks of 32, 39 s of 128 (load
-#: 0.8-3.8); two workers 111 s and 82 s (load 4-7), worker peaks 435 / 727 MB.
+#: alternated: one worker 53 s in chunks of 32, 39 s of 128 (best of 3, load
+#: 0.8-3.8); two workers 94 s and 66 s (best of 5, load 2.8-7), worker peaks
+#: 441 / 727 MB.
 SAMPLED_CHUNK_RUNS = 128
 #: Most runs per continuous chunk: bounds the work lost when a chunk is interrupted.
 MAX_CHUNK_RUNS = 64
