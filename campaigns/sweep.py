@@ -50,7 +50,7 @@ from formation_model.scenario import FOLLOWER_PARAMS, SCALAR_PARAMS
 from . import stats
 from .ensemble import csv_value, write_runs_csv
 from .execute import MAX_SWEEP_POINTS, MAX_SWEEP_RUNS, check_campaign_size, chunks_of, execute
-from .jobs import CHECK_RATE, CampaignSpec, chunk_size_for
+from .jobs import CHECK_RATE, CampaignSpec, chunk_size_for, with_stored_chunk_size
 from .space import FIXED_GRID, FIXED_GRID_RULE, SpaceError, check_parameter_value, parse_range
 from .store import Store
 
@@ -326,6 +326,8 @@ def run_sweep(base, grid_texts, *, out, runs=0, yes=False, semantics=None, seed=
     spec = CampaignSpec("sweep", scenario_mod.to_raw(base), sem, ("seed",), int(seed), chunk_size_for(base, sem),
                         tuple((n, tuple(float(x) for x in v)) for n, v in grid), max(runs, 1),
                         check_rate=CHECK_RATE.get(sem, 0.0) if runs else 0.0)
+    # a sweep stored with an older default chunk size resumes in its chunks
+    spec = with_stored_chunk_size(spec, out)
     store = Store(out, spec, force=force)
     if runs:
         # Every grid point's scenario must be valid before any run starts.
