@@ -30,15 +30,16 @@ CLAIMS = [
     ("sampled_corrected", "zeno_none", "follower[0]", "187/200"),
     ("sampled_corrected", "zeno_none", "follower[1]", "78/200"),
     ("sampled_corrected", "zeno_none", "follower[2]", "122/200"),
-    ("continuous", "no_contact", None, "(94/94)"),
-    ("continuous", "following_z1_le_Delta", "follower[1]", "71/71 (of 94)"),
-    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "10/94"),
-    ("continuous", "eq11_eps_f_envelope", "follower[0]", "8/94"),
-    ("continuous", "eq11_eps_f_envelope", "follower[1]", "7/71 (of 94)"),
-    ("continuous", "eq11_eps_f_envelope", "follower[2]", "73/91 (of 94)"),
-    ("continuous", "zeno_none", "follower[0]", "94/94"),
-    ("continuous", "zeno_none", "follower[1]", "90/94"),
-    ("continuous", "zeno_none", "follower[2]", "76/94"),
+    ("continuous", "no_contact", None, "(98/98)"),
+    ("continuous", "following_z1_le_Delta", "follower[1]", "56/56 (of 98)"),
+    ("continuous", "following_z1_le_Delta", "follower[2]", "94/94 (of 98)"),
+    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "29/98"),
+    ("continuous", "eq11_eps_f_envelope", "follower[0]", "20/98"),
+    ("continuous", "eq11_eps_f_envelope", "follower[1]", "9/56 (of 98)"),
+    ("continuous", "eq11_eps_f_envelope", "follower[2]", "88/94 (of 98)"),
+    ("continuous", "zeno_none", "follower[0]", "98/98"),
+    ("continuous", "zeno_none", "follower[1]", "94/98"),
+    ("continuous", "zeno_none", "follower[2]", "84/98"),
 ]
 
 
@@ -84,11 +85,13 @@ def test_readme_statuses_and_closest_approaches_are_the_evidence():
     assert stalled + finished == len(rows)
     checked = [r for r in rows if r["solution_ok"]]
     failed = [r for r in checked if r["solution_ok"] == "false"]
-    assert len(checked) == 6 and len(failed) == 6
+    summary = json.loads((ROOT / "docs" / "evidence" / "continuous" / "summary.json").read_text())
+    assert sorted(int(r["run"]) for r in failed) == summary["solution_check"]["failed"]
     assert f"picked {len(checked)} of the\n  100 runs" in README
-    assert f"none of the {len(checked)} is a solution" in README
+    assert f"{len(checked) - len(failed)} of the {len(checked)} is a solution" in README
+    assert f"runs {failed[0]['run']} and {failed[1]['run']} are not" in README
     lam = 0.5
     at_lambda = sum(abs(float(r["min_separation"]) - lam) < 1e-12 for r in rows)
     assert f"in {at_lambda}/{len(rows)} runs" in README
     closest = sorted((float(r["min_separation"]), r["run"]) for r in rows)
-    assert f"the smallest {closest[0][0]:.2f} m (run {closest[0][1]})" in README
+    assert f"the smallest {closest[0][0]:.2g} m (run {closest[0][1]}" in README
