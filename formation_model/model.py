@@ -661,7 +661,8 @@ class FormationModel:
         band = np.broadcast_to(np.asarray(self.meeting_band, dtype=float).reshape(-1, 1, 1), (B, 1, 1))
         prm = self._law_prm
         cols = {k: prm[:, LAW_PARAMS.index(k), None] for k in ("v_max", "rho_2", "d_min", "d_max", "omega_max")}
-        literal = (self._law_codes[:, 0] == LAW_CODES[0][1].index("literal"))[:, None]
+        den = [key for key, _ in LAW_CODES].index("denominator")
+        literal = (self._law_codes[:, den] == dict(LAW_CODES)["denominator"].index("literal"))[:, None]
         sat = _saturation_margin(self._avoid(t, x)[1], cols["v_max"], cols["rho_2"], cols["d_min"], cols["d_max"],
                                  cols["omega_max"], literal)
         return self._out(x, np.concatenate((r - d, r - band - d, sat[:, :, None]), axis=2))

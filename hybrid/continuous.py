@@ -216,6 +216,7 @@ class _Continuous:
         f0 = self.rhs(t0, x0)
         fns, watched = [], []
         memos = {}
+        widths = {}
         for i, ag in enumerate(sys.agents):
             seen = set()
             for e in ag.automaton.outgoing[r.modes[i]]:
@@ -244,8 +245,12 @@ class _Continuous:
                     watched.append(_Watched("side", i, slot=jj, stall_key=("side", i, jj)))
             loc = ag.automaton.locations[r.modes[i]]
             if loc.kinks is not None:
-                # one event function per kink of this agent's location
-                width = np.atleast_2d(np.asarray(loc.kinks(t0, x0, r.p), dtype=float)).shape[-1]
+                # one event function per kink of this agent's location; the
+                # number of kinks from one evaluation per family and segment
+                width = widths.get(id(loc.kinks))
+                if width is None:
+                    width = widths[id(loc.kinks)] = np.atleast_2d(
+                        np.asarray(loc.kinks(t0, x0, r.p), dtype=float)).shape[-1]
                 for c in range(width):
                     last, row = self._kink_stops.get(("kink", i, c), (-np.inf, 0))
                     if row >= KINK_REPEATS and t0 - last < self.watch.dwell:
