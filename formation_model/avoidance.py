@@ -44,7 +44,7 @@ import numpy as np
 from . import constants
 from .scalar import compiled, divide, minimum
 
-__all__ = ["u3", "saturation_margin", "surfaces", "avoidance_control", "z2"]
+__all__ = ["u3", "saturation_margin", "kinks", "surfaces", "avoidance_control", "z2"]
 
 
 @compiled
@@ -90,6 +90,51 @@ def saturation_margin(d_c, v_max, rho_2, d_min, d_max, omega_max, literal):
     is unbounded at ``d_c = 0``.
     """
     return v_max * (1.0 + d_max) - d_c * (omega_max * constants.denominator(d_min, literal) - rho_2)
+
+
+@compiled
+def kinks(sq, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, literal):
+    """The kinks of U3 of every follower (``hybrid.Location(kinks=...)``).
+
+    For every other robot (leader first) and obstacle ``j`` of the run,
+    ``radius - d_ij``, then for the same ``radius - band - d_ij`` (its
+    weight in the meeting point reaching 0 and 1), then
+    :func:`saturation_margin` of ``d_ci``.
+
+    Parameters
+    ----------
+    sq : ndarray, shape (B, n, N + n_o)
+        Squared distances (:func:`formation_model.geometry.dense_block`;
+        the follower's own column ``i + 1`` is skipped) [m^2].
+    radius, d_c : ndarray, shape (B, n)
+        Participation radius and distance to the meeting point [m].
+    band, v_max, rho_2, d_min, d_max, omega_max : ndarray, shape (B,)
+        Per run.
+    literal : ndarray of bool, shape (B,)
+        The ``denominator`` variant is ``literal``.
+
+    Returns
+    -------
+    ndarray, shape (B, n, 2 (N + n_o - 1) + 1)
+        [m], [m], [m^2/s].
+    """
+    B, n, cols = sq.shape
+    m = cols - 1
+    out = np.empty((B, n, 2 * m + 1))
+    for b in range(B):
+        for i in range(n):
+            r = radius[b, i]
+            c = 0
+            for j in range(cols):
+                if j == i + 1:
+                    continue
+                d = math.sqrt(sq[b, i, j])
+                out[b, i, c] = r - d
+                out[b, i, m + c] = r - band[b] - d
+                c += 1
+            out[b, i, 2 * m] = saturation_margin(d_c[b, i], v_max[b], rho_2[b], d_min[b], d_max[b], omega_max[b],
+                                                 literal[b])
+    return out
 
 
 @compiled

@@ -23,7 +23,10 @@ floats and arrays alike (their ``_scalar`` twins are the same definitions
 compiled for the kernels), :func:`participation_weight` and
 :func:`meeting_bearing` for one follower, and the dense distance block
 :func:`dense_block` as one loop, all compiled with numba when it is there
-(:mod:`formation_model.scalar`).
+(:mod:`formation_model.scalar`); so are the loops over followers that call
+them (:func:`fading_meetings`, and :func:`participants` and
+:func:`meetings` around numpy's weighted sums, the dense path of
+:func:`formation_model.model.avoidance_geometry`).
 
 References
 ----------
@@ -37,7 +40,8 @@ import numpy as np
 from .scalar import compiled, maximum, minimum
 
 __all__ = ["wrap", "leader_relative", "Neighbours", "participation_weight", "participation_weights",
-           "meeting_bearing", "fading_meetings", "dense_block", "DENSE_LIMIT", "EXACT_BELOW"]
+           "meeting_bearing", "fading_meetings", "participants", "meetings", "dense_block", "DENSE_LIMIT",
+           "EXACT_BELOW"]
 
 def _kdtree(points):
     """``scipy.spatial.cKDTree(points)``, scipy.spatial loaded on first use
@@ -192,6 +196,110 @@ def fading_meetings(P, O, b_idx, i_idx, theta, radius, band, gamma, d_c):
         b, i = b_idx[k], i_idx[k]
         ob = 0 if O.shape[0] == 1 else b
         gamma[b, i], d_c[b, i] = fading_meeting(P[b], O[ob], i, theta[b, i], radius[b, i], band[b])
+
+
+@compiled
+def participants(sq, clear, radius, band):
+    """The followers that take part in a meeting point (``clear <= radius``),
+    in row-major order as ``np.nonzero``, and the :func:`participation_weight`
+    of every robot and obstacle of their run (their own column included: the
+    follower's own weight, at distance 0).
+
+    Parameters
+    ----------
+    sq : ndarray, shape (B, n, N + n_o)
+        :func:`dense_block`'s squared distances [m^2].
+    clear, radius : ndarray, shape (B, n)
+        Clearance and participation radius [m].
+    band : ndarray, shape (B,)
+        ``meeting_band`` of each run [m].
+
+    Returns
+    -------
+    b_idx, i_idx : ndarray of int, shape (k,)
+    w : ndarray, shape (k, N + n_o)
+    """
+    B, n = clear.shape
+    k = 0
+    for b in range(B):
+        for i in range(n):
+            if clear[b, i] <= radius[b, i]:
+                k += 1
+    b_idx = np.empty(k, dtype=np.int64)
+    i_idx = np.empty(k, dtype=np.int64)
+    w = np.empty((k, sq.shape[2]))
+    a = 0
+    for b in range(B):
+        for i in range(n):
+            if clear[b, i] <= radius[b, i]:
+                b_idx[a], i_idx[a] = b, i
+                for j in range(sq.shape[2]):
+                    w[a, j] = participation_weight(math.sqrt(sq[b, i, j]), radius[b, i], band[b])
+                a += 1
+    return b_idx, i_idx, w
+
+
+@compiled
+def meetings(P, O, b_idx, i_idx, num_r, M_r, num_o, M_o, theta, radius, band, extend):
+    """``gamma_i`` and ``d_ci`` of every follower from the weighted sums of
+    its participants (the robots' and the obstacles' each summed on its own,
+    by the caller: the order of the sums is part of the result).
+
+    ``c = ((0 + num_r) + num_o) / ((0 + M_r) + M_o)`` and
+    :func:`meeting_bearing` for the participants ``(b_idx, i_idx)``;
+    :func:`fading_meeting` for those whose other participants weigh less
+    than :data:`EXACT_BELOW`, and (with ``extend``) for the followers that
+    do not take part; ``gamma = 0``, ``d_c = inf`` for those otherwise.
+
+    Parameters
+    ----------
+    P : ndarray, shape (B, N, 2)
+        [m]
+    O : ndarray, shape (1, n_o, 2) or (B, n_o, 2)
+        Obstacles, shared or per run [m].
+    b_idx, i_idx : ndarray of int, shape (k,)
+        The participants (:func:`participants`).
+    num_r, num_o : ndarray, shape (k, 2)
+        ``sum_j w_j p_j`` over the robots and over the obstacles [m].
+    M_r, M_o : ndarray, shape (k,)
+        ``sum_j w_j`` over the same (the follower's own weight in ``M_r``).
+    theta, radius : ndarray, shape (B, n)
+        [rad], [m]
+    band : ndarray, shape (B,)
+        [m]
+    extend : bool
+        The continuous extension beyond ``radius`` (see
+        :func:`formation_model.model.avoidance_geometry`).
+
+    Returns
+    -------
+    gamma, d_c : ndarray, shape (B, n)
+        [rad], [m]
+    """
+    B, n = theta.shape
+    gamma = np.zeros((B, n))
+    d_c = np.full((B, n), np.inf)
+    shared = O.shape[0] == 1
+    if extend:
+        taking_part = np.zeros((B, n), dtype=np.bool_)
+        for a in range(b_idx.shape[0]):
+            taking_part[b_idx[a], i_idx[a]] = True
+        for b in range(B):
+            for i in range(n):
+                if not taking_part[b, i]:
+                    gamma[b, i], d_c[b, i] = fading_meeting(P[b], O[0 if shared else b], i, theta[b, i],
+                                                            radius[b, i], band[b])
+    for a in range(b_idx.shape[0]):
+        b, i = b_idx[a], i_idx[a]
+        M = (0.0 + M_r[a]) + M_o[a]
+        if M - 1.0 < EXACT_BELOW:
+            gamma[b, i], d_c[b, i] = fading_meeting(P[b], O[0 if shared else b], i, theta[b, i], radius[b, i],
+                                                    band[b])
+        else:
+            cx = ((0.0 + num_r[a, 0]) + num_o[a, 0]) / M
+            cy = ((0.0 + num_r[a, 1]) + num_o[a, 1]) / M
+            gamma[b, i], d_c[b, i] = meeting_bearing(cx, cy, P[b, i + 1, 0], P[b, i + 1, 1], theta[b, i])
+    return gamma, d_c
 
 
 @compiled

@@ -50,8 +50,8 @@ plant at one state with several side vectors and controls, and probe the
 surfaces at perturbed states. Hence the memos, each a :class:`hybrid.Memo`
 (states recognised by array identity, docs/design.md §4): the bearing of
 the leader, the clearance with its distance block, the meeting points and
-each location's surfaces per point; the leader's pose and the
-differentiator's inputs per instant; the model of the runs still active
+each location's surfaces per point; the leader's pose, the
+differentiator's inputs and the disturbances' held parts per instant; the model of the runs still active
 per set of runs. Memo hits return the very arrays computed before, so
 results do not depend on the memos.
 
@@ -74,9 +74,9 @@ import numpy as np
 
 from hybrid import Memo
 
-from .avoidance import saturation_margin
+from .avoidance import kinks
 from .disturbance import Disturbance, hold_index
-from .geometry import EXACT_BELOW, Neighbours, fading_meetings, participation_weights
+from .geometry import EXACT_BELOW, Neighbours, fading_meetings, meetings, participants
 from .kernels import (AVOIDANCE, FOLLOWING, LAW_CODES, LAW_PARAMS, RENDEZVOUS, bearing_kernel, laws_kernel,
                       meeting_finish_kernel, plant_kernel, positions_kernel, rk4_kernel, surfaces_kernel)
 from .leader import LeaderPath
@@ -136,8 +136,9 @@ class _Leaders:
     """The leader paths of a batch; each distinct path is evaluated once per instant.
 
     ``pose(t)`` gives ``(x_L, y_L, theta_L)``: floats when every run has the
-    same path, else arrays of shape ``(B, 1)``. Remembered for the last two
-    instants (atoms, surfaces, control and the plant stages all ask).
+    same path, else arrays of shape ``(B, 1)``. Remembered for the last three
+    instants (atoms, surfaces, control and the plant stages all ask; the
+    Filippov rates at ``t +- h`` between them).
     """
 
     def __init__(self, dicts):
@@ -145,7 +146,7 @@ class _Leaders:
         unique = list(dict.fromkeys(keys))
         self.paths = [LeaderPath.from_dict(dicts[keys.index(k)]) for k in unique]
         self.index = np.array([unique.index(k) for k in keys])
-        self.pose = Memo(self._pose, size=2)
+        self.pose = Memo(self._pose, size=3)
 
     def _pose(self, t):
         if len(self.paths) == 1:
@@ -194,10 +195,6 @@ class _Disturbances:
         return held + self.chi * math.sin(t)
 
 
-#: :func:`~formation_model.avoidance.saturation_margin` over arrays of followers.
-_saturation_margin = np.vectorize(saturation_margin, otypes=[float])
-
-
 def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None, extend=False):
     """``gamma_i`` and ``d_ci`` of section 3.4 where somebody takes part.
 
@@ -238,52 +235,40 @@ def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None, exten
     d_c : ndarray, shape (B, n)
         Distance to the meeting point [m].
     """
+    bands = np.full(len(P), band) if np.ndim(band) == 0 else np.asarray(band, dtype=float).reshape(-1)
+    radius = np.ascontiguousarray(radius)
+    obstacles = neighbours.obstacle_sets
+    if sq is not None:
+        # the dense case in three steps: the participants and their weights
+        # (compiled), the weighted sums (numpy's matmul and sum, whose order
+        # of operations is part of the result: the batch path's, one
+        # (1 x N) @ (N x 2) product per participant), the meeting points and
+        # the fading ones (compiled)
+        b_idx, i_idx, w = participants(sq, clear, radius, bands)
+        n_r = P.shape[1]
+        num_r = np.matmul(w[:, None, :n_r], P[0] if len(P) == 1 else P[b_idx])[:, 0]
+        M_r = w[:, :n_r].sum(axis=1)
+        if neighbours.n_obstacles:
+            w_o = w[:, n_r:]
+            num_o = np.matmul(w_o[:, None, :], obstacles[0] if len(obstacles) == 1 else obstacles[b_idx])[:, 0]
+            M_o = w_o.sum(axis=1)
+        else:
+            num_o, M_o = np.zeros((len(b_idx), 2)), np.zeros(len(b_idx))
+        return meetings(P, obstacles, b_idx, i_idx, num_r, M_r, num_o, M_o, theta, radius, bands, extend)
     gamma = np.zeros(theta.shape)
     d_c = np.full(theta.shape, np.inf)
     inside = clear <= radius
     b_idx, i_idx = np.nonzero(inside)
     fading = ~inside if extend else np.zeros(theta.shape, dtype=bool)
     if b_idx.size:
-        if len(P) == 1 and sq is not None and np.ndim(band) == 0:
-            c, M = _single_meeting_points(neighbours, P[0], i_idx, radius[0, i_idx], band, sq[0])
-        else:
-            c, M = neighbours.meeting_points(P, (b_idx, i_idx), radius[b_idx, i_idx],
-                                             _per_run_subset(band, b_idx), sq)
+        c, M = neighbours.meeting_points(P, (b_idx, i_idx), radius[b_idx, i_idx], _per_run_subset(band, b_idx))
         meeting_finish_kernel(c, P, b_idx, i_idx, theta, gamma, d_c)
         # M = 1 + W, the follower's own weight first
         fading[b_idx, i_idx] = M - 1.0 < EXACT_BELOW
     if fading.any():
         f_b, f_i = np.nonzero(fading)
-        bands = np.broadcast_to(np.asarray(band, dtype=float).reshape(-1), (len(P),))
-        fading_meetings(P, neighbours.obstacle_sets, f_b, f_i, theta, np.ascontiguousarray(radius),
-                        np.ascontiguousarray(bands), gamma, d_c)
+        fading_meetings(P, obstacles, f_b, f_i, theta, radius, bands, gamma, d_c)
     return gamma, d_c
-
-
-def _single_meeting_points(neighbours, P0, i_idx, radius, band, sq):
-    """``Neighbours.meeting_points`` of one run with its dense block, without
-    the batch indexing: the same operations (robots, then obstacles, each
-    summed on its own; one (1 x N) @ (N x 2) product per participant), so
-    the same bits.
-
-    Returns
-    -------
-    c : ndarray, shape (len(i_idx), 2)
-        The meeting points [m].
-    M : ndarray, shape (len(i_idx),)
-        ``1 + sum_j w_j``.
-    """
-    w = participation_weights(np.sqrt(sq[i_idx]), radius[:, None], band)
-    n_r = P0.shape[0]
-    num = np.zeros((len(i_idx), 2))
-    M = np.zeros(len(i_idx))
-    num += np.matmul(w[:, None, :n_r], P0)[:, 0]
-    M += w[:, :n_r].sum(axis=1)
-    if neighbours.n_obstacles:
-        w_o = w[:, n_r:]
-        num += np.matmul(w_o[:, None, :], neighbours.obstacles)[:, 0]
-        M += w_o.sum(axis=1)
-    return num / M[:, None], M
 
 
 def _parameters(records, n):
@@ -414,6 +399,12 @@ class FormationModel:
                                                                     prm["gains"])
         # the mode array of every follower in one location (the surface functions of that location)
         self._all_in = tuple(np.full((B, n), loc, dtype=np.int64) for loc in range(len(LOCATIONS)))
+        # what the kinks of U3 read per run (avoidance.kinks)
+        self._bands = np.full(B, self.meeting_band) if np.ndim(self.meeting_band) == 0 else self.meeting_band[:, 0]
+        den = [key for key, _ in LAW_CODES].index("denominator")
+        self._kink_prm = tuple(np.ascontiguousarray(self._law_prm[:, LAW_PARAMS.index(k)])
+                               for k in ("v_max", "rho_2", "d_min", "d_max", "omega_max")) + (
+            self._law_codes[:, den] == dict(LAW_CODES)["denominator"].index("literal"),)
         # d_c and gamma when nobody avoids (the kernels read them for followers in avoidance only)
         self._no_meeting = np.full((B, n), np.inf)
         self._no_gamma = np.zeros((B, n))
@@ -435,7 +426,10 @@ class FormationModel:
         self._surf = tuple(Memo(functools.partial(self._location_surfaces, loc), size=2, by_value=self.probes)
                            for loc in range(len(LOCATIONS)))
         self._inputs = Memo(self._leader_inputs, size=2)
-        self._pose_rows = Memo(self._leader_rows)
+        # three instants: the Filippov rates probe the surfaces at t + h and
+        # t - h between evaluations at t
+        self._pose_rows = Memo(self._leader_rows, size=3)
+        self._held = Memo(self._disturbances.held, size=2)
         self._active = Memo(self._model_of_runs)
         # whether a follower avoids, per mode array (modes change only at events)
         self._avoiding = Memo(lambda key: bool((np.frombuffer(key, dtype=np.int64) == AVOIDANCE).any()))
@@ -642,7 +636,8 @@ class FormationModel:
         d_ij`` and ``r_exit - meeting_band - d_ij`` (its weight in the meeting
         point reaching 0 and 1: the clip of
         :func:`~formation_model.geometry.participation_weight`), then the
-        gain's :func:`~formation_model.avoidance.saturation_margin`.
+        gain's :func:`~formation_model.avoidance.saturation_margin`
+        (:func:`~formation_model.avoidance.kinks`).
 
         Returns
         -------
@@ -652,20 +647,7 @@ class FormationModel:
         clear, P, sq = self._clear(t, x)
         if sq is None:
             sq = self.neighbours.sq_distances(P)
-        B, n = clear.shape
-        own = np.arange(n) + 1
-        others = np.ones(sq.shape[1:], dtype=bool)
-        others[np.arange(n), own] = False
-        d = np.sqrt(sq[:, others].reshape(B, n, -1))
-        r = self._r_exit[:, :, None]
-        band = np.broadcast_to(np.asarray(self.meeting_band, dtype=float).reshape(-1, 1, 1), (B, 1, 1))
-        prm = self._law_prm
-        cols = {k: prm[:, LAW_PARAMS.index(k), None] for k in ("v_max", "rho_2", "d_min", "d_max", "omega_max")}
-        den = [key for key, _ in LAW_CODES].index("denominator")
-        literal = (self._law_codes[:, den] == dict(LAW_CODES)["denominator"].index("literal"))[:, None]
-        sat = _saturation_margin(self._avoid(t, x)[1], cols["v_max"], cols["rho_2"], cols["d_min"], cols["d_max"],
-                                 cols["omega_max"], literal)
-        return self._out(x, np.concatenate((r - d, r - band - d, sat[:, :, None]), axis=2))
+        return self._out(x, kinks(sq, self._r_exit, self._bands, self._avoid(t, x)[1], *self._kink_prm))
 
     @_on_active_runs
     def all_surfaces(self, t, x, p, modes):
@@ -723,7 +705,7 @@ class FormationModel:
         d_c = self._avoid(t, x)[1] if self._avoiding(modes.tobytes()) else self._no_meeting
         laws = laws_kernel(self._rows(x), self._pose_rows(t), modes, sigma, self._law_prm, self._law_codes,
                            self._delta, self._delta_tilde, d_c, n)
-        return self._out(x, np.concatenate((laws, self._disturbances.held(t)), axis=1))
+        return self._out(x, np.concatenate((laws, self._held(t)), axis=1))
 
     @_on_active_runs
     def plant(self, t, x, p, modes, u):

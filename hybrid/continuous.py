@@ -99,7 +99,8 @@ class _Continuous:
 
     def _slide(self, t, x):
         m = self._memo
-        if m is not None and m[0] == t and np.array_equal(m[1], x):
+        x_bytes = x.tobytes()
+        if m is not None and m[0] == t and m[1] == x_bytes:
             return m[2], m[3]
         r = self.r
         # the probe plan depends on the modes and the sliding set only: kept
@@ -109,7 +110,7 @@ class _Continuous:
             self._plan = (key, probe_plan(self.sys, r.modes, self.sliding))
         seq, f, _ = equivalent_sigma(self.sys, r.p, self.rhs_raw, t, x, r.modes, r.sigma, self.sliding,
                                      plan=self._plan[1])
-        self._memo = (t, x.copy(), seq, f)
+        self._memo = (t, x_bytes, seq, f)
         return seq, f
 
     # -- surfaces ----------------------------------------------------------------------
@@ -587,11 +588,14 @@ def _member(fn, p, k, memos, key, column=None):
     memo = memos.setdefault(key, [None, None, None])
 
     def g(t, y):
-        if memo[0] == t and memo[1] is not None and np.array_equal(memo[1], y):
+        # the state's bytes (docs/design.md §4, rule 3), not np.array_equal:
+        # a tenth of the cost, and 0.0 and -0.0 are not taken for each other
+        y_bytes = y.tobytes()
+        if memo[0] == t and memo[1] == y_bytes:
             v = memo[2]
         else:
             v = fn(t, y, p)
-            memo[0], memo[1], memo[2] = t, np.array(y, copy=True), v
+            memo[0], memo[1], memo[2] = t, y_bytes, v
         if column is None:
             return pick(v, k)
         v = np.atleast_2d(v)
