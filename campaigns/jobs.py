@@ -382,7 +382,8 @@ def reduce_trace(trace, schema=None):
     schema = RowSchema.of(len(trace.agents)) if schema is None else schema
     sig = signals(trace)
     # solution_ok: not checked here (check_row sets it for the runs checked picks).
-    return monitor.row_of(trace, registry.evaluate_trace(trace, signals=sig), sig["clearance"], schema)
+    checks = registry.evaluate_trace(trace, signals=sig)
+    return monitor.row_of(trace, [(c.id, c.robot, c.holds, c.margin) for c in checks], sig["clearance"], schema)
 
 
 def upgrade_rows(rows, schema):

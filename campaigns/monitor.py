@@ -8,8 +8,10 @@ does not depend on the run: the derived quantities of the bounds
 (``proofs.check(...).derived``, about 1.3 ms) once per distinct parameter
 set, the tolerances once per semantics. The signals stay those of
 ``formation_model.signals``, the one home of their definitions, and each
-run's bounds those of the registry (:func:`reports.registry.evaluate`), the
-one home of every bound.
+run's bounds those of the registry, the one home of every bound: a row
+keeps a bound's ``holds`` and ``margin``, which
+:func:`reports.registry.margins` gives for all followers and bounds of a
+run in one pass, the values of :func:`reports.registry.evaluate`'s checks.
 
 Where a sampled run's reduction goes (about 21 ms of CPU a 60 s ``paper``
 run in a chunk of 32 on the developers' machine, issue 19): ``signals``
@@ -17,7 +19,10 @@ run in a chunk of 32 on the developers' machine, issue 19): ``signals``
 the supervisor already computed at every sample (the leader's pose, the
 operands the supervisor saw, is ``LeaderPath.state_each``: one evaluation
 per instant for the whole chunk, ~0.4 ms a run where it was ~12 ms sample
-by sample); the registry ~14 ms (a formula call per mode visit and bound).
+by sample); the registry ~14 ms, a formula call per mode visit and bound
+and a ``check_upper_bound`` per follower and bound, now ~5 ms
+(:func:`reports.registry.margins`: a formula call per follower and bound,
+one reduction for the run).
 What would remove the geometry lives in the model (docs/design.md §11, a
 campaign's flow): the supervisor recording per sample what it computes
 anyway (clearance, ``gamma``, ``d_c``); a stacked copy of ``signals``
@@ -89,19 +94,24 @@ def reduce_chunk(traces, schema=None):
             rows.append(row_of(tr, [], None, schema))
             continue
         sig = signals(tr)
-        checks = registry.evaluate(tr.t, sig, list(tr.agents), tr.params, derived[key], tolerances=tolerances[sem])
-        rows.append(row_of(tr, checks, sig["clearance"], schema))
+        followers = registry.followers_of(tr.t, sig, list(tr.agents), tr.params, derived[key],
+                                          tolerances=tolerances[sem])
+        verdicts = [(b.id, f.robot, holds, margin) for f, per_bound in zip(followers, registry.margins(followers))
+                    for b, (holds, margin) in zip(registry.BOUNDS, per_bound)]
+        rows.append(row_of(tr, verdicts, sig["clearance"], schema))
     return rows
 
 
-def row_of(trace, checks, clearance, schema):
-    """The verdict part of a run's row from the registry's checks of its trace.
+def row_of(trace, verdicts, clearance, schema):
+    """The verdict part of a run's row from the registry's verdicts on its trace.
 
     Parameters
     ----------
     trace : hybrid.Trace
-    checks : list of reports.checks.Check
-        :func:`reports.registry.evaluate` of the trace.
+    verdicts : iterable of tuple
+        ``(bound id, robot, holds, margin)`` of each bound and follower:
+        those of the checks of :func:`reports.registry.evaluate`, or
+        :func:`reports.registry.margins` (the same values).
     clearance : array_like or None
         The ``clearance`` signal [m] (None: no samples).
     schema : campaigns.rows.RowSchema
@@ -121,11 +131,11 @@ def row_of(trace, checks, clearance, schema):
         row[schema.final_mode(i)] = LOCATIONS[modes[-1, i]]
         row[schema.switches(i)] = int(agent.switches)
         row[schema.zeno(i)] = agent.verdict
-    for c in checks:
-        i = index[c.robot]
-        row[schema.applied(c.id, i)] = c.holds is not None
-        row[schema.holds(c.id, i)] = c.holds
-        row[schema.margin(c.id, i)] = None if c.margin is None else float(c.margin)
+    for bound, robot, holds, margin in verdicts:
+        i = index[robot]
+        row[schema.applied(bound, i)] = holds is not None
+        row[schema.holds(bound, i)] = holds
+        row[schema.margin(bound, i)] = None if margin is None else float(margin)
     clearance = np.empty(0) if clearance is None else np.asarray(clearance, float)
     row["min_separation"] = float(np.min(clearance)) if clearance.size else None
     return row

@@ -6,7 +6,10 @@ comes from, where it applies (a supervisor mode, the whole ``run``, or the
 meaning, and an ``evaluate`` function that checks it for one follower.
 Reports, figures, ensembles and falsification read this one table
 (docs/design.md §10); adding a bound means adding one small function and
-one entry of :data:`BOUNDS`.
+one entry of :data:`BOUNDS`. A bound on a signal (``value <= bound`` on
+the intervals where it applies) is declared by that comparison, an
+:class:`Upper`: its check and the margins of a campaign's rows
+(:func:`margins`, many followers at once) are both derived from it.
 
 The one function campaigns call per run is :func:`evaluate_trace`::
 
@@ -37,6 +40,7 @@ section 3.4, Conjecture 5.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -46,12 +50,13 @@ import numpy as np
 from proofs import bounds as pbounds
 from proofs import envelopes as penv
 
-from .bounds import check_deadline, check_parameter, check_upper_bound
+from .bounds import DEFAULT_ATOL, check_deadline, check_parameter, check_upper_bound, interval_bounds
 from .checks import Check, Tolerances, tolerances_for
 from .intervals import ModeInterval, mode_intervals
 
 __all__ = [
-    "Bound", "FollowerSignals", "BOUNDS", "get", "evaluate", "evaluate_trace", "robustness",
+    "Bound", "FollowerSignals", "Upper", "BOUNDS", "get", "followers_of", "evaluate", "margins", "evaluate_trace",
+    "robustness",
     "EQ11", "EQ15", "EQ17", "LEMMA2", "FOLLOWING_ZONE", "EQ20", "Z2_UPSILON", "CONJ5_Z1", "CONJ5_Z2",
     "LAMBDA_CLEARANCE", "MIN_SEPARATION", "markdown_table",
 ]
@@ -146,6 +151,11 @@ class Bound:
         One line for a reader.
     evaluate : callable
         ``evaluate(bound, follower: FollowerSignals) -> Check``.
+    upper : callable, optional
+        ``upper(follower) -> Upper`` of a bound checked as an upper bound on
+        a signal (its ``evaluate`` is then the check derived from it, and
+        :func:`margins` reduces it with the others); ``None`` for the
+        others (a deadline, a parameter inequality).
     """
 
     id: str
@@ -156,6 +166,7 @@ class Bound:
     units: str
     meaning: str
     evaluate: Callable[["Bound", FollowerSignals], Check]
+    upper: Callable[[FollowerSignals], "Upper"] | None = None
 
     def check(self, f: FollowerSignals) -> Check:
         """Evaluate this bound for one follower."""
@@ -171,99 +182,214 @@ def _p(f: FollowerSignals, key: str) -> float:
     return float(f.params[key])
 
 
+@dataclass(frozen=True)
+class Upper:
+    """A bound checked as ``value <= bound`` on intervals: the comparison ``check_upper_bound`` makes.
+
+    The bounds on a signal declare this (their ``upper``) rather than their
+    check: :meth:`Bound.check` derives the check from it, and
+    :func:`margins` the margins of many followers at once.
+
+    Attributes
+    ----------
+    value : numpy.ndarray, shape (n,)
+        The checked signal.
+    bound : float or callable
+        A constant, or an envelope ``bound(ts, iv)`` of the samples ``ts``
+        of a visit ``iv`` (:class:`reports.intervals.ModeInterval`),
+        elementwise in ``ts`` and in the visit's attributes (it is also
+        evaluated with a :class:`_StackedVisits`, see :func:`_bound_values`).
+    intervals : list
+        Where the bound applies (visits, or :attr:`FollowerSignals.whole`).
+    atol : float
+        Tolerance of ``holds``.
+    valid : numpy.ndarray of bool, shape (n,), optional
+        The samples where the signal is defined (the others are not checked).
+    detail : str
+        The check's ``detail``.
+    shown : tuple or None
+        ``(value, bound)`` the :class:`Check` keeps for the figures when they
+        are not the checked ones (a lower bound checked on the negated signal).
+    """
+
+    value: np.ndarray
+    bound: float | Callable
+    intervals: list
+    atol: float = DEFAULT_ATOL
+    valid: np.ndarray | None = None
+    detail: str = ""
+    shown: tuple | None = None
+
+
+@dataclass(frozen=True)
+class _StackedVisits:
+    """The visits of one mode as one interval-like object: each attribute of
+    :class:`reports.intervals.ModeInterval` as an array with one entry per
+    sample of the visits' windows (the visit's value repeated over its window)."""
+
+    start: np.ndarray
+    end: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+
+
+_STACKED_FIELDS = tuple(f.name for f in dataclasses.fields(_StackedVisits))
+
+
+def _windows(t, intervals):
+    """The samples ``check_upper_bound`` checks on each interval, all intervals at once.
+
+    Its window of an interval: the samples of ``[start, end]`` by time, a
+    contiguous run of a non-decreasing axis found by bisection
+    (``mode_intervals`` refused any other axis).
+
+    Returns
+    -------
+    idx : numpy.ndarray of int
+        The windows' samples, interval after interval (a sample in two
+        windows is in both, as it is checked in both).
+    visit : numpy.ndarray of int
+        The interval of each entry of ``idx``.
+    offsets : numpy.ndarray of int
+        Interval ``k``'s entries are ``offsets[k]:offsets[k + 1]``.
+    """
+    ends = np.array([interval_bounds(iv) for iv in intervals], dtype=float).reshape(-1, 2)
+    lo = np.searchsorted(t, ends[:, 0], side="left")
+    hi = np.maximum(lo, np.searchsorted(t, ends[:, 1], side="right"))
+    offsets = np.concatenate(([0], np.cumsum(hi - lo)))
+    visit = np.repeat(np.arange(len(intervals)), hi - lo)
+    return np.arange(offsets[-1]) - offsets[visit] + lo[visit], visit, offsets
+
+
+def _bound_values(bound, t, intervals, idx, visit):
+    """The bound at the windows' samples: a constant broadcast, an envelope in one call.
+
+    An envelope of this module is a :class:`proofs.formula.Formula` of the
+    visit's attributes, elementwise in them: evaluated once with a
+    :class:`_StackedVisits` in place of the visit, it gives at each sample
+    the number its visit's own call gives, bit for bit, where
+    ``check_upper_bound`` would call it once per visit (3 to 6 visits of a
+    mode a follower on average in a 60 s ``paper`` run, up to 14; issue 19).
+    """
+    if not callable(bound):
+        return np.broadcast_to(np.asarray(bound, dtype=float), idx.shape)
+    stacked = _StackedVisits(*(np.array([getattr(iv, name) for iv in intervals])[visit]
+                               for name in _STACKED_FIELDS))
+    return np.broadcast_to(np.asarray(bound(t[idx], stacked), dtype=float), idx.shape)
+
+
+def _per_visit(u: Upper, t):
+    """``u.bound`` for ``check_upper_bound``: evaluated once over all visits, served visit by visit.
+
+    ``check_upper_bound`` calls its bound per visit with the samples of the
+    visit's window less those not ``valid``; each call gets its visit's
+    share of :func:`_bound_values`.
+    """
+    if not callable(u.bound) or not u.intervals:
+        return u.bound
+    idx, visit, offsets = _windows(t, u.intervals)
+    values = _bound_values(u.bound, t, u.intervals, idx, visit)
+    position = {iv.first: k for k, iv in enumerate(u.intervals)}
+
+    def bound(ts, iv):
+        k = position[iv.first]
+        window = slice(offsets[k], offsets[k + 1])
+        return values[window] if u.valid is None else values[window][u.valid[idx[window]]]
+    return bound
+
+
+def _upper(b: Bound, f: FollowerSignals) -> Check:
+    """The check of a bound declared by its :class:`Upper`."""
+    u = b.upper(f)
+    r = check_upper_bound(f.t, u.value, _per_visit(u, f.t), u.intervals, atol=u.atol, valid=u.valid)
+    value, bound = (u.value, u.bound) if u.shown is None else u.shown
+    return b._labelled(r, f, value, bound, u.intervals, u.detail)
+
+
 # --- one function per bound -------------------------------------------------
 
-def _eq11(b: Bound, f: FollowerSignals) -> Check:
+def _eq11(f: FollowerSignals) -> Upper:
     # eq. 11, restarted at each activation of U1 with eps0 = |eps_f(t0)|.
     def env(ts, iv: ModeInterval, e=f.eps_f):
         return penv.eps_f_envelope(ts, iv.start, e[iv.first], f.params["K_f"], f.params["rho_f"])
 
-    r = check_upper_bound(f.t, f.eps_f, env, f.following, atol=f.tol.angle)
-    return b._labelled(r, f, f.eps_f, env, f.following)
+    return Upper(f.eps_f, env, f.following, f.tol.angle)
 
 
-def _eq15(b: Bound, f: FollowerSignals) -> Check:
+def _eq15(f: FollowerSignals) -> Upper:
     def env(ts, iv: ModeInterval, e=f.eps_rdv):
         return penv.eps_rdv_envelope(ts, iv.start, e[iv.first], f.params["K_rdv"], f.params["rho_rdv"])
 
-    r = check_upper_bound(f.t, f.eps_rdv, env, f.rendezvous, atol=f.tol.angle)
-    return b._labelled(r, f, f.eps_rdv, env, f.rendezvous)
+    return Upper(f.eps_rdv, env, f.rendezvous, f.tol.angle)
 
 
-def _eq17(b: Bound, f: FollowerSignals) -> Check:
+def _eq17(f: FollowerSignals) -> Upper:
     p = f.params
+    # f.rdv_t1 by a visit's first sample, as arrays: an index array of visits reads them too
+    t1_at, z1_t1_at = np.full(f.t.shape, np.nan), np.full(f.t.shape, np.nan)
+    for first, (t1, z1_t1) in f.rdv_t1.items():
+        t1_at[first], z1_t1_at[first] = t1, z1_t1
 
     def env(ts, iv: ModeInterval, z=f.z1):
-        t1, z1_t1 = f.rdv_t1[iv.first]
-        return penv.z1_rdv_envelope(ts, iv.start, t1, z[iv.first], z1_t1, p["v_L_max"], p["K_rdv"],
-                                    p["rho_rdv"], p["rho_1"])
+        return penv.z1_rdv_envelope(ts, iv.start, t1_at[iv.first], z[iv.first], z1_t1_at[iv.first],
+                                    p["v_L_max"], p["K_rdv"], p["rho_rdv"], p["rho_1"])
 
-    r = check_upper_bound(f.t, f.z1, env, f.rendezvous, atol=f.tol.distance)
-    return b._labelled(r, f, f.z1, env, f.rendezvous)
+    return Upper(f.z1, env, f.rendezvous, f.tol.distance)
 
 
 def _lemma2(b: Bound, f: FollowerSignals) -> Check:
     # Lemma 2, item 3: T_rdv = (z1(t1) - delta_i)/rho_1 + T_rdv_bar; a visit
     # that never ends its orientation phase uses the worst case
     # z1(t1) <= z1(t0) + v_L_max T_rdv_bar of eq. 17.
+    # Both formulas once over the visits (elementwise), each visit taking its case.
     p = f.params
-    durations = []
-    for iv in f.rendezvous:
-        t1, z1_t1 = f.rdv_t1[iv.first]
-        if np.isfinite(t1):
-            durations.append(float(pbounds.T_rdv(z1_t1, f.delta, p["rho_1"], p["K_rdv"], p["rho_rdv"])))
-        else:
-            durations.append(float(pbounds.T_rdv_worst(f.z1[iv.first], f.delta, p["rho_1"], p["K_rdv"],
-                                                       p["rho_rdv"], p["v_L_max"])))
+    t1, z1_t1 = (np.array([f.rdv_t1[iv.first][k] for iv in f.rendezvous], dtype=float) for k in (0, 1))
+    z1_t0 = f.z1[[iv.first for iv in f.rendezvous]]
+    durations = np.where(np.isfinite(t1), pbounds.T_rdv(z1_t1, f.delta, p["rho_1"], p["K_rdv"], p["rho_rdv"]),
+                         pbounds.T_rdv_worst(z1_t0, f.delta, p["rho_1"], p["K_rdv"], p["rho_rdv"], p["v_L_max"]))
     r = check_deadline(f.t, f.z1 <= f.delta + f.tol.distance, f.rendezvous, durations)
     return b._labelled(r, f, f.z1, None, f.rendezvous)
 
 
-def _following_zone(b: Bound, f: FollowerSignals) -> Check:
-    r = check_upper_bound(f.t, f.z1, f.Delta, f.following, atol=f.tol.distance)
-    return b._labelled(r, f, f.z1, f.Delta, f.following)
+def _following_zone(f: FollowerSignals) -> Upper:
+    return Upper(f.z1, f.Delta, f.following, f.tol.distance)
 
 
-def _eq20(b: Bound, f: FollowerSignals) -> Check:
+def _eq20(f: FollowerSignals) -> Upper:
     # eq. 20 from gamma0 = gamma(t0); gamma is undefined (nan) while no robot
     # takes part, and such samples are not checked.  Should it be undefined
     # at the activation itself, the envelope starts at the first sample of
     # the visit where it is defined.
     defined = np.isfinite(f.gamma)
+    n = f.t.size
+    # the first sample at or after each sample where gamma is defined (n where none is)
+    next_defined = np.minimum.accumulate(np.where(defined, np.arange(n), n)[::-1])[::-1]
 
     def env(ts, iv: ModeInterval, g=f.gamma):
-        idx = np.arange(iv.first, iv.last + 1)
-        idx = idx[defined[idx]]
-        if not idx.size:
-            return np.full(ts.shape, np.inf)
-        return penv.gamma_envelope(ts, f.t[idx[0]], g[idx[0]], f.params["rho_2"])
+        k = next_defined[iv.first]
+        start = np.minimum(k, n - 1)
+        return np.where(k <= iv.last, penv.gamma_envelope(ts, f.t[start], g[start], f.params["rho_2"]), np.inf)
 
     n_undef = int(sum((~defined[iv.first:iv.last + 1]).sum() for iv in f.avoidance))
-    r = check_upper_bound(f.t, f.gamma, env, f.avoidance, atol=f.tol.angle, valid=defined)
     detail = (f"{n_undef} sample(s) in avoidance without participants (gamma undefined) not checked"
               if n_undef else "")
-    return b._labelled(r, f, f.gamma, env, f.avoidance, detail)
+    return Upper(f.gamma, env, f.avoidance, f.tol.angle, valid=defined, detail=detail)
 
 
-def _z2_upsilon(b: Bound, f: FollowerSignals) -> Check:
+def _z2_upsilon(f: FollowerSignals) -> Upper:
     if not math.isfinite(f.Upsilon):
-        return b._labelled(check_upper_bound(f.t, f.z2, f.Upsilon, []), f, f.z2, None, [], _UPSILON_UNDEFINED)
-    r = check_upper_bound(f.t, f.z2, f.Upsilon, f.avoidance, atol=f.tol.distance)
-    return b._labelled(r, f, f.z2, f.Upsilon, f.avoidance)
+        return Upper(f.z2, f.Upsilon, [], detail=_UPSILON_UNDEFINED, shown=(f.z2, None))
+    return Upper(f.z2, f.Upsilon, f.avoidance, f.tol.distance)
 
 
-def _conj5_z1(b: Bound, f: FollowerSignals) -> Check:
-    lim = float(penv.z1_bound(f.z1[0], f.Delta))
-    r = check_upper_bound(f.t, f.z1, lim, f.whole, atol=f.tol.distance)
-    return b._labelled(r, f, f.z1, lim, f.whole)
+def _conj5_z1(f: FollowerSignals) -> Upper:
+    return Upper(f.z1, float(penv.z1_bound(f.z1[0], f.Delta)), f.whole, f.tol.distance)
 
 
-def _conj5_z2(b: Bound, f: FollowerSignals) -> Check:
+def _conj5_z2(f: FollowerSignals) -> Upper:
     if not math.isfinite(f.Upsilon):
-        return b._labelled(check_upper_bound(f.t, f.z2, np.nan, []), f, f.z2, None, [], _UPSILON_UNDEFINED)
-    lim = float(penv.z2_bound(f.z2[0], f.Upsilon))
-    r = check_upper_bound(f.t, f.z2, lim, f.whole, atol=f.tol.distance)
-    return b._labelled(r, f, f.z2, lim, f.whole)
+        return Upper(f.z2, np.nan, [], detail=_UPSILON_UNDEFINED, shown=(f.z2, None))
+    return Upper(f.z2, float(penv.z2_bound(f.z2[0], f.Upsilon)), f.whole, f.tol.distance)
 
 
 def _lambda_clearance(b: Bound, f: FollowerSignals) -> Check:
@@ -273,52 +399,51 @@ def _lambda_clearance(b: Bound, f: FollowerSignals) -> Check:
                        f"lambda_i = {f.lam:.6g} m, t_ca v_max = {f.t_ca_v_max:.6g} m")
 
 
-def _min_separation(b: Bound, f: FollowerSignals) -> Check:
+def _min_separation(f: FollowerSignals) -> Upper:
     guaranteed = f.lam - f.t_ca_v_max
     level = max(guaranteed, 0.0)
-    # A lower bound checked as an upper bound on the negated signal.
-    r = check_upper_bound(f.t, -f.clearance, -level, f.whole, atol=f.tol.distance)
     detail = ("guaranteed clearance lambda_i - t_ca v_max "
               + (f"= {guaranteed:.6g} m" if guaranteed > 0 else
                  f"= {guaranteed:.6g} m <= 0: no clearance is guaranteed, checked against 0 (contact)")
               + f"; closest approach {float(f.clearance.min()):.6g} m")
-    return b._labelled(r, f, f.clearance, level, f.whole, detail)
+    # A lower bound checked as an upper bound on the negated signal.
+    return Upper(-f.clearance, -level, f.whole, f.tol.distance, detail=detail, shown=(f.clearance, level))
 
 
 # --- the table ----------------------------------------------------------------
 
 EQ11 = Bound("eq11_eps_f_envelope", "eq. 11", "following", "eps_f",
              "(|eps_f(t0)| + rho_f/K_f) exp(-K_f (t - t0)) - rho_f/K_f until t0 + T_eps0_f, then 0", "rad",
-             "|eps_f| below the following-orientation envelope from each activation of U1", _eq11)
+             "|eps_f| below the following-orientation envelope from each activation of U1", _upper, _eq11)
 EQ15 = Bound("eq15_eps_rdv_envelope", "eq. 15", "rendezvous", "eps_rdv",
              "(|eps_rdv(t0)| + rho_rdv/K_rdv) exp(-K_rdv (t - t0)) - rho_rdv/K_rdv until t0 + T_eps0_rdv, then 0",
-             "rad", "|eps_rdv| below the rendezvous-orientation envelope from each activation of U2", _eq15)
+             "rad", "|eps_rdv| below the rendezvous-orientation envelope from each activation of U2", _upper, _eq15)
 EQ17 = Bound("eq17_z1_envelope", "eq. 17", "rendezvous", "z1",
              "z1(t0) + v_L_max T_rdv_bar until t1, then z1(t1) - rho_1 (t - t1), at least 0", "m",
-             "z_1i below the rendezvous distance envelope from each activation of U2", _eq17)
+             "z_1i below the rendezvous distance envelope from each activation of U2", _upper, _eq17)
 LEMMA2 = Bound("lemma2_T_rdv", "Lemma 2", "rendezvous", "z1",
                "z1 <= delta_i within T_rdv = (z1(t1) - delta_i)/rho_1 + T_rdv_bar", "s",
                "z_1i reaches delta_i within T_rdv of each activation of U2 (margin in s)", _lemma2)
 FOLLOWING_ZONE = Bound("following_z1_le_Delta", "after eq. 12", "following", "z1",
-                       "Delta_i = delta_i + v_L_max T_f_bar", "m", "z_1i <= Delta_i while following",
+                       "Delta_i = delta_i + v_L_max T_f_bar", "m", "z_1i <= Delta_i while following", _upper,
                        _following_zone)
 EQ20 = Bound("eq20_gamma_envelope", "eq. 20", "avoidance", "gamma",
              "max(0, |gamma(t0)| - rho_2 (t - t0))", "rad",
-             "|gamma_i| below the avoidance-orientation envelope from each activation of U3", _eq20)
+             "|gamma_i| below the avoidance-orientation envelope from each activation of U3", _upper, _eq20)
 Z2_UPSILON = Bound("z2_le_Upsilon", "Conjecture 5", "avoidance", "z2",
                    "Upsilon_i = (1 + Lambda_i)/(1 + lambda_i - t_ca v_max) - 1", "-",
-                   "z_2i <= Upsilon_i during avoidance", _z2_upsilon)
+                   "z_2i <= Upsilon_i during avoidance", _upper, _z2_upsilon)
 CONJ5_Z1 = Bound("conj5_z1", "Conjecture 5", "run", "z1", "max(Delta_i, |z_1i(0)|)", "m",
-                 "|z_1i(t)| <= max(Delta_i, |z_1i(0)|) for all t", _conj5_z1)
+                 "|z_1i(t)| <= max(Delta_i, |z_1i(0)|) for all t", _upper, _conj5_z1)
 CONJ5_Z2 = Bound("conj5_z2", "Conjecture 5", "run", "z2", "max(Upsilon_i, |z_2i(0)|)", "-",
-                 "|z_2i(t)| <= max(Upsilon_i, |z_2i(0)|) for all t", _conj5_z2)
+                 "|z_2i(t)| <= max(Upsilon_i, |z_2i(0)|) for all t", _upper, _conj5_z2)
 LAMBDA_CLEARANCE = Bound("lambda_gt_tca_vmax", "section 3.4", "parameters", "lambda",
                          "lambda_i > t_ca v_max", "m",
                          "lambda_i > t_ca v_max: no collision during the avoidance orientation phase "
                          "(margin in m)", _lambda_clearance)
 MIN_SEPARATION = Bound("min_separation", "section 3.4", "run", "clearance",
                        "clearance >= max(lambda_i - t_ca v_max, 0)", "m",
-                       "distance to the nearest robot or obstacle >= lambda_i - t_ca v_max (margin in m)",
+                       "distance to the nearest robot or obstacle >= lambda_i - t_ca v_max (margin in m)", _upper,
                        _min_separation)
 
 #: Every bound, in report order (the order of ``verdicts.json`` per follower).
@@ -399,11 +524,86 @@ def evaluate(t, sig: dict, labels: Sequence[str], params: dict, derived: dict, *
     list of Check
         Per follower (in ``labels`` order), the bounds in ``bounds`` order.
     """
+    return [b.check(f) for f in followers_of(t, sig, labels, params, derived, tolerances=tolerances)
+            for b in bounds]
+
+
+def followers_of(t, sig: dict, labels: Sequence[str], params: dict, derived: dict, *,
+                 tolerances: Tolerances) -> list[FollowerSignals]:
+    """What the bounds of each follower are evaluated on (:func:`evaluate`'s arguments).
+
+    Returns
+    -------
+    list of FollowerSignals
+        In ``labels`` order.
+    """
     t = np.asarray(t, float)
-    out = []
-    for i, lab in enumerate(labels):
-        f = _follower(t, sig, i, lab, params, derived, tolerances)
-        out += [b.check(f) for b in bounds]
+    return [_follower(t, sig, i, lab, params, derived, tolerances) for i, lab in enumerate(labels)]
+
+
+def margins(followers: Sequence[FollowerSignals], bounds: Sequence[Bound] = BOUNDS) -> list[list[tuple]]:
+    """``(holds, margin)`` of every bound for each follower, without the checks.
+
+    What a campaign's row keeps of a bound: ``(c.holds, c.margin)`` of
+    ``c = b.check(f)``, the same values. The bounds declared by an
+    :class:`Upper` are reduced together, every follower and bound in one
+    pass (``check_upper_bound`` per follower and bound was ~10 ms of a 60 s
+    ``paper`` run, issue 19): the margin is the smallest ``bound - value``
+    over the checked samples (``-inf`` where the signal is not finite, or
+    the difference not a number), and the bound holds when it is not below
+    ``-atol``. The smallest of several zeros is the first in time, as in
+    ``check_upper_bound`` (its sign is then the one shown; a run's first
+    sample is often the maximum of Conjecture 5's ``conj5_z1``, margin 0).
+    The bounds without an :class:`Upper` are checked.
+
+    Parameters
+    ----------
+    followers : sequence of FollowerSignals
+        Of one run or several (:func:`followers_of`).
+    bounds : sequence of Bound, optional
+        Which bounds (default: all, :data:`BOUNDS`).
+
+    Returns
+    -------
+    list of list of tuple
+        Per follower, per bound (in ``bounds`` order), ``(holds, margin)``:
+        ``bool`` and ``float``, or ``(None, None)`` where the bound never applied.
+    """
+    out = [[(None, None)] * len(bounds) for _ in followers]
+    values, levels, groups = [], [], []
+    for fi, f in enumerate(followers):
+        for bi, b in enumerate(bounds):
+            if b.upper is None:
+                c = b.check(f)
+                out[fi][bi] = (c.holds, c.margin)
+                continue
+            u = b.upper(f)
+            if not u.intervals:
+                continue
+            idx, visit, _ = _windows(f.t, u.intervals)
+            level = _bound_values(u.bound, f.t, u.intervals, idx, visit)
+            if u.valid is not None:
+                keep = u.valid[idx]
+                idx, level = idx[keep], level[keep]
+            if idx.size:
+                values.append(u.value[idx])
+                levels.append(level)
+                groups.append((fi, bi, u.atol, f.t[idx]))
+    if not groups:
+        return out
+    value = np.concatenate(values)
+    with np.errstate(invalid="ignore"):
+        m = np.concatenate(levels) - value
+    m = np.where(np.isfinite(value), m, -np.inf)
+    m = np.where(np.isnan(m), -np.inf, m)
+    starts = np.cumsum([0] + [v.size for v in values[:-1]])
+    for (fi, bi, atol, ts), start, w in zip(groups, starts, np.minimum.reduceat(m, starts)):
+        if w == 0.0:
+            # +0 or -0: the first zero in time, ties in the order of the windows (check_upper_bound's stable sort)
+            seg = m[start:start + ts.size]
+            zeros = np.flatnonzero(seg == 0.0)
+            w = seg[zeros[np.argmin(ts[zeros])]]
+        out[fi][bi] = (bool(w >= -atol), float(w))
     return out
 
 
