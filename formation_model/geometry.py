@@ -40,8 +40,8 @@ import numpy as np
 from .scalar import compiled, maximum, minimum
 
 __all__ = ["wrap", "leader_relative", "Neighbours", "participation_weight", "participation_weights",
-           "meeting_bearing", "fading_meetings", "participants", "meetings", "dense_block", "DENSE_LIMIT",
-           "EXACT_BELOW"]
+           "meeting_bearing", "fading_meetings", "participants", "meetings", "pairwise_sum", "dense_block",
+           "DENSE_LIMIT", "EXACT_BELOW"]
 
 def _kdtree(points):
     """``scipy.spatial.cKDTree(points)``, scipy.spatial loaded on first use
@@ -240,12 +240,89 @@ def participants(sq, clear, radius, band):
 
 
 @compiled
-def meetings(P, O, b_idx, i_idx, num_r, M_r, num_o, M_o, theta, radius, band, extend):
-    """``gamma_i`` and ``d_ci`` of every follower from the weighted sums of
-    its participants (the robots' and the obstacles' each summed on its own,
-    by the caller: the order of the sums is part of the result).
+def _pairwise_block(a, lo, n):
+    """numpy's pairwise sum of ``a[lo:lo + n]`` for ``n <= 128`` (see :func:`pairwise_sum`)."""
+    if n < 8:
+        res = -0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - n % 8:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
 
-    ``c = ((0 + num_r) + num_o) / ((0 + M_r) + M_o)`` and
+
+@compiled
+def pairwise_sum(a, lo, n):
+    """The pairwise summation of ``a[lo:lo + n]`` (1-d floats) that numpy's ``sum`` does.
+
+    ``0.0 + pairwise_sum(a, lo, n)`` is ``a[lo:lo + n].sum()`` bit for bit
+    (numpy starts the output at 0 and adds the pairwise sum of the row). The
+    pairwise sum: below 8 terms one after the other from ``-0.0``; up to
+    128 in 8 interleaved partial sums combined as ``((r0 + r1) + (r2 + r3))
+    + ((r4 + r5) + (r6 + r7))``, then the rest one by one; above, the sum of
+    the first half (a multiple of 8 terms) plus that of the rest, each
+    summed so. tests/formation_model/test_meeting_kernels.py holds it to
+    numpy's ``sum(axis=1)`` for lengths 0 to 5000.
+    """
+    if n <= 128:
+        return _pairwise_block(a, lo, n)
+    # numpy's halving, on an explicit stack of halves (numba's disk cache
+    # does not keep a recursive function): state 0 a half to sum, 1 its
+    # first half summed (held in ``lefts``), 2 both halves summed
+    los = np.empty(64, dtype=np.int64)
+    ns = np.empty(64, dtype=np.int64)
+    state = np.zeros(64, dtype=np.int64)
+    lefts = np.empty(64)
+    top = 0
+    los[0], ns[0] = lo, n
+    value = 0.0
+    while top >= 0:
+        m = ns[top]
+        if state[top] == 0 and m <= 128:
+            value = _pairwise_block(a, los[top], m)
+            top -= 1
+        elif state[top] == 2:
+            value = lefts[top] + value
+            top -= 1
+        else:
+            half = m // 2
+            half -= half % 8
+            if state[top] == 1:
+                lefts[top] = value
+            state[top] += 1
+            first = state[top] == 1
+            top += 1
+            los[top] = los[top - 1] if first else los[top - 1] + half
+            ns[top] = half if first else m - half
+            state[top] = 0
+    return value
+
+
+@compiled
+def meetings(P, O, b_idx, i_idx, w, num_r, num_o, theta, radius, band, extend):
+    """``gamma_i`` and ``d_ci`` of every follower from its participants' weights.
+
+    ``c = ((0 + num_r) + num_o) / ((0 + M_r) + M_o)`` with ``num_r``,
+    ``num_o`` the weighted sums of the robots' and of the obstacles'
+    positions (each on its own, by the caller: numpy's matmul, whose order
+    of operations is part of the result) and ``M_r``, ``M_o`` the sums of
+    their weights (:func:`pairwise_sum`, numpy's ``sum``), then
     :func:`meeting_bearing` for the participants ``(b_idx, i_idx)``;
     :func:`fading_meeting` for those whose other participants weigh less
     than :data:`EXACT_BELOW`, and (with ``extend``) for the followers that
@@ -259,10 +336,10 @@ def meetings(P, O, b_idx, i_idx, num_r, M_r, num_o, M_o, theta, radius, band, ex
         Obstacles, shared or per run [m].
     b_idx, i_idx : ndarray of int, shape (k,)
         The participants (:func:`participants`).
+    w : ndarray, shape (k, N + n_o)
+        Their weights (:func:`participants`), the robots' then the obstacles'.
     num_r, num_o : ndarray, shape (k, 2)
         ``sum_j w_j p_j`` over the robots and over the obstacles [m].
-    M_r, M_o : ndarray, shape (k,)
-        ``sum_j w_j`` over the same (the follower's own weight in ``M_r``).
     theta, radius : ndarray, shape (B, n)
         [rad], [m]
     band : ndarray, shape (B,)
@@ -277,6 +354,7 @@ def meetings(P, O, b_idx, i_idx, num_r, M_r, num_o, M_o, theta, radius, band, ex
         [rad], [m]
     """
     B, n = theta.shape
+    N, n_o = P.shape[1], O.shape[1]
     gamma = np.zeros((B, n))
     d_c = np.full((B, n), np.inf)
     shared = O.shape[0] == 1
@@ -291,7 +369,11 @@ def meetings(P, O, b_idx, i_idx, num_r, M_r, num_o, M_o, theta, radius, band, ex
                                                             radius[b, i], band[b])
     for a in range(b_idx.shape[0]):
         b, i = b_idx[a], i_idx[a]
-        M = (0.0 + M_r[a]) + M_o[a]
+        # M = 1 + W, the follower's own weight among the robots': as numpy,
+        # zeros plus the robots' sum, plus the obstacles' sum
+        M = 0.0 + (0.0 + pairwise_sum(w[a], 0, N))
+        if n_o:
+            M = M + (0.0 + pairwise_sum(w[a], N, n_o))
         if M - 1.0 < EXACT_BELOW:
             gamma[b, i], d_c[b, i] = fading_meeting(P[b], O[0 if shared else b], i, theta[b, i], radius[b, i],
                                                     band[b])

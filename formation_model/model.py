@@ -69,6 +69,7 @@ Guerra et al. 2015, eq. (1)-(3), (7)-(19), section 3.1.
 import functools
 import inspect
 import math
+import types
 
 import numpy as np
 
@@ -235,26 +236,27 @@ def avoidance_geometry(neighbours, P, theta, radius, band, clear, sq=None, exten
     d_c : ndarray, shape (B, n)
         Distance to the meeting point [m].
     """
-    bands = np.full(len(P), band) if np.ndim(band) == 0 else np.asarray(band, dtype=float).reshape(-1)
+    if isinstance(band, np.ndarray) and band.ndim:
+        bands = np.asarray(band, dtype=float).reshape(-1)
+    else:
+        bands = np.full(len(P), band, dtype=float)
     radius = np.ascontiguousarray(radius)
     obstacles = neighbours.obstacle_sets
     if sq is not None:
         # the dense case in three steps: the participants and their weights
-        # (compiled), the weighted sums (numpy's matmul and sum, whose order
-        # of operations is part of the result: the batch path's, one
-        # (1 x N) @ (N x 2) product per participant), the meeting points and
-        # the fading ones (compiled)
+        # (compiled), the weighted sums of the positions (numpy's matmul,
+        # whose order of operations is part of the result: the batch path's,
+        # one (1 x N) @ (N x 2) product per participant, the robots' and the
+        # obstacles' each on its own), the meeting points (compiled)
         b_idx, i_idx, w = participants(sq, clear, radius, bands)
         n_r = P.shape[1]
         num_r = np.matmul(w[:, None, :n_r], P[0] if len(P) == 1 else P[b_idx])[:, 0]
-        M_r = w[:, :n_r].sum(axis=1)
         if neighbours.n_obstacles:
-            w_o = w[:, n_r:]
-            num_o = np.matmul(w_o[:, None, :], obstacles[0] if len(obstacles) == 1 else obstacles[b_idx])[:, 0]
-            M_o = w_o.sum(axis=1)
+            O = obstacles[0] if len(obstacles) == 1 else obstacles[b_idx]
+            num_o = np.matmul(w[:, None, n_r:], O)[:, 0]
         else:
-            num_o, M_o = np.zeros((len(b_idx), 2)), np.zeros(len(b_idx))
-        return meetings(P, obstacles, b_idx, i_idx, num_r, M_r, num_o, M_o, theta, radius, bands, extend)
+            num_o = np.zeros((len(b_idx), 2))
+        return meetings(P, obstacles, b_idx, i_idx, w, num_r, num_o, theta, radius, bands, extend)
     gamma = np.zeros(theta.shape)
     d_c = np.full(theta.shape, np.inf)
     inside = clear <= radius
@@ -322,7 +324,8 @@ def _check_shapes(records, robots, obstacles):
 def _on_active_runs(method):
     """A batched callback asked for fewer rows than the batch has is answered
     by the model of those runs (:meth:`FormationModel.active`); written once
-    here for every callback taking ``x`` and ``p``."""
+    here for every callback taking ``x`` and ``p``. The method itself is
+    ``callback.on_every_run`` (a single record's model calls it directly)."""
     names = list(inspect.signature(method).parameters)[1:]
     at_x, at_p = names.index("x"), names.index("p")
 
@@ -331,6 +334,7 @@ def _on_active_runs(method):
         if self.batched and len(args[at_x]) != self.B:
             return method(self.active(args[at_p]), *args)
         return method(self, *args)
+    callback.on_every_run = method
     return callback
 
 
@@ -401,6 +405,7 @@ class FormationModel:
         self._all_in = tuple(np.full((B, n), loc, dtype=np.int64) for loc in range(len(LOCATIONS)))
         # what the kinks of U3 read per run (avoidance.kinks)
         self._bands = np.full(B, self.meeting_band) if np.ndim(self.meeting_band) == 0 else self.meeting_band[:, 0]
+        self._band_rows = self._bands[:, None]
         den = [key for key, _ in LAW_CODES].index("denominator")
         self._kink_prm = tuple(np.ascontiguousarray(self._law_prm[:, LAW_PARAMS.index(k)])
                                for k in ("v_max", "rho_2", "d_min", "d_max", "omega_max")) + (
@@ -433,6 +438,11 @@ class FormationModel:
         self._active = Memo(self._model_of_runs)
         # whether a follower avoids, per mode array (modes change only at events)
         self._avoiding = Memo(lambda key: bool((np.frombuffer(key, dtype=np.int64) == AVOIDANCE).any()))
+        if not self.batched:
+            # a single record has no active runs to choose: its callbacks
+            # (hundreds of thousands of calls in a continuous run) skip that test
+            for name in _CALLBACKS:
+                setattr(self, name, types.MethodType(getattr(FormationModel, name).on_every_run, self))
 
     def active(self, p):
         """The model of the runs a batched callback is called for.
@@ -557,7 +567,7 @@ class FormationModel:
     def _clearance(self, t, x):
         """Clearance of every follower [m], the positions and (dense case) the
         squared distances it was computed from, which the meeting points reuse."""
-        P = self.positions(t, x).reshape(-1, self.n + 1, 2)
+        P = positions_kernel(self._rows(x), self._pose_rows(t), self.n)
         if self.neighbours.dense:
             sq, clear = self.neighbours.dense_block(P)
             return clear, P, sq
@@ -568,7 +578,7 @@ class FormationModel:
         continued beyond the exit guard."""
         clear, P, sq = self._clear(t, x)
         TH = self._rows(x)[:, 2 * self.n:3 * self.n]
-        return avoidance_geometry(self.neighbours, P, TH, self._r_exit, self.meeting_band, clear, sq, extend=True)
+        return avoidance_geometry(self.neighbours, P, TH, self._r_exit, self._band_rows, clear, sq, extend=True)
 
     def _location_surfaces(self, loc, t, x):
         """Both surfaces of location ``loc`` for every follower, (B, n, 2)."""
@@ -760,3 +770,7 @@ class FormationModel:
         f0, fm, f1 = self._inputs(t), self._inputs(t + h / 2), self._inputs(t + h)
         return self._out(x, rk4_kernel(self._rows(x), U, d0, dm, d1, f0.reshape(-1, 3 * n),
                                        fm.reshape(-1, 3 * n), f1.reshape(-1, 3 * n), *self._gains, n, h))
+
+
+#: The callbacks that answer for the active runs of a batch (:func:`_on_active_runs`).
+_CALLBACKS = tuple(name for name, member in vars(FormationModel).items() if hasattr(member, "on_every_run"))

@@ -591,14 +591,13 @@ def _member(fn, p, k, memos, key, column=None):
         # the state's bytes (docs/design.md §4, rule 3), not np.array_equal:
         # a tenth of the cost, and 0.0 and -0.0 are not taken for each other
         y_bytes = y.tobytes()
-        if memo[0] == t and memo[1] == y_bytes:
-            v = memo[2]
-        else:
+        if memo[0] != t or memo[1] != y_bytes:
             v = fn(t, y, p)
-            memo[0], memo[1], memo[2] = t, y_bytes, v
+            # a function of several values per copy is remembered as rows
+            memo[0], memo[1], memo[2] = t, y_bytes, v if column is None else np.atleast_2d(v)
+        v = memo[2]
         if column is None:
             return pick(v, k)
-        v = np.atleast_2d(v)
         return float(v[k if v.shape[0] > 1 else 0, column])
     return g
 

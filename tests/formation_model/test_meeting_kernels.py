@@ -1,7 +1,8 @@
 """The compiled loops of the dense avoidance geometry and of U3's kinks, compiled and as plain Python.
 
-``geometry.participants`` and ``geometry.meetings`` (the dense path of
-``model.avoidance_geometry``, around numpy's weighted sums) and
+``geometry.participants``, ``geometry.meetings`` and
+``geometry.pairwise_sum`` (the dense path of ``model.avoidance_geometry``,
+around numpy's matmul) and
 ``avoidance.kinks`` (``FormationModel.k_avoidance``): each run compiled and
 as the plain function (``.py_func``; the function itself without numba or
 with FORMATION_NUMBA=0), the two giving the same bits, and both held to
@@ -66,8 +67,8 @@ def test_participants_and_meetings_compiled_plain_and_numpy(B, n_o, shared):
             for g, r in zip(got, ref):
                 assert g.tobytes() == r.tobytes()
             k = len(b_idx)
-            sums = rng.normal(size=(k, 2)), rng.uniform(1, 2, k), rng.normal(size=(k, 2)), rng.uniform(0, 1, k)
-            both(geometry.meetings, P, nb.obstacle_sets, b_idx, i_idx, *sums, theta, radius, bands, extend)
+            sums = rng.normal(size=(k, 2)), rng.normal(size=(k, 2))
+            both(geometry.meetings, P, nb.obstacle_sets, b_idx, i_idx, w, *sums, theta, radius, bands, extend)
     assert seen > 40                      # many participants were compared
 
 
@@ -83,15 +84,30 @@ def test_meetings_fade_and_placeholders():
     sq, clear = nb.dense_block(P)
     b_idx, i_idx, w = both(geometry.participants, sq, clear, radius, band)
     assert list(i_idx) == [0]
-    n_r = 3
-    num_r = np.matmul(w[:, None, :n_r], P[0])[:, 0]
-    M_r = w[:, :n_r].sum(axis=1)
-    zeros = np.zeros((1, 2)), np.zeros(1)
+    num_r = np.matmul(w[:, None, :3], P[0])[:, 0]
+    zeros = np.zeros((1, 2))
     fade = [geometry.fading_meeting(P[0], nb.obstacles, i, theta[0, i], radius[0, i], band[0]) for i in range(2)]
-    g, d = both(geometry.meetings, P, nb.obstacle_sets, b_idx, i_idx, num_r, M_r, *zeros, theta, radius, band, False)
+    g, d = both(geometry.meetings, P, nb.obstacle_sets, b_idx, i_idx, w, num_r, zeros, theta, radius, band, False)
     assert (g[0, 0], d[0, 0]) == fade[0] and (g[0, 1], d[0, 1]) == (0.0, np.inf)
-    g, d = both(geometry.meetings, P, nb.obstacle_sets, b_idx, i_idx, num_r, M_r, *zeros, theta, radius, band, True)
+    g, d = both(geometry.meetings, P, nb.obstacle_sets, b_idx, i_idx, w, num_r, zeros, theta, radius, band, True)
     assert (g[0, 0], d[0, 0]) == fade[0] and (g[0, 1], d[0, 1]) == fade[1]
+
+
+def test_pairwise_sum_is_numpys_row_sum():
+    """``0.0 + geometry.pairwise_sum`` is numpy's ``sum(axis=1)`` of the rows
+    of a weight block (as ``meetings`` reads them: a column range of a
+    C-ordered array) bit for bit, for every length through the three
+    branches of numpy's pairwise summation (below 8, up to 128, above) and
+    several levels of its halving."""
+    rng = np.random.default_rng(7)
+    for n in list(range(0, 40)) + [63, 64, 65, 127, 128, 129, 130, 200, 257, 300, 1000, 1031, 5000]:
+        for _ in range(20):
+            W = rng.random((3, n + 5)) * rng.choice([1.0, 1e3, 1e-3])
+            W[rng.random(W.shape) < 0.2] = 0.0
+            want = W[:, 2:2 + n].sum(axis=1)
+            for r in range(3):
+                got = both(geometry.pairwise_sum, W[r], 2, n)
+                assert np.float64(0.0 + got).tobytes() == want[r].tobytes()
 
 
 def _numpy_kinks(sq, r_exit, band, d_c, v_max, rho_2, d_min, d_max, omega_max, literal):
