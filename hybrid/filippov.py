@@ -72,11 +72,14 @@ def _rates(plan, p, t, x, v, x_scale, with_time, out):
     dt = h if with_time else 0.0
     # one pair of probe points for all surfaces, so that a model caching on
     # the state shares its work between them
-    xp, xm = x + h * v, x - h * v
-    values = [(fn(t + dt, xp, p), fn(t - dt, xm, p)) for fn in fns]
+    step = h * v
+    xp, xm = x + step, x - step
+    tp, tm = t + dt, t - dt
+    values = [(fn(tp, xp, p), fn(tm, xm, p)) for fn in fns]
+    two_h = 2.0 * h
     for n, (f, k) in enumerate(picks):
         plus, minus = values[f]
-        out[n] = (pick(plus, k) - pick(minus, k)) / (2.0 * h)
+        out[n] = (pick(plus, k) - pick(minus, k)) / two_h
     return out
 
 
