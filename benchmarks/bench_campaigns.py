@@ -11,8 +11,9 @@ Rows (``what``, ``now``, ``reference`` measured in the same run, ``target``, ``m
 
 - ``formation ensemble paper --semantics sampled --runs N --workers 1``:
   runs/s of the whole process; reference: one chunk of 64 runs in-process,
-  the engine alone, with the chunk reduction (:mod:`campaigns.monitor`) and
-  with the trace-by-trace reduction (``campaigns.jobs.reduce_trace``), and
+  the engine alone, with the chunk reduction (:mod:`campaigns.monitor`; its
+  ``formation_model.signals`` part apart) and with the trace-by-trace
+  reduction (``campaigns.jobs.reduce_trace``), and
   the solution check of one run (``formation_model.verify_trace``) with its
   share of a run at ``campaigns.jobs.CHECK_RATE``;
 - the same with 2 local workers: ratio to one worker (target >= 1.8x);
@@ -67,7 +68,7 @@ def _chunk_reference(runs=64):
     from campaigns import monitor
     from campaigns.ensemble import ensemble_spec
     from campaigns.jobs import CHECK_FACTOR, CHECK_RATE, reduce_trace, scenario_of_run
-    from formation_model import scenario, simulate_batch, verify_trace
+    from formation_model import scenario, signals, simulate_batch, verify_trace
 
     base = scenario.load("paper", overrides={"semantics": "sampled"})
     spec = ensemble_spec(base, semantics="sampled", perturb=PERTURB, seed=0)
@@ -81,13 +82,17 @@ def _chunk_reference(runs=64):
     chunk = time.perf_counter() - t
     t = time.perf_counter()
     for tr in traces:
+        signals(tr)
+    sig = time.perf_counter() - t
+    t = time.perf_counter()
+    for tr in traces:
         reduce_trace(tr)
     per_trace = time.perf_counter() - t
     t = time.perf_counter()
     verify_trace(traces[0], factor=CHECK_FACTOR)
     check = time.perf_counter() - t
     return {"engine": runs / engine, "monitor": runs / (engine + chunk), "reduce_trace": runs / (engine + per_trace),
-            "reduce_ms": (1e3 * chunk / runs, 1e3 * per_trace / runs),
+            "reduce_ms": (1e3 * chunk / runs, 1e3 * per_trace / runs, 1e3 * sig / runs),
             "check": (check, 1e3 * check * CHECK_RATE["sampled"])}
 
 
@@ -135,9 +140,10 @@ def main():
         r1 = runs / w1
         row(f"ensemble sampled --runs {runs} --workers 1 (whole process)", f"{r1:.1f} runs/s ({w1:.0f} s)",
             f"chunk of 64 in-process: engine alone {ref['engine']:.1f}, + chunk reduction {ref['monitor']:.1f}, "
-            f"+ reduce_trace {ref['reduce_trace']:.1f} runs/s (reduction {ref['reduce_ms'][0]:.1f} vs "
-            f"{ref['reduce_ms'][1]:.1f} ms/run); solution check of one run {ref['check'][0]:.2f} s "
-            f"({ref['check'][1]:.0f} ms a run at the check rate)", ">= 40 runs/s", r1 >= 40)
+            f"+ reduce_trace {ref['reduce_trace']:.1f} runs/s (reduction {ref['reduce_ms'][0]:.1f} ms/run, "
+            f"signals {ref['reduce_ms'][2]:.1f} of it, vs {ref['reduce_ms'][1]:.1f}); "
+            f"solution check of one run {ref['check'][0]:.2f} s ({ref['check'][1]:.0f} ms a run at the check rate)",
+            ">= 40 runs/s", r1 >= 40)
         w2, _ = _cli(*ens, "--workers", 2, "--out", tmp / "w2")
         r2 = runs / w2
         row("same, 2 local workers", f"{r2:.1f} runs/s = {r2 / r1:.2f}x one worker", "1 worker above",

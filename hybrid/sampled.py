@@ -44,11 +44,13 @@ class _SampledRun(_Run):
 class _RowEval:
     """Guards and resets of run ``b`` of a batched system: callbacks get the
     run's state as a batch of one ``(1, n_state)`` and its `BatchParams`.
-    The first sweep reuses the batch's function values at this sample."""
+    The first sweep reuses the batch's function values at this sample, and
+    its candidate agents are those the batch's guard evaluation found."""
 
-    def __init__(self, system, P1, prefill):
+    def __init__(self, system, P1, prefill, agents):
         self.sys, self.P1 = system, P1
         self._prefill = prefill
+        self._agents = agents
         self._x, self._x1 = None, None
 
     def first_cache(self):
@@ -65,12 +67,10 @@ class _RowEval:
         return e.guard.truth(lambda atom: _batch_violation(atom, t, x1, self.P1, cache, copies), tol)[0]
 
     def candidates(self, modes, t, x, tol, cache):
-        mask = np.zeros(self.sys.n_agents, dtype=bool)
-        for occ in self.sys.occupancy(modes).locations:
-            a, base = occ.automaton, occ.base
-            for e in a.outgoing[occ.location]:
-                mask[base:base + a.copies] |= occ.mask & self._truth(e, a.copies, t, x, tol, cache)
-        return np.flatnonzero(mask).tolist()
+        # `_Run.fire` asks once, at the batch's state, modes and tolerance: the
+        # agents with an enabled edge are the row's of the batch's evaluation
+        # (the same violations, sliced into the prefill), in agent order
+        return self._agents
 
     def enabled(self, i, mode, t, x, tol, cache):
         ag = self.sys.agents[i]
@@ -212,14 +212,16 @@ class _BatchedCallbacks(_Callbacks):
     def edge_rows(self, t, X, M):
         # one guard evaluation for the batch at exact thresholds (tol 0, the
         # sampled rule); a run's evaluator starts from its rows of the values
+        # and of the candidate agents
         cache = {}
-        for row in np.flatnonzero(self.candidates(t, X, M, 0.0, cache)):
-            yield row, X[row], self.row_eval(int(row), cache)
+        agents = self.candidates(t, X, M, 0.0, cache)
+        for row in np.flatnonzero(agents.any(axis=1)):
+            yield row, X[row], self.row_eval(int(row), cache, np.flatnonzero(agents[row]).tolist())
 
     def candidates(self, t, X, M, tol, cache):
-        """Boolean ``(m,)``: runs in which some agent may have an enabled edge."""
+        """Boolean ``(m, n_agents)``: the agents of each run with an enabled edge."""
         P = self.P
-        mask = np.zeros(X.shape[0], dtype=bool)
+        mask = np.zeros(M.shape, dtype=bool)
         for a, base, _ in self._slots:
             Ma = M[:, base:base + a.copies]
 
@@ -231,19 +233,19 @@ class _BatchedCallbacks(_Callbacks):
                 here = Ma == li
                 if not here.any():
                     continue
-                # the copies of this location for which some edge holds, then the runs
+                # the copies of this location for which some edge holds
                 enabled = edges[0].guard.truth(violation, tol)
                 for e in edges[1:]:
                     enabled = enabled | e.guard.truth(violation, tol)
-                mask |= (here & enabled).any(axis=1)
+                mask[:, base:base + a.copies] |= here & enabled
         return mask
 
-    def row_eval(self, row, cache):
+    def row_eval(self, row, cache, agents):
         P1 = self._P1.get(row)
         if P1 is None:
             P1 = self._P1[row] = self.P.take([row])
         prefill = {key: val[row:row + 1] for key, val in cache.items()}
-        return _RowEval(self.sys, P1, prefill)
+        return _RowEval(self.sys, P1, prefill, agents)
 
     def sigma(self, t, X, M, surface_tol):
         sys, P = self.sys, self.P
