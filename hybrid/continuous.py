@@ -295,7 +295,7 @@ class _Continuous:
                     kwargs["first_step"] = min(first_step, kwargs.get("first_step", np.inf), t_bound - t)
                 sol = integrate(self.rhs, (t, t_bound), x, method=sem.method,
                                 rtol=sem.rtol, atol=sem.atol, max_step=sem.max_step, events=fns or None,
-                                dense_output=t_eval is not None, **kwargs)
+                                dense_output=True, **kwargs)
                 r.nstep += max(0, sol.t.size - 1)
                 if sol.status == -1:
                     raise _Stop("solver_failed", f"solve_ivp failed at t={float(sol.t[-1])!r}: {sol.message}")
@@ -474,8 +474,13 @@ class _Continuous:
         state (``t_end`` is the solver's last node, or a probed event before it)."""
         r = self.r
         if t_eval is None:
+            # the solver's nodes before t_end (an event located before the
+            # last node ends the segment there)
             for tt, yy in zip(sol.t[1:], sol.y.T[1:]):
+                if tt >= t_end:
+                    break
                 r.record(float(tt), yy)
+            r.record(t_end, x_end)
             return
         inside = t_eval[(t_eval > t_start) & (t_eval < t_end)]
         for tt in inside:
@@ -511,14 +516,14 @@ def _probe(sol, t_start, fns, t_eval, probed):
         or None when every sign change is at a node (then ``sol``'s own
         event, if any, stands).
     """
-    if t_eval is None or not fns or sol.t.size < 2:
+    if not fns or sol.t.size < 2:
         return None
     nodes = sol.t
     t_end = float(nodes[-1])
-    probes = t_eval[(t_eval > t_start) & (t_eval < t_end)]
+    probes = np.zeros(0) if t_eval is None else t_eval[(t_eval > t_start) & (t_eval < t_end)]
     probes = probes[~np.isin(probes, nodes)]
     if probes.size == 0:
-        return None
+        return _cut_step(sol, fns, probed)
     # each probe with the nodes of its step: the pairs the solver never compared
     step = np.searchsorted(nodes, probes)
     steps = np.unique(step)
@@ -552,6 +557,41 @@ def _probe(sol, t_start, fns, t_eval, probed):
             continue
         root = _brent(fn, sol.sol, a, b)
         if root is not None and root < t_end and (best is None or root < best[0]):
+            best = (root, [n])
+    if best is None and not np.any((probes > nodes[-2]) & (probes < t_end)):
+        return _cut_step(sol, fns, probed)
+    return best
+
+
+def _cut_step(sol, fns, probed):
+    """The first sign change the solver did not compare in a step that a
+    terminal event cut short (``hybrid/engine.py``, Probes).
+
+    ``solve_ivp`` compares each function's signs at the two ends of the
+    steps it takes; when an event ends the integration inside a step, the
+    last point ``sol.t[-1]`` is the event, not that step's end, so the pair
+    (last node, event) was never compared: a function that changed sign
+    between them crossed unseen before the event. Only the functions that
+    did not fire in that step are read (a fired one's root is the event).
+
+    Returns
+    -------
+    (t, [n]) or None
+        As `_probe`.
+    """
+    if sol.status != 1 or sol.t.size < 2:
+        return None
+    a, b = float(sol.t[-2]), float(sol.t[-1])
+    ya, yb = np.ascontiguousarray(sol.y[:, -2]), np.ascontiguousarray(sol.y[:, -1])
+    best = None
+    for n, fn in enumerate(fns):
+        if not probed[n] or (sol.t_events[n].size and sol.t_events[n][-1] > a):
+            continue
+        ga, gb = fn(a, ya), fn(b, yb)
+        if ga == 0.0 or not ((ga < 0.0 < gb and fn.direction >= 0) or (ga > 0.0 > gb and fn.direction <= 0)):
+            continue
+        root = _brent(fn, sol.sol, a, b)
+        if root is not None and root < b and (best is None or root < best[0]):
             best = (root, [n])
     return best
 
