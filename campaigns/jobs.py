@@ -35,6 +35,7 @@ import numpy as np
 from hybrid import jsonio
 from formation_model import (scenario as scenario_mod, signals, simulate_batch, simulate_scenario,
                              verify_trace)
+from formation_model.simulation import SOLUTION_FACTOR
 from reports import registry
 
 from . import monitor
@@ -65,14 +66,9 @@ SPEC_VERSION = 2
 #: (the Filippov flow inside DOP853). Hence a stated random subset.
 CHECK_RATE = {"sampled": 0.02, "continuous": 0.1}
 #: Residual bound of the check in campaigns, in units of the trace's ``atol +
-#: rtol |x|`` (continuous; sampled steps are compared to round-off). The
-#: nominal continuous ``paper`` trace at ``rtol = atol = 1e-6`` (one trace,
-#: x86_64) reaches 100-330 over one sample where the flow is not Lipschitz
-#: (the differentiator's ``|e|^(1/2)``, ``|e|^(3/4)`` terms, omega saturated
-#: in avoidance): RK45's own error there, proportional to the tolerance (318,
-#: 3.1, 0.03 at 1e-6, 1e-8, 1e-10 for the sample at 14.33 s). The wrong side
-#: after a sliding exit gave 1e4 and more on the same run.
-CHECK_FACTOR = 1000.0
+#: rtol |x|`` (continuous; sampled steps are compared to round-off): the
+#: model's own, the one ``formation verify`` uses (the reason is there).
+CHECK_FACTOR = SOLUTION_FACTOR
 #: First spawn-key entry of the streams that pick the checked runs: apart
 #: from every run's own stream ``(k,)`` (run indices stay below it).
 CHECK_STREAM = 2 ** 31

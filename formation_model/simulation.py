@@ -22,13 +22,26 @@ from .model import LOCATIONS, FormationModel, avoidance_geometry, check_batch_va
 from .supervisor import build_system, initial_modes
 
 __all__ = ["simulate_scenario", "simulate_batch", "semantics_of", "signals", "summary", "min_pair_distances",
-           "system_of_trace", "verify_trace", "CHUNK_SIZE"]
+           "system_of_trace", "verify_trace", "CHUNK_SIZE", "SOLUTION_FACTOR"]
 
 #: Runs simulated together by :func:`simulate_batch` unless told otherwise: a
 #: 60 s ``paper`` trace is about 1.3 MB, so a chunk holds ~130 MB of traces,
 #: and 100 runs already amortise the per-sample cost of the engine (see
 #: benchmarks/bench_batch.py).
 CHUNK_SIZE = 100
+#: Residual bound of :func:`verify_trace` for continuous traces, in units of
+#: the trace's ``atol + rtol |x|`` (``hybrid.check_solution``'s ``factor``;
+#: sampled steps are compared to round-off whatever it is). The generic
+#: default of ``hybrid`` (100) is for smooth flows; this model's flow is not
+#: Lipschitz everywhere (the differentiator's ``|e|^(1/2)``, ``|e|^(3/4)``
+#: terms, ``omega`` saturated in avoidance, the meeting point a few
+#: centimetres from a follower), and there RK45's own local error over one
+#: sample of the nominal continuous ``paper`` trace at ``rtol = atol = 1e-6``
+#: reaches 100-650 (x86_64): proportional to the tolerance (318, 3.1, 0.03 at
+#: 1e-6, 1e-8, 1e-10 for the sample at 14.33 s), so the solver's error, not a
+#: wrong trace. A wrong side after a sliding exit gave 1e4 and more on the
+#: same run, a crossing missed inside a step 2.9e4.
+SOLUTION_FACTOR = 1000.0
 
 
 def semantics_of(sc, semantics=None):
@@ -377,11 +390,13 @@ def verify_trace(trace, **options):
     ----------
     trace : hybrid.Trace
     **options
-        Passed to :func:`hybrid.check_solution` (``factor``, ``window``, ...).
+        Passed to :func:`hybrid.check_solution` (``factor``, ``window``,
+        ...); ``factor`` defaults to :data:`SOLUTION_FACTOR`.
 
     Returns
     -------
     hybrid.SolutionCheck
     """
     system, owners = system_of_trace(trace)
+    options.setdefault("factor", SOLUTION_FACTOR)
     return hybrid.check_solution(system, trace, owners=owners, **options)

@@ -31,7 +31,12 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    of the trace's ``rtol``/``atol``) from the segment's first sample
    through its samples, restarted from the trace's own sample every
    ``window`` samples (the windows overlap by one sample, so every sample
-   but a segment's first is predicted from an earlier one), and at every
+   but a segment's first is predicted from an earlier one; by default
+   from the one before it: the local error, which is what a solver's
+   tolerance bounds. Over a longer window the residual also holds the
+   flow's amplification of the earlier samples' local errors, which no
+   tolerance bounds, and an honest trace of an ill-conditioned stretch
+   fails it: measured in docs/interfaces.md), and at every
    sample where a declared kink of the flow (``Location(kinks=...)``) sits
    in the zero band, where the engine restarted the solver. The residual
    of a sample is ``max_i |x_i - x_ref_i| / (atol + rtol |x_ref_i|)`` with
@@ -92,8 +97,12 @@ VIOLATION_KINDS = ("residual", "side", "guard", "reset", "zoh")
 #: A continuous sample passes when its residual (in units of the trace's own
 #: ``atol + rtol |x|``) is at most this (measured in docs/interfaces.md).
 DEFAULT_FACTOR = 100.0
-#: Samples per re-integration window of a continuous segment (rule 1).
-DEFAULT_WINDOW = 10
+#: Samples per re-integration window of a continuous segment (rule 1): 1,
+#: each sample predicted from the one before it (the local error). On the
+#: continuous ``paper`` trace the windows of 10 samples used before gave
+#: 1643 units at 45.93 s against at most 109 sample by sample, with a
+#: reference converged to 1e-11 (docs/interfaces.md, solution check).
+DEFAULT_WINDOW = 1
 #: Relative round-off tolerance of the deterministic comparisons (rules 3, 4).
 ZOH_TOL = 1e-12
 #: Zero band of the side rule, in units of ``event_tol`` (rules 1, 2).

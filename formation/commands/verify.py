@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 
 import formation_model
-import hybrid
+from formation_model.simulation import SOLUTION_FACTOR
 
 from .. import common
 
@@ -35,9 +35,9 @@ def register(subparsers) -> argparse.ArgumentParser:
                                           "zero-order-hold rules of hybrid.check_solution); exit 1 if the "
                                           "trace is not a solution.")
     p.add_argument("target", metavar="TARGET", help="a run folder or a trace.npz file")
-    p.add_argument("--factor", type=float, default=hybrid.verify.DEFAULT_FACTOR, metavar="F",
+    p.add_argument("--factor", type=float, default=SOLUTION_FACTOR, metavar="F",
                    help="continuous traces: largest residual accepted, in units of the trace's "
-                        f"atol + rtol |x| (default {hybrid.verify.DEFAULT_FACTOR:g})")
+                        f"atol + rtol |x| (default {SOLUTION_FACTOR:g}, the bound campaigns count runs by)")
     common.add_json_option(p)
     return p
 
