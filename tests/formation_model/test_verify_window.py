@@ -13,8 +13,9 @@ that the first number measures the flow and not the trace:
 - the reference is converged: the same prediction at reference tolerances
   1e-7 and 1e-11 agrees to 1 %;
 - the flow amplifies: moving the window's first state by one unit of
-  tolerance in one component moves the prediction ten samples on by
-  hundreds of units.
+  tolerance in one component moves the prediction ten samples on by about
+  a thousand units (950-1260 for follower 1's position and heading when
+  written).
 
 So a solver whose every step is within tolerance (the only error an
 adaptive solver controls) produces such a trace; the check's default is the
@@ -68,4 +69,4 @@ def test_ten_samples_ahead_the_residual_is_the_flows_amplification(stretch):
         x = stretch.x.copy()
         x[0, c] += atol + rtol * abs(x[0, c])
         gains.append(abs(_worst(dataclasses.replace(stretch, x=x), window=10) - ahead))
-    assert max(gains) > 50.0, gains
+    assert min(gains) > 300.0, gains
