@@ -30,16 +30,16 @@ CLAIMS = [
     ("sampled_corrected", "zeno_none", "follower[0]", "187/200"),
     ("sampled_corrected", "zeno_none", "follower[1]", "78/200"),
     ("sampled_corrected", "zeno_none", "follower[2]", "122/200"),
-    ("continuous", "no_contact", None, "(98/98)"),
-    ("continuous", "following_z1_le_Delta", "follower[1]", "56/56 (of 98)"),
-    ("continuous", "following_z1_le_Delta", "follower[2]", "94/94 (of 98)"),
-    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "29/98"),
-    ("continuous", "eq11_eps_f_envelope", "follower[0]", "20/98"),
-    ("continuous", "eq11_eps_f_envelope", "follower[1]", "9/56 (of 98)"),
-    ("continuous", "eq11_eps_f_envelope", "follower[2]", "88/94 (of 98)"),
-    ("continuous", "zeno_none", "follower[0]", "98/98"),
-    ("continuous", "zeno_none", "follower[1]", "94/98"),
-    ("continuous", "zeno_none", "follower[2]", "84/98"),
+    ("continuous", "no_contact", None, "(99/99)"),
+    ("continuous", "following_z1_le_Delta", "follower[1]", "47/47 (of 99)"),
+    ("continuous", "following_z1_le_Delta", "follower[2]", "91/91 (of 99)"),
+    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "37/99"),
+    ("continuous", "eq11_eps_f_envelope", "follower[0]", "25/99"),
+    ("continuous", "eq11_eps_f_envelope", "follower[1]", "9/47 (of 99)"),
+    ("continuous", "eq11_eps_f_envelope", "follower[2]", "87/91 (of 99)"),
+    ("continuous", "zeno_none", "follower[0]", "99/99, 99/99"),
+    ("continuous", "zeno_none", "follower[1]", "99/99 and 91/99"),
+    ("continuous", "zeno_none", "follower[2]", "and 91/99"),
 ]
 
 
@@ -88,8 +88,11 @@ def test_readme_statuses_and_closest_approaches_are_the_evidence():
     summary = json.loads((ROOT / "docs" / "evidence" / "continuous" / "summary.json").read_text())
     assert sorted(int(r["run"]) for r in failed) == summary["solution_check"]["failed"]
     assert f"picked {len(checked)} of the\n  100 runs" in README
-    assert f"{len(checked) - len(failed)} of the {len(checked)} is a solution" in README
-    assert f"runs {failed[0]['run']} and {failed[1]['run']} are not" in README
+    assert f"{len(checked) - len(failed)} of the {len(checked)} are solutions" in README
+    named = " and ".join(r["run"] for r in failed)
+    assert (f"run {named} is\n  not" if len(failed) == 1 else f"runs {named} are not") in README
+    for r in failed:
+        assert f"{float(r['solution_residual']):.0f} units" in README
     lam = 0.5
     at_lambda = sum(abs(float(r["min_separation"]) - lam) < 1e-12 for r in rows)
     assert f"in {at_lambda}/{len(rows)} runs" in README
