@@ -51,9 +51,9 @@ surfaces at perturbed states. Hence the memos, each a :class:`hybrid.Memo`
 (states recognised by array identity, docs/design.md §4): the bearing of
 the leader, the clearance with its distance block, the meeting points and
 each location's surfaces per point; the leader's pose, the
-differentiator's inputs and the disturbances' held parts per instant; the model of the runs still active
-per set of runs. Memo hits return the very arrays computed before, so
-results do not depend on the memos.
+differentiator's inputs and the disturbances' held parts per instant; the
+model of the runs still active per set of runs. Memo hits return the very
+arrays computed before, so results do not depend on the memos.
 
 Every formula is evaluated by the loops of :mod:`formation_model.kernels`
 (compiled when numba is installed, plain Python with the same bits
