@@ -70,8 +70,9 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   stored samples. A step that an event cuts short ends at the event, which
   the solver never compared with the step's last node: a function that did
   not fire and changed sign between them crossed first, and is located
-  there the same way (a kink stop inside a steep surface's dip, say). Sliding exits (``1 - |sigma_eq|``, as smooth as the state,
-  each evaluation a solve for the equivalent value) are left to the nodes.
+  there the same way (a kink stop inside a steep surface's dip, say).
+  Sliding exits (``1 - |sigma_eq|``, as smooth as the state, each
+  evaluation a solve for the equivalent value) are left to the nodes.
 - **Breaks** (continuous). A system's ``breaks(p)`` are instants where its
   flow jumps in time (an input held over intervals changes). The solver
   never steps over one: it stops there and restarts, and the stages of a

@@ -25,7 +25,6 @@ local error (``hybrid.verify.DEFAULT_WINDOW = 1``).
 import dataclasses
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 import formation_model
