@@ -312,8 +312,9 @@ class System:
         systems: ``(m, n_agents, n_slots)``); slots an agent's location does
         not have are ignored. The engine uses it wherever it needs all
         surfaces at one state (the sides of a sample, the surfaces after an
-        event); Filippov rates still probe the location's own surface
-        functions, which it must equal bit for bit.
+        event, and the Filippov rates of a sliding set whose surfaces
+        belong to several locations' functions: one call per probe point);
+        it must equal the locations' own surface functions bit for bit.
     breaks : callable, optional
         ``breaks(p) -> times``: the instants [s], sorted, at which the
         dynamics are discontinuous in time (an input held over intervals

@@ -43,9 +43,13 @@ def probe_plan(system, modes, keys):
     -------
     fns : list of callable
         The distinct surface functions ``s(t, x, p)`` of the keys (the copies
-        of a family share one, evaluated vectorized).
+        of a family share one, evaluated vectorized); when there are several
+        and the system has a ``surfaces`` callback, that callback alone
+        (every agent's values, one call).
     picks : list of (int, int)
-        Per key, the index of its function in ``fns`` and its copy index.
+        Per key, the index of its function in ``fns`` and the index of the
+        key's value in what it returns (the copy, or the flat index of
+        ``(agent, slot)`` in the surfaces callback's matrix).
     """
     fns, where, picks = [], {}, []
     for a, j in keys:
@@ -56,6 +60,17 @@ def probe_plan(system, modes, keys):
             n = where[id(fn)] = len(fns)
             fns.append(fn)
         picks.append((n, ag.copy))
+    if len(fns) > 1 and system.surfaces is not None:
+        # several surface functions (agents in different locations): the
+        # system's surfaces callback gives every agent's values in one call
+        # (System(surfaces=...): the same values), one evaluation per probe
+        # point instead of one per function
+        shape = system.occupancy(modes).used.shape
+        frozen = np.array(modes, copy=True)
+
+        def every_surface(t, x, p):
+            return system.checked_surfaces(t, x, p, frozen, shape)
+        return [every_surface], [(0, a * shape[1] + j) for a, j in keys]
     return fns, picks
 
 
