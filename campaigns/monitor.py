@@ -20,9 +20,10 @@ the supervisor already computed at every sample (the leader's pose, the
 operands the supervisor saw, is ``LeaderPath.state_each``: one evaluation
 per instant for the whole chunk, ~0.4 ms a run where it was ~12 ms sample
 by sample); the registry ~14 ms, a formula call per mode visit and bound
-and a ``check_upper_bound`` per follower and bound, now ~5 ms
-(:func:`reports.registry.margins`: a formula call per follower and bound,
-one reduction for the run).
+and a ``check_upper_bound`` per follower and bound, now ~6 ms
+(:func:`reports.registry.followers_of` ~1 ms, :func:`reports.registry.margins`
+~5 ms: a formula call per follower and bound, one reduction for the run;
+128-run chunk, loaded machine).
 What would remove the geometry lives in the model (docs/design.md §11, a
 campaign's flow): the supervisor recording per sample what it computes
 anyway (clearance, ``gamma``, ``d_c``); a stacked copy of ``signals``

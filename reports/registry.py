@@ -547,8 +547,8 @@ def margins(followers: Sequence[FollowerSignals], bounds: Sequence[Bound] = BOUN
     What a campaign's row keeps of a bound: ``(c.holds, c.margin)`` of
     ``c = b.check(f)``, the same values. The bounds declared by an
     :class:`Upper` are reduced together, every follower and bound in one
-    pass (``check_upper_bound`` per follower and bound was ~10 ms of a 60 s
-    ``paper`` run, issue 19): the margin is the smallest ``bound - value``
+    pass (the checks one by one, ``evaluate``, take ~10 ms of CPU a 60 s
+    ``paper`` run, this ~5 ms; issue 19): the margin is the smallest ``bound - value``
     over the checked samples (``-inf`` where the signal is not finite, or
     the difference not a number), and the bound holds when it is not below
     ``-atol``. The smallest of several zeros is the first in time, as in
