@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-import scipy.optimize
 import sympy as sp
 
 __all__ = ["Problem", "Decision", "decide"]
@@ -386,6 +385,8 @@ def _refine(problem, args, m, ok, searched, bounds, pvals, refine):
             with np.errstate(all="ignore"):
                 val = float(problem.twin(*(full[v] for v in problem.variables), *pvals))
             return val if np.isfinite(val) else 1e300
+
+        import scipy.optimize   # loaded when a refinement runs (start-up time: issue 19)
 
         res = scipy.optimize.minimize(f, [float(args[s][idx]) for s in searched],
                                       method="L-BFGS-B", bounds=box)

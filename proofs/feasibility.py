@@ -28,8 +28,6 @@ Infeasibility is decided by a global search, not proven: the report says so.
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize
-import scipy.stats
 
 from .conditions import margins, namespace
 
@@ -159,6 +157,8 @@ def _best(search, ids, seed, maxiter):
     def stop(intermediate_result):
         return intermediate_result.fun < -1e-9
 
+    import scipy.optimize   # loaded when a search runs (start-up time: issue 19)
+
     res = scipy.optimize.differential_evolution(
         objective, search.bounds, seed=seed, maxiter=maxiter, popsize=10, tol=0,
         polish=False, vectorized=True, updating="deferred", init="sobol",
@@ -197,6 +197,8 @@ def feasibility(vp, spec_list, free=FREE, seed=0, maxiter=60):
     if search.shared:
         # identical followers: follower 0 stands for all of them
         ids = [i for i in ids if "[" not in i or i.endswith("[0]") or i.startswith("bracket")]
+    import scipy.stats      # loaded when a search runs (start-up time: issue 19)
+
     sample = scipy.stats.qmc.Sobol(len(search.bounds), seed=seed).random(1024)
     sample = scipy.stats.qmc.scale(sample, *np.transpose(search.bounds))
     X = np.concatenate([sample.T, search.encode()[:, None]], axis=1)
