@@ -68,3 +68,22 @@ def test_continuous_run_is_a_solution(tmp_path, capsys):
     assert main(["simulate", "paper", "--semantics", "continuous", "--duration", "3", "--out", str(out)]) == 0
     capsys.readouterr()
     assert main(["verify", str(out)]) == 0
+    # the model's bound, the one campaigns count runs by, sample by sample
+    capsys.readouterr()
+    assert main(["verify", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    from formation_model.simulation import SOLUTION_FACTOR
+    assert doc["factor"] == SOLUTION_FACTOR == 1000.0 and doc["tolerances"]["window"] == 1
+    # one segment's states altered by 1e-2 (relative) is not a solution. The bound of
+    # 1000 units at rtol = atol = 1e-6 accepts up to about 1e-3 (1 + |x|), so an
+    # alteration of 1e-3 sits at it (816 units on this run): the certificate is no
+    # sharper than the model's own solver error, up to 650 units (SOLUTION_FACTOR)
+    tr = hybrid.Trace.load(out / "trace.npz")
+    x = tr.x.copy()
+    inner = (tr.t > 1.0) & (tr.t < 1.2) & (tr.j == tr.j[tr.t > 1.0][0])
+    x[inner] *= 1.0 + 1e-2
+    path = tmp_path / "altered.npz"
+    _altered(tr, x).save(path)
+    assert main(["verify", str(path), "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["counts"]["residual"] >= 1 and doc["worst_residual"] > 1000.0
