@@ -62,8 +62,10 @@ SPEC_VERSION = 2
 #: model (``formation_model.verify_trace``; docs/design.md §6 and §11), by
 #: semantics. The check costs more than a run: a sampled ``paper`` run in a
 #: batch takes ~0.1 s of a worker and its check ~1.5 s (every sample re-derived
-#: with the plain plant); a continuous run takes 5-20 s and its check 1-4x that
-#: (the Filippov flow inside DOP853). Hence a stated random subset.
+#: with the plain plant); a continuous run takes 5-20 s (median 15 s in
+#: docs/evidence/continuous, loaded) and with its check 30-160 s (the Filippov
+#: flow inside DOP853, every sample from the one before it). Hence a stated
+#: random subset.
 CHECK_RATE = {"sampled": 0.02, "continuous": 0.1}
 #: Residual bound of the check in campaigns, in units of the trace's ``atol +
 #: rtol |x|`` (continuous; sampled steps are compared to round-off): the
