@@ -545,10 +545,7 @@ def _probe(sol, t_start, fns, t_eval, probed):
     best = None
     for row, n in enumerate(which):
         fn, g = fns[n], G[row]
-        up = (g[:-1] <= 0) & (g[1:] >= 0)
-        down = (g[:-1] >= 0) & (g[1:] <= 0)
-        mask = {1: up, -1: down}.get(fn.direction, up | down)
-        cand = np.flatnonzero(mask & unseen & (g[:-1] != 0))
+        cand = np.flatnonzero(_sign_changes(g, fn.direction) & unseen)
         if cand.size == 0:
             continue
         k = int(cand[0])
@@ -587,13 +584,21 @@ def _cut_step(sol, fns, probed):
     for n, fn in enumerate(fns):
         if not probed[n] or (sol.t_events[n].size and sol.t_events[n][-1] > a):
             continue
-        ga, gb = fn(a, ya), fn(b, yb)
-        if ga == 0.0 or not ((ga < 0.0 < gb and fn.direction >= 0) or (ga > 0.0 > gb and fn.direction <= 0)):
+        if not _sign_changes(np.array([fn(a, ya), fn(b, yb)]), fn.direction)[0]:
             continue
         root = _brent(fn, sol.sol, a, b)
         if root is not None and root < b and (best is None or root < best[0]):
             best = (root, [n])
     return best
+
+
+def _sign_changes(g, direction):
+    """Which consecutive pairs of values ``g`` of an event function change
+    sign in its ``direction`` (``solve_ivp``'s: 1 up, -1 down, 0 both), the
+    earlier value not at zero (a function at zero there stopped already)."""
+    up = (g[:-1] <= 0) & (g[1:] >= 0)
+    down = (g[:-1] >= 0) & (g[1:] <= 0)
+    return {1: up, -1: down}.get(direction, up | down) & (g[:-1] != 0)
 
 
 def _brent(fn, interp, a, b):

@@ -27,6 +27,7 @@ __all__ = [
     "BoundResult",
     "DEFAULT_ATOL",
     "check_upper_bound",
+    "upper_margin",
     "check_deadline",
     "check_parameter",
     "interval_mask",
@@ -170,6 +171,20 @@ def interval_mask(t, intervals) -> np.ndarray:
     return mask
 
 
+def upper_margin(bound, value):
+    """Margin ``bound - value`` of an upper bound, sample by sample.
+
+    A non-finite value of the signal gives ``-inf`` (a bound cannot be
+    claimed on a signal that is not a number), as does a NaN bound; an
+    infinite bound (``+inf``) gives ``+inf`` (``inf - inf`` cannot happen:
+    the value is finite there).
+    """
+    with np.errstate(invalid="ignore"):
+        m = bound - value
+    m = np.where(np.isfinite(value), m, -np.inf)
+    return np.where(np.isnan(m), -np.inf, m)
+
+
 def check_upper_bound(
     t,
     value,
@@ -237,11 +252,7 @@ def check_upper_bound(
             bv = np.broadcast_to(bv, ts.shape)
         else:
             bv = bound_arr[sel]
-        with np.errstate(invalid="ignore"):
-            m = bv - value[sel]
-        m = np.where(np.isfinite(value[sel]), m, -np.inf)
-        # inf - inf cannot happen (value finite there); a +inf bound gives +inf.
-        m = np.where(np.isnan(m), -np.inf, m)
+        m = upper_margin(bv, value[sel])
         ts_all.append(ts)
         m_all.append(m)
         starts.append(a)

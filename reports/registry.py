@@ -50,7 +50,7 @@ import numpy as np
 from proofs import bounds as pbounds
 from proofs import envelopes as penv
 
-from .bounds import DEFAULT_ATOL, check_deadline, check_parameter, check_upper_bound, interval_bounds
+from .bounds import DEFAULT_ATOL, check_deadline, check_parameter, check_upper_bound, interval_bounds, upper_margin
 from .checks import Check, Tolerances, tolerances_for
 from .intervals import ModeInterval, mode_intervals
 
@@ -591,11 +591,7 @@ def margins(followers: Sequence[FollowerSignals], bounds: Sequence[Bound] = BOUN
                 groups.append((fi, bi, u.atol, f.t[idx]))
     if not groups:
         return out
-    value = np.concatenate(values)
-    with np.errstate(invalid="ignore"):
-        m = np.concatenate(levels) - value
-    m = np.where(np.isfinite(value), m, -np.inf)
-    m = np.where(np.isnan(m), -np.inf, m)
+    m = upper_margin(np.concatenate(levels), np.concatenate(values))
     starts = np.cumsum([0] + [v.size for v in values[:-1]])
     for (fi, bi, atol, ts), start, w in zip(groups, starts, np.minimum.reduceat(m, starts)):
         if w == 0.0:
