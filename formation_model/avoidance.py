@@ -21,6 +21,10 @@ at): the weights of the meeting point reaching 0 and 1 (``d_ij = radius``
 and ``radius - meeting_band``) and the gain reaching ``omega_max``
 (:func:`saturation_margin`).
 
+Time scale (how fast U3 may change, which bounds continuous time's steps):
+``d_ci / (2 v_max (1 + d_max))`` (:func:`time_scale`), vanishing at the
+singularity ``d_ci = 0``.
+
 Discontinuity surfaces of the ``avoidance`` location: ``sin(gamma_i)`` for
 ``sign(gamma_i)`` (zero at ``gamma_i = 0`` and, repelling, at ``+-pi``) and
 the gate ``cos(gamma_i) - cos(k pi)`` (positive where ``|gamma_i| <= k pi``),
@@ -44,7 +48,7 @@ import numpy as np
 from . import constants
 from .scalar import compiled, divide, minimum
 
-__all__ = ["u3", "saturation_margin", "kinks", "surfaces", "avoidance_control", "z2"]
+__all__ = ["u3", "saturation_margin", "kinks", "time_scale", "surfaces", "avoidance_control", "z2"]
 
 
 @compiled
@@ -135,6 +139,39 @@ def kinks(sq, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, literal)
             out[b, i, 2 * m] = saturation_margin(d_c[b, i], v_max[b], rho_2[b], d_min[b], d_max[b], omega_max[b],
                                                  literal[b])
     return out
+
+
+def time_scale(d_c, v_max, d_max):
+    """Time scale of U3 [s] (``hybrid.Location(time_scale=...)``): ``d_ci /
+    (2 v_max (1 + d_max))``.
+
+    The time in which the robot and its meeting point (section 3.4), each at
+    most at the speed bound ``v_max (1 + d_max)`` of eq. 1, could meet. The
+    bearing ``gamma_bar_i`` of the meeting point turns at a rate up to the
+    inverse of this, and U3 reads it through ``sign(gamma_i)``, its gate and
+    the gain ``rho_ca`` of eq. 19: near ``d_ci = 0``, the singularity, U3
+    changes by O(1) over this time. A distance over a speed, it falls no
+    faster than time passes (``hybrid.Location``, rule 8) while the weights
+    of the participants stay constant (a weight changing within
+    ``meeting_band`` moves the meeting point faster). It also vanishes
+    where the meeting point collapses onto a robot whose last participant
+    fades out at the exit radius (``meeting_band``), where the bearing stays
+    smooth: continuous time steps over such a passage once the scale is
+    below its floor (``hybrid/engine.py``, Time scales).
+
+    Parameters
+    ----------
+    d_c : ndarray, shape (B, n)
+        Distance to the meeting point [m].
+    v_max, d_max : ndarray, shape (B,)
+        [m/s], [-].
+
+    Returns
+    -------
+    ndarray, shape (B, n)
+        [s].
+    """
+    return d_c / (2.0 * v_max * (1.0 + d_max))[:, None]
 
 
 @compiled

@@ -75,7 +75,7 @@ import numpy as np
 
 from hybrid import Memo
 
-from .avoidance import kinks
+from .avoidance import kinks, time_scale
 from .disturbance import Disturbance, hold_index
 from .geometry import EXACT_BELOW, Neighbours, fading_meetings, meetings, participants
 from .kernels import (AVOIDANCE, FOLLOWING, LAW_CODES, LAW_PARAMS, RENDEZVOUS, bearing_kernel, laws_kernel,
@@ -658,6 +658,18 @@ class FormationModel:
         if sq is None:
             sq = self.neighbours.sq_distances(P)
         return self._out(x, kinks(sq, self._r_exit, self._bands, self._avoid(t, x)[1], *self._kink_prm))
+
+    @_on_active_runs
+    def t_avoidance(self, t, x, p):
+        """Time scale of U3 (``hybrid.Location(time_scale=...)``), per follower:
+        :func:`~formation_model.avoidance.time_scale` of ``d_ci``.
+
+        Returns
+        -------
+        ndarray, shape (n,) or (B, n)
+            [s].
+        """
+        return self._out(x, time_scale(self._avoid(t, x)[1], self._kink_prm[0], self._kink_prm[3]))
 
     @_on_active_runs
     def all_surfaces(self, t, x, p, modes):

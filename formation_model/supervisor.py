@@ -76,7 +76,8 @@ def build_automaton(model):
                         surface_names=["eps_f", "C_alpha"]),
         hybrid.Location("rendezvous", surfaces=rdv_surfaces, surface_names=rdv_names),
         hybrid.Location("avoidance", surfaces=[model.s_gamma, model.s_gate_ca],
-                        surface_names=["gamma", "gate_ca"], kinks=model.k_avoidance),
+                        surface_names=["gamma", "gate_ca"], kinks=model.k_avoidance,
+                        time_scale=model.t_avoidance),
     ]
     edges = [
         hybrid.Edge("following", "avoidance", in_lambda, priority=2),

@@ -33,6 +33,17 @@ Rules of the extension contract (what the engine assumes of callbacks):
    not smooth, the location declares the set as ``kinks``: a solver step
    across a kink keeps an error its estimate does not see (an explicit
    Runge-Kutta step assumes a smooth flow). docs/design.md §2.
+8. Where the flow changes on a time scale that the state can make
+   arbitrarily short (a singularity it approaches, such as a bearing to a
+   point that passes close by), the location declares that scale as
+   ``time_scale``: an explicit Runge-Kutta step much longer than the time
+   over which the flow changes by O(1) samples too few stages of that change
+   for its error estimate to see the error, so continuous time bounds every
+   step by a fraction of the declared scale (``hybrid/engine.py``, Time
+   scales). The scale must fall no faster than time passes along the motion
+   (a distance to the singularity over a speed bound, not the inverse of the
+   current rate of change, which can be long one step before the change), so
+   that a step of a fraction of it cannot reach the change.
 """
 
 import numbers
@@ -80,9 +91,16 @@ class Location:
         this location is continuous but not smooth (a ``min``, a clipped
         weight). Continuous time stops where one changes sign, with no
         discrete change, so that no solver step spans a kink (rule 7).
+    time_scale : callable, optional
+        ``time_scale(t, x, p)`` returning a time [s] (shape ``(copies,)`` for
+        a family; ``inf`` where no scale applies) over which the flow of this
+        location may change by O(1): its value and its rates bounded by those
+        of a function varying on that time. Continuous time bounds every
+        solver step by a fraction of it (rule 8).
     """
 
-    def __init__(self, name, flow=None, control=None, surfaces=(), surface_names=None, kinks=None):
+    def __init__(self, name, flow=None, control=None, surfaces=(), surface_names=None, kinks=None,
+                 time_scale=None):
         if not isinstance(name, str) or not name:
             raise DeclarationError(f"Location name: {name!r} must be a non-empty string")
         self.name = name
@@ -99,6 +117,10 @@ class Location:
         if kinks is not None and not callable(kinks):
             raise DeclarationError(f"Location {name!r} kinks: {kinks!r} must be callable kinks(t, x, p)")
         self.kinks = kinks
+        if time_scale is not None and not callable(time_scale):
+            raise DeclarationError(
+                f"Location {name!r} time_scale: {time_scale!r} must be callable time_scale(t, x, p)")
+        self.time_scale = time_scale
         if control is not None and flow is None:
             raise DeclarationError(f"Location {name!r}: a control law needs a plant flow(t, x, p, u)")
 

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .automaton import pick
-from .engine import (BREAK_LEFT, KINK_REPEATS, LOOKAHEAD, SIDE_BAND, SURFACE_JUMP, _DictEval, _NonFinite, _Progress,
-                     _Run, _Stop, integrate)
+from .engine import (BREAK_LEFT, KINK_REPEATS, LOOKAHEAD, SCALE_FLOOR, SCALE_RATIO, SIDE_BAND, STEP_FRACTION,
+                     SURFACE_JUMP, _DictEval, _NonFinite, _Progress, _Run, _Stop, integrate)
 from .filippov import equivalent_sigma, probe_plan, side_rates
 from .watchdog import Watchdog
 
@@ -28,11 +28,12 @@ class _Watched:
 
     Attributes
     ----------
-    kind : {'atom', 'surface', 'side', 'exit', 'kink'}
+    kind : {'atom', 'surface', 'side', 'exit', 'kink', 'scale'}
         Guard atom crossing, discontinuity surface crossing, the side
-        invariant, the sliding weight leaving ``[-1, 1]``, or a kink of the
-        flow (``Location(kinks=...)``: the integration restarts there,
-        nothing discrete changes).
+        invariant, the sliding weight leaving ``[-1, 1]``, a kink of the
+        flow (``Location(kinks=...)``), or a declared time scale leaving the
+        octave the step bound was set for (``Location(time_scale=...)``);
+        at the last two the integration restarts, nothing discrete changes.
     agent : int
     slot : int or None
         Surface slot (surface and exit events).
@@ -64,6 +65,8 @@ class _Continuous:
         self._memo = None
         self._plan = (None, None)             # (modes bytes, sliding set) -> probe plan
         self._kink_stops = {}                 # kink stall key -> (time of its last stop, stops in a row)
+        self.max_step = np.inf                # the segment's step bound from the time scales
+        self.scale_note = None                # (scale, agent, below the floor) of the segment's shortest scale
         self.progress = _Progress(progress, run.t1 - run.t0, "s", run.t0, run.t1)
 
     def rhs_raw(self, t, x, modes, sigma):
@@ -109,7 +112,7 @@ class _Continuous:
         if self._plan[0] != key:
             self._plan = (key, probe_plan(self.sys, r.modes, self.sliding))
         seq, f, _ = equivalent_sigma(self.sys, r.p, self.rhs_raw, t, x, r.modes, r.sigma, self.sliding,
-                                     plan=self._plan[1])
+                                     plan=self._plan[1], bound=True)
         self._memo = (t, x_bytes, seq, f)
         return seq, f
 
@@ -218,6 +221,7 @@ class _Continuous:
         fns, watched = [], []
         memos = {}
         widths = {}
+        self._scale_watch(t0, x0, f0, memos, fns, watched)
         for i, ag in enumerate(sys.agents):
             seen = set()
             for e in ag.automaton.outgoing[r.modes[i]]:
@@ -272,6 +276,64 @@ class _Continuous:
             fn.direction = -1 if w.kind == "side" else 0
         return fns, watched
 
+    def _scale_watch(self, t0, x0, f0, memos, fns, watched):
+        """The step bound of the segment from the declared time scales, and
+        their event functions (``hybrid/engine.py``, Time scales).
+
+        Sets ``self.max_step`` to `STEP_FRACTION` of the smallest scale at
+        the start that is longer than the segment's floor (``inf`` without
+        one). A scale is read just after ``t0``, at the first-order
+        look-ahead, and its event functions take that value up to the
+        look-ahead: a scale that jumps where a stop located it (a participant
+        entering or leaving a band, say) counts with its value after the
+        jump, as the side of a surface does. Each agent with a scale above
+        the floor is watched for falling below the smallest over
+        `SCALE_RATIO` (or the floor), and the agent holding it for growing
+        past `SCALE_RATIO` times it; an agent below the floor, for growing
+        past `SCALE_RATIO` times the floor.
+        """
+        r = self.r
+        h = LOOKAHEAD * max(1.0, abs(t0))
+        # the time in which the flow, changing by twice its size at the
+        # start, moves the state by SCALE_FLOOR units of the tolerance
+        speed = np.max(2.0 * np.abs(f0) / (self.sem.atol + self.sem.rtol * np.abs(x0)), initial=0.0)
+        floor = SCALE_FLOOR / speed if speed > 0 else np.inf
+        scales = []
+        for i, ag in enumerate(self.sys.agents):
+            loc = ag.automaton.locations[r.modes[i]]
+            if loc.time_scale is not None:
+                g = _member(loc.time_scale, r.p, ag.copy, memos, id(loc.time_scale))
+                tau = float(g(t0 + h, x0 + h * f0))
+                if tau < np.inf:
+                    scales.append((tau, i, g))
+        above = [s for s in scales if s[0] > floor]
+        tau0 = min(s[0] for s in above) if above else np.inf
+        self.max_step = STEP_FRACTION * tau0
+        shortest = min(scales, key=lambda s: s[0]) if scales else None
+        self.scale_note = (shortest[0], shortest[1], shortest[0] <= floor) if shortest else None
+        for tau, i, g in scales:
+            if tau <= floor:
+                # the octave above the floor: no restarts while a scale hovers at it
+                watches = [(-1.0, SCALE_RATIO * floor)]
+            elif tau == tau0:
+                watches = [(1.0, -max(tau0 / SCALE_RATIO, floor)), (-1.0, SCALE_RATIO * tau0)]
+            else:
+                watches = [(1.0, -max(tau0 / SCALE_RATIO, floor))]
+            for sign, offset in watches:
+                fns.append(_scale_function(g, t0, h, tau, sign, offset))
+                watched.append(_Watched("scale", i, stall_key=("scale", i)))
+
+    def scale_remark(self):
+        """For a run that ends early: the shortest declared time scale of its
+        last segment (how near a singularity of the flow it ended), or ``''``."""
+        if self.scale_note is None:
+            return ""
+        tau, i, below = self.scale_note
+        loc = self.sys.agents[i].automaton.location_names[self.r.modes[i]]
+        where = ", below the step floor: a singularity of the flow" if below else ""
+        return (f"; the shortest time scale of the flow there: {self.sys.labels[i]} ({loc}) {tau:.3g} s{where} "
+                f"(hybrid/engine.py, Time scales)")
+
     # -- main loop ----------------------------------------------------------------------
 
     def run(self, x0, t_eval):
@@ -293,8 +355,9 @@ class _Continuous:
                 kwargs = dict(sem.solve_ivp_kwargs)
                 if first_step is not None:
                     kwargs["first_step"] = min(first_step, kwargs.get("first_step", np.inf), t_bound - t)
-                sol = integrate(self.rhs, (t, t_bound), x, method=sem.method,
-                                rtol=sem.rtol, atol=sem.atol, max_step=sem.max_step, events=fns or None,
+                # the solver clips every step, its first included, to max_step
+                sol = integrate(self.rhs, (t, t_bound), x, method=sem.method, rtol=sem.rtol, atol=sem.atol,
+                                max_step=min(sem.max_step, self.max_step), events=fns or None,
                                 dense_output=True, **kwargs)
                 r.nstep += max(0, sol.t.size - 1)
                 if sol.status == -1:
@@ -317,10 +380,17 @@ class _Continuous:
                     continue
                 hit = [watched[n] for n in fired]
                 self.watch.stall(t, t_new, hit)
-                if all(w.kind == "kink" for w in hit):
+                if all(w.kind == "scale" for w in hit):
+                    # a time scale left its octave: restart under the new step bound
+                    r.nscales += 1
+                    t, x, first_step = t_new, x_new, None
+                    continue
+                if all(w.kind in ("kink", "scale") for w in hit):
                     # a kink of the flow: restart there, as at a break
                     r.nkinks += 1
                     for w in hit:
+                        if w.kind == "scale":
+                            continue
                         last, row = self._kink_stops.get(w.stall_key, (-np.inf, 0))
                         self._kink_stops[w.stall_key] = (t_new, row + 1 if t_new - last < self.watch.dwell else 1)
                     t, x, first_step = t_new, x_new, None
@@ -625,6 +695,17 @@ def _side_function(g, side, band):
     return fn
 
 
+def _scale_function(g, t0, h, start, sign, offset):
+    """``sign * tau(t, y) + offset`` for a time scale ``tau = g(t, y)``, with
+    ``tau`` taken as ``start``, its value at the look-ahead ``t0 + h``, up to
+    there: a scale that jumps at ``t0`` (where a stop was located, which is
+    where a participant's weight reaches 0 or 1, say) does not stop the
+    integration again on the side of the jump it left."""
+    def fn(t, y):
+        return sign * (start if t - t0 <= h else g(t, y)) + offset
+    return fn
+
+
 def _member(fn, p, k, memos, key, column=None):
     """Scalar event function ``(t, y) -> fn(t, y, p)[k]`` (``[..., column]``
     of that copy's row for functions of several values, the kinks) with a
@@ -657,7 +738,7 @@ def run_continuous(system, x0, modes0, t_span, params, semantics, t_eval, progre
     try:
         engine.run(x0, t_eval)
     except _Stop as stop:
-        r.end(stop.status, stop.message)
+        r.end(stop.status, stop.message + engine.scale_remark())
     except _NonFinite as exc:
         r.end("non_finite", str(exc))
     return r.own_trace(_time.perf_counter() - start)

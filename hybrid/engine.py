@@ -43,7 +43,14 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   it leaves ``[-1, 1]`` (itself an event); after such an exit the motion
   continues on the side it left on and does not re-enter sliding at the same
   instant (`Watchdog.sliding_exit`, `Watchdog.just_exited`). A surface
-  function that jumps across zero is crossed.
+  function that jumps across zero is crossed. The sliding vector field is
+  Filippov's convex combination: its equivalent values clipped to
+  ``[-1, 1]``, so the solver's stages beyond an exit see the flow of the
+  side the motion leaves on (not an extrapolation that grows without bound
+  where ``ds/dt`` stops depending on ``sigma``). The probes of the rates
+  keep clear of the declared kinks of the probed locations
+  (``hybrid/filippov.py``): a central difference across one mixes the rates
+  of its two sides, differently for each side's flow.
 - **Sides** (``sliding='filippov'``). A side is a fact, not an assumption:
   after every stop (crossing, sliding exit, failed sliding attempt, reset) the
   side of every surface farther than ``event_tol`` from zero that is not slid
@@ -86,6 +93,21 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   a kink (``trace.stats['kink_stops']``). A kink that stops it
   `KINK_REPEATS` times in a row within the Zeno dwell (a motion along it) is
   not watched until the dwell has passed.
+- **Time scales** (continuous). The ``time_scale`` of the current
+  locations (``Location(time_scale=...)``: how fast a flow may change near
+  a singularity, rule 8 of ``hybrid/automaton.py``) bounds every solver
+  step by `STEP_FRACTION` of the smallest scale at the segment's start
+  that is longer than the segment's floor (`SCALE_FLOOR`: the time in
+  which the flow, changing by twice its size, moves the state by that many
+  units of tolerance). Each agent's scale is watched: where one falls below
+  that smallest scale divided by `SCALE_RATIO` (or the floor), the smallest
+  grows past `SCALE_RATIO` times it, or one below the floor rises past it,
+  the solver stops with no discrete change and restarts under the bound of
+  the new scale (``trace.stats['scale_stops']``), so the bound follows the
+  scale in octaves. A scale below the floor is stepped over: its passage
+  costs less than the floor's units, and resolving it drives the step into
+  the singularity (Crawl). A run that ends ``'stalled'`` with a scale below
+  the floor says so in its message, naming the agent and the scale.
 - **Crawl** (continuous, `Watchdog.crawl`). More than ``max_crawl_evals``
   right-hand-side evaluations while simulated time advances by less than
   ``CRAWL_RTOL * max(1, |t|)`` end the run as ``'stalled'``, naming the
@@ -113,7 +135,7 @@ from .zeno import tail_estimate
 
 __all__ = ["run_continuous", "run_sampled", "rk4_step", "integrate", "LOOKAHEAD", "STALL_RTOL", "MAX_STALLS",
            "MAX_IDLE_STOPS", "SURFACE_JUMP", "SIDE_BAND", "MAX_SIDE_FLIPS", "BREAK_LEFT", "ZENO_DWELL_FRACTION",
-           "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S", "CRAWL_RTOL"]
+           "NFEV_GRACE_S", "AUTO_PROGRESS_AFTER_S", "CRAWL_RTOL", "STEP_FRACTION", "SCALE_FLOOR", "SCALE_RATIO"]
 
 
 #: Relative step ``h = LOOKAHEAD * max(1, |t0|)`` of the first-order look-ahead
@@ -160,6 +182,25 @@ ZENO_DWELL_FRACTION = 1e-4
 #: passed (Kinks): the motion stays on it, and each restart would cost a
 #: fresh initial step for no accuracy.
 KINK_REPEATS = 3
+#: Largest solver step as a fraction of the smallest declared time scale
+#: (Time scales): a bearing that turns by O(1) over the scale gets at least
+#: four steps, each sampling it at six stages, so the error estimate sees
+#: the turn (a step across it, stages on either side, does not).
+STEP_FRACTION = 0.25
+#: Units of the solver's tolerance (``atol + rtol |x|``) that a passage
+#: through a time scale shorter than the segment's floor may cost (Time
+#: scales): the floor is the time in which the flow, changing by twice its
+#: size at the segment's start, moves the state by this much. A passage
+#: lasts about its scale, so stepping over one costs less than this (a tenth
+#: of the solution check's bound, ``formation_model.SOLUTION_FACTOR``),
+#: while resolving it drives the solver's step into the singularity, where
+#: its error control collapses (Crawl).
+SCALE_FLOOR = 100.0
+#: Factor by which a declared time scale may shrink, or the smallest grow,
+#: before the step bound is re-derived (Time scales): a restart costs a
+#: fresh initial step, so the bound follows the scale in octaves; a scale
+#: falling from 1 s to 1e-8 s costs 27 restarts.
+SCALE_RATIO = 2.0
 #: Relative span of simulated time of the crawl test: more than
 #: ``Continuous.max_crawl_evals`` right-hand-side evaluations within
 #: ``CRAWL_RTOL * max(1, |t|)`` end a run as ``'stalled'`` (the solver's step
@@ -251,6 +292,7 @@ class _Run:
         self.nevents = 0
         self.nprobed = 0
         self.nkinks = 0
+        self.nscales = 0
         self.rec_t, self.rec_j, self.rec_x, self.rec_m = [], [], [], []
         self.events = []
         self.sliding = []
@@ -369,6 +411,7 @@ class _Run:
                      events=self.events, sliding=self.sliding,
                      stats={"nfev": self.nfev, "nstep": self.nstep, "nevents": self.nevents,
                             "probed_events": self.nprobed, "kink_stops": self.nkinks,
+                            "scale_stops": self.nscales,
                             "njumps": self.j,
                             "side_corrections": self.side_corrections, "wall_time_s": wall},
                      params=to_jsonable(self.p), semantics=self.sem.to_dict(), status=self.status,

@@ -9,6 +9,16 @@ strictly inside the sliding region, like the paper's "``v_i`` if
 ``eps_f = 0``") and ``ds/dt`` from central differences of ``s`` along those
 vectors, then solves the small linear system.
 
+The probes keep clear of kinks. A surface function with a kink within the
+probe (where a location's ``kinks`` change sign: a participant's weight
+reaching its clip as the gate of U3 reaches zero, say) gives a central
+difference that mixes the rates on both sides of the kink, by amounts that
+differ between the probe directions; the flow then looks non-affine in
+``sigma``, the sides' rates and the equivalent value disagree, and the
+sliding decision failed again and again (``tests/hybrid/test_filippov_probe.py``).
+So the step shrinks until no kink of the probed agents' locations changes
+sign between the two probe points and the state, down to `MIN_PROBE_STEP`.
+
 References
 ----------
 P. T. Piiroinen and Yu. A. Kuznetsov, "An event-driven method to simulate
@@ -20,12 +30,18 @@ import numpy as np
 
 from .automaton import pick
 
-__all__ = ["surface_rates", "side_rates", "equivalent_sigma", "probe_plan", "PROBE_STEP", "SINGULAR_RTOL"]
+__all__ = ["surface_rates", "side_rates", "equivalent_sigma", "probe_plan", "PROBE_STEP", "MIN_PROBE_STEP",
+           "SINGULAR_RTOL"]
 
 #: Relative step of the central differences of ``s`` (scaled by the state and
 #: the direction): about the cube root of double precision, where truncation
 #: and round-off errors of a central difference balance.
 PROBE_STEP = 1e-6
+#: Smallest relative step the probe shrinks to near a kink (module
+#: docstring): round-off then bounds a rate's relative error by about
+#: ``eps / MIN_PROBE_STEP = 2e-6``, which only the evaluations within that
+#: distance of a kink see.
+MIN_PROBE_STEP = 1e-10
 #: ``ds_S/dt`` independent of ``sigma_S`` when ``B`` is this close to
 #: singular (relative): no equivalent control, hence no sliding.
 SINGULAR_RTOL = 1e-12
@@ -50,11 +66,17 @@ def probe_plan(system, modes, keys):
         Per key, the index of its function in ``fns`` and the index of the
         key's value in what it returns (the copy, or the flat index of
         ``(agent, slot)`` in the surfaces callback's matrix).
+    kinks : list of callable
+        The distinct ``kinks(t, x, p)`` of the keys' locations, which the
+        probes keep clear of (module docstring).
     """
-    fns, where, picks = [], {}, []
+    fns, where, picks, kinks = [], {}, [], []
     for a, j in keys:
         ag = system.agents[a]
-        fn = ag.automaton.locations[modes[a]].surfaces[j]
+        loc = ag.automaton.locations[modes[a]]
+        if loc.kinks is not None and all(k is not loc.kinks for k in kinks):
+            kinks.append(loc.kinks)
+        fn = loc.surfaces[j]
         n = where.get(id(fn))
         if n is None:
             n = where[id(fn)] = len(fns)
@@ -70,8 +92,8 @@ def probe_plan(system, modes, keys):
 
         def every_surface(t, x, p):
             return system.checked_surfaces(t, x, p, frozen, shape)
-        return [every_surface], [(0, a * shape[1] + j) for a, j in keys]
-    return fns, picks
+        return [every_surface], [(0, a * shape[1] + j) for a, j in keys], kinks
+    return fns, picks, kinks
 
 
 def _state_scale(x):
@@ -79,11 +101,31 @@ def _state_scale(x):
     return max(1.0, float(np.abs(x).max()))
 
 
+def _kink_values(kinks, p, t, x):
+    return np.concatenate([np.ravel(k(t, x, p)) for k in kinks])
+
+
+def _clear_step(kinks, p, t, x, v, h, h_min, with_time):
+    """The largest of ``h, h/2, ...`` (at least ``h_min``) over which no kink
+    changes sign between ``x - h v``, ``x`` and ``x + h v``."""
+    here = np.sign(_kink_values(kinks, p, t, x))
+    while h > h_min:
+        dt = h if with_time else 0.0
+        if (np.all(np.sign(_kink_values(kinks, p, t + dt, x + h * v)) == here)
+                and np.all(np.sign(_kink_values(kinks, p, t - dt, x - h * v)) == here)):
+            return h
+        h = max(h / 16.0, h_min)
+    return h
+
+
 def _rates(plan, p, t, x, v, x_scale, with_time, out):
     """Central differences of the planned surfaces along ``v`` into ``out``
-    (see `surface_rates`)."""
-    fns, picks = plan
-    h = PROBE_STEP * x_scale / max(1.0, float(np.abs(v).max()))
+    (see `surface_rates`), over a step clear of the plan's kinks."""
+    fns, picks, kinks = plan
+    scale = x_scale / max(1.0, float(np.abs(v).max()))
+    h = PROBE_STEP * scale
+    if kinks:
+        h = _clear_step(kinks, p, t, x, v, h, MIN_PROBE_STEP * scale, with_time)
     dt = h if with_time else 0.0
     # one pair of probe points for all surfaces, so that a model caching on
     # the state shares its work between them
@@ -140,7 +182,7 @@ def side_rates(system, p, rhs, t, x, modes, sigma, agent, slot):
     return out[0], out[1]
 
 
-def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding, plan=None):
+def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding, plan=None, bound=False):
     """Equivalent side values on the sliding set and the sliding vector field.
 
     Parameters
@@ -150,6 +192,14 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding, plan=None):
     plan : optional
         ``probe_plan(system, modes, sliding)``, when the caller keeps it
         while the modes and the sliding set stay the same.
+    bound : bool
+        The vector field from the equivalent values clipped to ``[-1, 1]``:
+        Filippov's convex combination of the sides' flows, bounded by them.
+        The solver's stages beyond the instant where an equivalent value
+        leaves ``[-1, 1]`` (a sliding exit, located afterwards from
+        ``sigma_eq`` itself) then see the flow of the side the motion
+        leaves on, not an extrapolation that grows without bound where
+        ``ds_S/dt`` stops depending on ``sigma_S``.
 
     Returns
     -------
@@ -193,5 +243,6 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding, plan=None):
         if norms == 0.0 or abs(np.linalg.det(bmat)) <= SINGULAR_RTOL * norms:
             return np.zeros(m), f0, False
         seq = np.linalg.solve(bmat, -avec)
-    f = f0 + sum(seq[k] * cols[k] for k in range(m))
+    weights = np.clip(seq, -1.0, 1.0) if bound else seq
+    f = f0 + sum(weights[k] * cols[k] for k in range(m))
     return seq, f, True

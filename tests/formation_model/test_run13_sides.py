@@ -11,8 +11,16 @@ the run ends ``stalled`` at 25.72 s for a reason of the model itself: the
 meeting point of follower 0 (between the leader and an obstacle, weights
 0.44 and 0.43) reaches the robot, ``d_c0 -> 0``, where ``gamma_bar_0`` of
 eq. 18-19 is undefined; its ``gamma_0`` swings from -pi/4 to pi/4 within
-1e-6 s and no side of its gate can be kept. The test accepts that end only
-with that cause, read from the trace.
+1e-6 s and no side of its gate can be kept. Since the time scale of U3
+bounds the steps near that singularity and the rates of a surface are
+probed clear of U3's kinks (hybrid/engine.py, Time scales, Sliding), the run
+finishes its 27 s. Its motion differs from 21.57 s on: there, with the
+engine's time scales but the old probes, follower 0's gate could not be
+decided (a probe of 1e-6 reached the clip of a participant's weight for one
+side and not the other: equivalent value -1.39 against -0.78 from the
+sides' rates), and the configuration of the old stall is not reached. The
+test still accepts a stall only with the singularity as its cause, read
+from the trace.
 """
 
 from pathlib import Path
