@@ -5,8 +5,8 @@
 its :meth:`~CampaignSpec.key` names the result store. :func:`run_chunk` is
 the one place where campaigns simulate: it builds the scenario of every run
 index (:func:`scenario_of_run`), simulates it, and reduces the trace to a row
-(:func:`reduce_trace`; a sampled chunk's traces together, :mod:`campaigns.monitor`),
-so memory stays bounded by one chunk.
+(:func:`reduce_trace`; a sampled chunk's traces one by one as its batch builds
+them, :mod:`campaigns.monitor`), so memory stays bounded by one chunk's batch.
 
 Determinism: run ``k`` draws its randomness (disturbance seed, perturbation
 point) from ``numpy.random.SeedSequence(campaign_seed, spawn_key=(k,))``,
@@ -33,8 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from hybrid import jsonio
-from formation_model import (scenario as scenario_mod, signals, simulate_batch, simulate_scenario,
-                             verify_trace)
+from formation_model import scenario as scenario_mod, signals, simulate_batch, simulate_scenario, verify_traces
 from formation_model.simulation import SOLUTION_FACTOR
 from reports import registry
 
@@ -44,7 +43,7 @@ from .space import parse_space
 from .store import SPEC_FILE, STORE_DIR, KeyedSpec
 
 __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_trace", "upgrade_rows",
-           "chunk_size_for", "checked", "check_row", "EXPLICIT_POINT_KINDS",
+           "chunk_size_for", "checked", "check_row", "check_rows", "EXPLICIT_POINT_KINDS",
            "SPEC_VERSION", "CHECK_RATE", "CHECK_FACTOR", "CHECK_STREAM",
            "SEED_LIMIT", "CHUNK_SAMPLES", "SAMPLED_CHUNK_RUNS", "MAX_CHUNK_RUNS", "STATE_PER_FOLLOWER",
            "CHUNK_BYTES_PER_STATE_SAMPLE", "WORKER_BASE_BYTES", "WORKER_MEMORY_BYTES", "chunk_peak_bytes",
@@ -88,14 +87,14 @@ CHUNK_SAMPLES = 2000
 #: Python work. Measured per worker on a 2-core x86_64 machine (sampled
 #: ``paper`` runs of 60 s, reduction included, no solution check; loaded, best
 #: of 2): ~94 ms a run in chunks of 32, ~91 of 64, ~84 of 128, ~58 of 256.
-#: 256 runs of ``paper`` would take a worker above :data:`WORKER_MEMORY_BYTES`
-#: (1.07 GB measured), so 128 (670 MB); a power-of-two multiple of the first
-#: look (campaigns.stats.FIRST_LOOK), every look from 128 on ends a chunk.
-#: Whole process, ``formation ensemble paper --semantics sampled --runs 400``,
-#: alternated: one worker 53 s in chunks of 32, 39 s of 128 (best of 3, load
-#: 0.8-3.8); two workers 94 s and 66 s (best of 5, load 2.8-7), worker peaks
-#: 441 / 727 MB.
-SAMPLED_CHUNK_RUNS = 128
+#: Since each trace is reduced as the batch builds it (:func:`run_chunk`), a
+#: chunk of 256 ``paper`` runs keeps its worker at 676 MB (it was 1 039 MB
+#: with the chunk's traces all held), below :data:`WORKER_MEMORY_BYTES`; in
+#: one process a chunk of 256 took 12.3 s of CPU against 2 x 6.6 s for two of
+#: 128, 3 of its runs checked, 1 of theirs (load 2.5-3, issue 19). A
+#: power-of-two multiple of the first look (campaigns.stats.FIRST_LOOK):
+#: every look from 256 on ends a chunk.
+SAMPLED_CHUNK_RUNS = 256
 #: Most runs per continuous chunk: bounds the work lost when a chunk is interrupted.
 MAX_CHUNK_RUNS = 64
 #: State entries of one follower in a run's state vector (pose, and the
@@ -103,15 +102,15 @@ MAX_CHUNK_RUNS = 64
 #: ``formation_model.model.FormationModel.n_state`` is ``9 n``).
 STATE_PER_FOLLOWER = 9
 #: Peak bytes a sampled chunk holds per run, sample and state entry, beyond
-#: the worker's own :data:`WORKER_BASE_BYTES`: the traces (``x`` is 8 bytes
-#: per entry; ``t``, ``j`` and the modes add ~20 %), the batch's working
-#: arrays and the signals of the chunk's reduction. Fit of the peak RSS
-#: (``/usr/bin/time -v``) of one chunk of sampled ``paper`` runs in a fresh
-#: process (x86_64): 60 s runs (6 001 samples, 27 entries) 471 / 670 / 1 067 MB
-#: at 64 / 128 / 256 runs, i.e. 3.10 MB a run above 273 MB (19.6 bytes an
-#: entry-sample); 30 s runs 472 / 673 MB at 128 / 256, 1.57 MB a run above
-#: 271 MB (19.8 bytes).
-CHUNK_BYTES_PER_STATE_SAMPLE = 20
+#: the worker's own :data:`WORKER_BASE_BYTES`: the batch's buffers (``x`` is
+#: 8 bytes per entry; ``j`` and the modes add ~15 %) and its working arrays;
+#: the traces are reduced one at a time as they are built (:func:`run_chunk`),
+#: so one trace and its signals at a time. Fit of the peak RSS
+#: (``ru_maxrss``) of one chunk of sampled ``paper`` runs of 60 s (6 001
+#: samples, 27 entries) in a fresh process (x86_64, issue 19): 476 / 676 MB at
+#: 128 / 256 runs, i.e. 1.56 MB a run above 276 MB (9.6 bytes an
+#: entry-sample), rounded up.
+CHUNK_BYTES_PER_STATE_SAMPLE = 10
 #: Resident memory of a worker before its chunk (numpy, numba's kernels, the
 #: model and the campaign modules loaded): 271-284 MB measured in-process,
 #: rounded up for a Dask worker's own.
@@ -431,10 +430,27 @@ def check_row(trace):
     """The solution-check part of a row: ``solution_ok``, ``solution_residual``
     (worst residual, continuous: units of ``atol + rtol |x|``) and
     ``solution_violations`` (``kind:count`` of each violation kind found)."""
-    check = verify_trace(trace, factor=CHECK_FACTOR)
-    counts = " ".join(f"{k}:{n}" for k, n in check.counts.items() if n)
-    return {"solution_ok": bool(check.ok), "solution_residual": float(check.worst_residual),
-            "solution_violations": counts}
+    return check_rows([trace])[0]
+
+
+def check_rows(traces):
+    """:func:`check_row` of each trace: sampled traces of one batch are checked
+    together (``formation_model.verify_traces``), with the values of one by one.
+
+    Parameters
+    ----------
+    traces : sequence of hybrid.Trace
+
+    Returns
+    -------
+    list of dict
+    """
+    rows = []
+    for check in verify_traces(traces, factor=CHECK_FACTOR):
+        counts = " ".join(f"{k}:{n}" for k, n in check.counts.items() if n)
+        rows.append({"solution_ok": bool(check.ok), "solution_residual": float(check.worst_residual),
+                     "solution_violations": counts})
+    return rows
 
 
 def run_chunk(spec, start, stop, points=None, extra=None):
@@ -443,8 +459,8 @@ def run_chunk(spec, start, stop, points=None, extra=None):
     The one function through which campaigns simulate (a Dask task, or a
     call in-process with ``--workers 1``). Sampled runs go through
     :func:`formation_model.simulate_batch` (one vectorized pass for the
-    chunk, each trace bit-identical to the run alone) and are reduced
-    together by :func:`campaigns.monitor.reduce_chunk`; continuous runs one
+    chunk, each trace bit-identical to the run alone), each trace reduced
+    by a :class:`campaigns.monitor.ChunkReducer` as it is built; continuous runs one
     after the other, each reduced by :func:`reduce_trace`.
 
     Parameters
@@ -482,16 +498,26 @@ def run_chunk(spec, start, stop, points=None, extra=None):
             row.update(check_row(trace))
         return row
     if spec.semantics == "sampled":
-        # The chunk's traces are reduced together (campaigns.monitor: the signals of all its runs
-        # in one pass, the rows of reduce_trace value for value); checked ones are checked first.
-        traces = simulate_batch([r.scenario for r in records], chunk_size=len(records))
-        verdicts = monitor.reduce_chunk(traces, schema)
-        for rec, trace, row in zip(records, traces, verdicts):
+        # Each trace of the batch is reduced (campaigns.monitor: the rows of reduce_trace value for
+        # value) as soon as it is built, then dropped, but for the few picked for the check: the
+        # chunk holds the batch's buffers and those traces, not all its traces; the picked ones
+        # are checked together (check_rows), issue 19.
+        reduce_run = monitor.ChunkReducer(schema)
+        pending = iter(records)     # simulate_batch reduces in batch order
+        picked = []
+
+        def reduce_sampled(trace, scenario):
+            rec = next(pending)
+            row = reduce_run(trace)
             if extra is not None:
                 row.update(extra(trace))
             if check[rec.run]:
-                row.update(check_row(trace))
-        del traces
+                picked.append((row, trace))
+            return row
+        verdicts = simulate_batch([r.scenario for r in records], reduce=reduce_sampled, chunk_size=len(records))
+        for (row, _), columns in zip(picked, check_rows([trace for _, trace in picked])):
+            row.update(columns)
+        del picked
         times = [(time.perf_counter() - t0) / len(records)] * len(records)
     else:
         verdicts, times = [], []

@@ -54,7 +54,7 @@ from reports.checks import tolerances_for
 
 from .rows import SOLUTION_COLUMNS, RowSchema
 
-__all__ = ["reduce_chunk", "row_of"]
+__all__ = ["reduce_chunk", "ChunkReducer", "row_of"]
 
 #: The parameters ``proofs.check`` reads (its derived quantities depend on nothing else).
 _PROOF_KEYS = (*REQUIRED_SCALARS, *REQUIRED_FOLLOWER, "Delta", "delta_min", "delta_max", "n_followers",
@@ -82,8 +82,41 @@ def reduce_chunk(traces, schema=None):
     """
     if schema is None and traces:
         schema = RowSchema.of(len(traces[0].agents))
-    rows, derived, tolerances = [], {}, {}
-    for tr in traces:
+    reduce = ChunkReducer(schema)
+    return [reduce(tr) for tr in traces]
+
+
+class ChunkReducer:
+    """:func:`reduce_chunk` one trace at a time: call it on each trace of a
+    chunk as the trace is built, so that a chunk never holds all its traces
+    (``formation_model.simulate_batch(reduce=...)``, :func:`campaigns.jobs.run_chunk`).
+
+    What does not depend on the run (the derived quantities of the bounds
+    per distinct parameter set, the tolerances per semantics) is computed
+    at the first trace that needs it and kept for the others.
+
+    Parameters
+    ----------
+    schema : campaigns.rows.RowSchema
+        The campaign's (its column names).
+    """
+
+    def __init__(self, schema):
+        self.schema = schema
+        self._derived, self._tolerances = {}, {}
+
+    def __call__(self, tr):
+        """The verdict part of ``tr``'s row, equal to ``reduce_trace(tr, schema)``.
+
+        Parameters
+        ----------
+        tr : hybrid.Trace
+
+        Returns
+        -------
+        dict
+        """
+        derived, tolerances = self._derived, self._tolerances
         key = _key(tr.params, _PROOF_KEYS)
         if key not in derived:
             derived[key] = proofs.check(tr.params, tr.params.get("variants"), lemmas=False,
@@ -92,15 +125,13 @@ def reduce_chunk(traces, schema=None):
         if sem not in tolerances:
             tolerances[sem] = tolerances_for(tr.semantics)
         if not tr.t.size:
-            rows.append(row_of(tr, [], None, schema))
-            continue
+            return row_of(tr, [], None, self.schema)
         sig = signals(tr)
         followers = registry.followers_of(tr.t, sig, list(tr.agents), tr.params, derived[key],
                                           tolerances=tolerances[sem])
         verdicts = [(b.id, f.robot, holds, margin) for f, per_bound in zip(followers, registry.margins(followers))
                     for b, (holds, margin) in zip(registry.BOUNDS, per_bound)]
-        rows.append(row_of(tr, verdicts, sig["clearance"], schema))
-    return rows
+        return row_of(tr, verdicts, sig["clearance"], self.schema)
 
 
 def row_of(trace, verdicts, clearance, schema):

@@ -36,12 +36,13 @@ import importlib
 _HOMES = {"Scenario": "scenario", "ScenarioError": "scenario", "LOCATIONS": "model", "FormationModel": "model",
           "CHUNK_SIZE": "simulation", "semantics_of": "simulation", "signals": "simulation",
           "simulate_batch": "simulation", "simulate_scenario": "simulation", "summary": "simulation",
-          "system_of_trace": "simulation", "verify_trace": "simulation", "build_automaton": "supervisor",
+          "system_of_trace": "simulation", "verify_trace": "simulation",
+          "verify_traces": "simulation", "build_automaton": "supervisor",
           "build_system": "supervisor", "initial_modes": "supervisor", "VARIANTS": "variants"}
 
 __all__ = ["scenario", "Scenario", "ScenarioError", "simulate_scenario", "simulate_batch", "semantics_of", "signals",
            "summary", "FormationModel", "LOCATIONS", "build_automaton", "build_system",
-           "initial_modes", "VARIANTS", "CHUNK_SIZE", "system_of_trace", "verify_trace"]
+           "initial_modes", "VARIANTS", "CHUNK_SIZE", "system_of_trace", "verify_trace", "verify_traces"]
 
 
 def __getattr__(name):

@@ -22,7 +22,7 @@ from .model import LOCATIONS, FormationModel, avoidance_geometry, check_batch_va
 from .supervisor import build_system, initial_modes
 
 __all__ = ["simulate_scenario", "simulate_batch", "semantics_of", "signals", "summary", "min_pair_distances",
-           "system_of_trace", "verify_trace", "CHUNK_SIZE", "SOLUTION_FACTOR"]
+           "system_of_trace", "verify_trace", "verify_traces", "CHUNK_SIZE", "SOLUTION_FACTOR"]
 
 #: Runs simulated together by :func:`simulate_batch` unless told otherwise: a
 #: 60 s ``paper`` trace is about 1.3 MB, so a chunk holds ~130 MB of traces,
@@ -400,3 +400,41 @@ def verify_trace(trace, **options):
     system, owners = system_of_trace(trace)
     options.setdefault("factor", SOLUTION_FACTOR)
     return hybrid.check_solution(system, trace, owners=owners, **options)
+
+
+def verify_traces(traces, **options):
+    """:func:`verify_trace` of several traces, the same results, checked together.
+
+    Sampled traces of one batch's shape are checked with
+    ``hybrid.check_solutions`` over the batched model of their records
+    (``FormationModel(records)``): the hold steps of all of them in one
+    pass (issue 19: a sampled check costs a few times a run, and most of it
+    is per instant, not per run).
+
+    Parameters
+    ----------
+    traces : sequence of hybrid.Trace
+    **options
+        As :func:`verify_trace`.
+
+    Returns
+    -------
+    list of hybrid.SolutionCheck
+        One per trace, in order, equal to ``verify_trace(trace, **options)``.
+    """
+    traces = list(traces)
+    options.setdefault("factor", SOLUTION_FACTOR)
+    built = [system_of_trace(tr) for tr in traces]
+    batch = None
+    if len(traces) > 1 and all((tr.semantics or {}).get("name") == "sampled" for tr in traces):
+        try:
+            batch = build_system(FormationModel([tr.params for tr in traces]))
+        except ValueError:
+            batch = None        # records of different shapes: each trace is checked on its own
+    if batch is None:
+        return [hybrid.check_solution(system, tr, owners=owners, **options) for (system, owners), tr
+                in zip(built, traces)]
+    owners = built[0][1]
+    if any(not np.array_equal(o, owners) for _, o in built):
+        return [hybrid.check_solution(system, tr, owners=o, **options) for (system, o), tr in zip(built, traces)]
+    return hybrid.check_solutions(batch, [system for system, _ in built], traces, owners=owners, **options)

@@ -19,7 +19,7 @@ from .memo import Memo as Memo  # one cache for model callbacks (hybrid/memo.py)
 from .semantics import Continuous, Sampled
 from .simulate import simulate, simulate_batch
 from .trace import STATUSES, Event, SlidingInterval, Trace, TraceFormatError
-from .verify import SegmentCheck, SolutionCheck, Violation, check_solution
+from .verify import SegmentCheck, SolutionCheck, Violation, check_solution, check_solutions
 from .zeno import (AgentSwitching, SwitchingReport, analyze_switching, geometric_tail,
                    tail_estimate, zeno_candidates)
 
@@ -29,5 +29,5 @@ __all__ = [
     "Continuous", "Sampled", "simulate", "simulate_batch", "BatchParams", "chunks", "rk4_step",
     "Trace", "Event", "SlidingInterval", "TraceFormatError", "STATUSES",
     "analyze_switching", "zeno_candidates", "geometric_tail", "tail_estimate", "SwitchingReport", "AgentSwitching",
-    "check_solution", "SolutionCheck", "SegmentCheck", "Violation",
+    "check_solution", "check_solutions", "SolutionCheck", "SegmentCheck", "Violation",
 ]

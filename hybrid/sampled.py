@@ -519,11 +519,7 @@ class _SampledBatch:
             x, j, m = self.xs[:nk, b], self.js[:nk, b], self.ms[:nk, b]
             t = self.times[:nk]
             if r.rec_t:
-                pos = np.asarray(r.after) + 1
-                t = np.insert(t, pos, r.rec_t)
-                j = np.insert(j, pos, r.rec_j)
-                x = np.insert(x, pos, np.array(r.rec_x), axis=0)
-                m = np.insert(m, pos, np.array(r.rec_m), axis=0)
+                t, j, x, m = _merge(r.after, (t, j, x, m), (r.rec_t, r.rec_j, r.rec_x, r.rec_m))
             else:
                 t, x, j, m = t.copy(), x.copy(), j.copy(), m.copy()
             steps = self.steps if self.nstep[b] < 0 else int(self.nstep[b])
@@ -532,6 +528,40 @@ class _SampledBatch:
             tr = r.trace(t, j, x, m, float(self.wall[b]))
             out.append(tr if reduce is None else reduce(tr))
         return out
+
+
+def _merge(after, regular, extra):
+    """A run's regular samples with its extra samples, extra ``e`` right
+    after regular sample ``after[e]`` (non-decreasing): the arrays
+    ``np.insert(reg, np.asarray(after) + 1, ext, axis=0)`` gives, copied
+    slice by slice between the extras (a single copy of the strided regular
+    samples; ``np.insert`` takes about twice as long, issue 19).
+
+    Parameters
+    ----------
+    after : list of int
+    regular : tuple of ndarray
+        Arrays of one length ``n`` (the regular samples, any strides).
+    extra : tuple of sequence
+        Per array of ``regular``, the ``len(after)`` extra entries.
+
+    Returns
+    -------
+    list of ndarray
+        Each of length ``n + len(after)``, in the dtype of its regular array.
+    """
+    out = []
+    for reg, ext in zip(regular, extra):
+        a = np.empty((len(reg) + len(after),) + reg.shape[1:], dtype=reg.dtype)
+        prev = 0
+        for e, k in enumerate(after):
+            # regular samples prev..k land e places later, then extra e
+            a[prev + e:k + 1 + e] = reg[prev:k + 1]
+            a[k + 1 + e] = ext[e]
+            prev = k + 1
+        a[prev + len(after):] = reg[prev:]
+        out.append(a)
+    return out
 
 
 def rk4_step(f, t, h, x):

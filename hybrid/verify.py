@@ -89,7 +89,7 @@ from .engine import rk4_step
 from .filippov import equivalent_sigma
 from .trace import Trace
 
-__all__ = ["check_solution", "SolutionCheck", "SegmentCheck", "Violation", "VIOLATION_KINDS",
+__all__ = ["check_solution", "check_solutions", "SolutionCheck", "SegmentCheck", "Violation", "VIOLATION_KINDS",
            "DEFAULT_FACTOR", "DEFAULT_WINDOW", "ZOH_TOL", "SIDE_BAND"]
 
 #: Kinds of `Violation`.
@@ -375,6 +375,12 @@ def check_solution(system, trace, *, factor=DEFAULT_FACTOR, window=DEFAULT_WINDO
     ValueError
         A trace without a known semantics.
     """
+    return _check(system, trace, factor, window, side_band, zoh_tol, ref_rtol, ref_atol, owners)
+
+
+def _check(system, trace, factor, window, side_band, zoh_tol, ref_rtol, ref_atol, owners, held=None):
+    """`check_solution`; ``held``: the sampled trace's hold pass done already
+    (`check_solutions`), ``(refs, urgency)`` as `_hold_pass` gives them."""
     if isinstance(system, Automaton):
         system = System([system])
     if not isinstance(system, System):
@@ -412,7 +418,7 @@ def check_solution(system, trace, *, factor=DEFAULT_FACTOR, window=DEFAULT_WINDO
                       "event_tol": float(sem["event_tol"])}
         bound = float(factor)
     else:
-        segs = _check_sampled(system, trace, cb, sem, viol, zoh_tol, owners)
+        segs = _check_sampled(system, trace, cb, sem, viol, zoh_tol, owners, held)
         tolerances = {"zoh_tol": zoh_tol, "surface_tol": float(sem["surface_tol"]), "ts": float(sem["ts"]),
                       "plant_method": sem["plant_method"], "substeps": int(sem["substeps"])}
         bound = 1.0
@@ -436,6 +442,180 @@ def check_solution(system, trace, *, factor=DEFAULT_FACTOR, window=DEFAULT_WINDO
                          violations=tuple(sorted(viol.items, key=lambda v: (v.t, v.kind))),
                          counts=dict(viol.counts), message=message, semantics=name, n_segments=len(segs),
                          n_samples=int(trace.t.size), factor=bound, tolerances=tolerances, status=trace.status)
+
+
+def check_solutions(batch, systems, traces, *, factor=DEFAULT_FACTOR, window=DEFAULT_WINDOW,
+                    side_band=SIDE_BAND, zoh_tol=ZOH_TOL, ref_rtol=None, ref_atol=None, owners=None):
+    """`check_solution` of several traces, the sampled ones' hold steps and
+    urgency checks evaluated together.
+
+    Rule 4's first pass (a hold step into every instant, the urgency after
+    its jumps) is nearly all the work of a sampled check and costs the same
+    Python work per instant for one run as for a few: for sampled traces on
+    one instant grid it is done once per instant for all of them, over
+    ``batch``; everything else is each trace's own `check_solution`. The
+    results are those of ``check_solution(systems[i], traces[i], ...)``
+    (the callbacks of a batch answer for each run as for the run alone).
+
+    Parameters
+    ----------
+    batch : System
+        ``System(batched=True)`` of the traces' runs: its callbacks, given
+        the `BatchParams` of the traces' ``params`` in order, answer for
+        each trace's run.
+    systems : sequence of System or Automaton
+        Per trace, its declaration as `check_solution` takes it.
+    traces : sequence of Trace
+    factor, window, side_band, zoh_tol, ref_rtol, ref_atol, owners
+        As in `check_solution`, for every trace.
+
+    Returns
+    -------
+    list of SolutionCheck
+        One per trace, in order.
+    """
+    systems, traces = list(systems), list(traces)
+    if len(systems) != len(traces):
+        raise ValueError(f"check_solutions: {len(systems)} systems for {len(traces)} traces")
+    options = (factor, window, side_band, zoh_tol, ref_rtol, ref_atol, owners)
+    helds = _hold_passes(batch, traces) if len(traces) > 1 else None
+    if helds is None:
+        return [_check(sys_, tr, *options) for sys_, tr in zip(systems, traces)]
+    return [_check(sys_, tr, *options, held=held) for sys_, tr, held in zip(systems, traces, helds)]
+
+
+def _hold_passes(batch, traces):
+    """`_hold_pass` of every trace, done together over ``batch``, or None
+    when the traces do not share what that needs: sampled fixed-step
+    semantics, one instant grid, ``batch``'s agents (each trace then gets its
+    own pass, and `check_solution` its usual errors)."""
+    if not (isinstance(batch, System) and batch.batched and all(isinstance(tr, Trace) for tr in traces)):
+        return None
+    sem = dict(traces[0].semantics or {})
+    keys = ("name", "ts", "surface_tol", "plant_method", "substeps")
+    if sem.get("name") != "sampled" or sem.get("plant_method") != "rk4":
+        return None
+    grid = _instants(traces[0].t)[0]
+    for tr in traces:
+        tsem = dict(tr.semantics or {})
+        if (any(tsem.get(k) != sem.get(k) for k in keys) or list(tr.agents) != batch.labels
+                or tr.x.ndim != 2 or tr.x.shape != (tr.t.size, traces[0].x.shape[1])
+                or tr.modes.shape != (tr.t.size, batch.n_agents)):
+            return None
+        starts = _instants(tr.t)[0]
+        if starts.size != grid.size or not np.array_equal(tr.t[starts], traces[0].t[grid]):
+            return None
+    return _BatchHold(batch, traces, sem).run()
+
+
+class _BatchHold:
+    """`_hold_pass` of several traces on one instant grid, instant by
+    instant for all of them: rows of ``batch``'s callbacks are the traces."""
+
+    def __init__(self, batch, traces, sem):
+        self.sys, self.traces, self.sem = batch, traces, sem
+        self.P = BatchParams([tr.params for tr in traces])
+        self.m = len(traces)
+        # each automaton with the system index of its first agent (its copies
+        # follow) and which surface slots each of its locations has
+        self.families, base = [], 0
+        for a in batch.automata:
+            table = np.zeros((len(a.locations), max(1, a.n_surfaces)), dtype=bool)
+            for li, loc in enumerate(a.locations):
+                table[li, :len(loc.surfaces)] = True
+            self.families.append((a, base, table))
+            base += a.copies
+
+    def run(self):
+        traces, m, sem = self.traces, self.m, self.sem
+        stol = float(sem["surface_tol"])
+        bounds = [_instants(tr.t) for tr in traces]
+        ends = np.array([e for _, e in bounds])            # (m, n_instants)
+        sizes = np.array([tr.t.size for tr in traces])
+        finished = np.array([tr.status == "finished" for tr in traces])
+        t = traces[0].t[bounds[0][0]]                      # the shared instant times
+        refs = [np.empty((ends.shape[1] - 1, tr.x.shape[1])) for tr in traces]
+        urgency = [[] for _ in traces]
+        X = M = None
+        for g in range(ends.shape[1]):
+            if g:
+                S = self.sides(float(t[g - 1]), X, M, stol)
+                R = self.hold_step(float(t[g - 1]), float(t[g] - t[g - 1]), X, M, S)
+                for i in range(m):
+                    refs[i][g - 1] = R[i]
+            b = ends[:, g]
+            X = np.array([tr.x[k] for tr, k in zip(traces, b)])
+            M = np.array([tr.modes[k] for tr, k in zip(traces, b)])
+            # urgency: after the jumps of this instant no guard holds (rule 5: not at a last sample
+            # of a run that did not finish)
+            self.urgent(float(t[g]), X, M, b, (b < sizes - 1) | finished, urgency)
+        return list(zip(refs, urgency))
+
+    def sides(self, t, X, M, stol):
+        """`_sides` of every row: the signs of its locations' surfaces off
+        ``stol``, slot by slot for all copies of a family at once (the
+        surfaces of the locations some row is in, each evaluated once)."""
+        sys, m = self.sys, self.m
+        values = np.zeros((m, sys.n_agents, max(1, sys.n_slots)))
+        used = np.zeros_like(values, dtype=bool)
+        memo = {}
+        for a, base, table in self.families:
+            cols = slice(base, base + a.copies)
+            Ma = M[:, cols]
+            present = set(np.unique(Ma).tolist())
+            used[:, cols, :table.shape[1]] = table[Ma]
+            for jj in range(table.shape[1]):
+                choices = []
+                for li, loc in enumerate(a.locations):
+                    v = 0.0
+                    if li in present and jj < len(loc.surfaces):
+                        s = loc.surfaces[jj]
+                        v = memo.get(id(s))
+                        if v is None:
+                            v = memo[id(s)] = np.asarray(s(t, X, self.P), dtype=float).reshape(m, -1)
+                    choices.append(v)
+                values[:, cols, jj] = np.choose(Ma, choices)
+        return np.where(used & (np.abs(values) > stol), np.sign(values), 0.0)
+
+    def hold_step(self, t, h, X, M, S):
+        """`_Callbacks.hold_step` of every row (fixed steps of `rk4_step`)."""
+        sys, P = self.sys, self.P
+        if sys.control is not None:
+            U = sys.control(t, X, P, M, S)
+
+            def f(tt, xx):
+                return np.asarray(sys.plant(tt, xx, P, M, U), dtype=float)
+        else:
+            def f(tt, xx):
+                return np.asarray(sys.flow(tt, xx, P, M, S), dtype=float)
+        n = int(self.sem["substeps"])
+        hh = h / n
+        xx = X
+        for s in range(n):
+            xx = rk4_step(f, t + s * hh, hh, xx)
+        return xx
+
+    def urgent(self, t, X, M, ks, asked, found):
+        """`_urgent` of the rows ``asked``: per row and agent, the first
+        outgoing edge of its location whose guard holds is a violation
+        (appended to the row's ``found`` in agent order)."""
+        cache, held, hits = {}, {}, []
+        for a, base, _ in self.families:
+            Ma = M[:, base:base + a.copies]
+            for li, edges in enumerate(a.outgoing):
+                here = asked[:, None] & (Ma == li)
+                for e in edges:
+                    if not here.any():
+                        break
+                    h = held.get(id(e))
+                    if h is None:
+                        h = held[id(e)] = np.asarray(e.guard.holds(t, X, self.P, 0.0, cache)).reshape(self.m, -1)
+                    hit = here & h
+                    if hit.any():
+                        hits.extend((int(r), base + int(k), e) for r, k in np.argwhere(hit))
+                        here = here & ~hit
+        for r, i, e in sorted(hits, key=lambda hit: hit[:2]):
+            found[r].append(_not_taken(t, self.sys.agents[i].label, e, int(ks[r])))
 
 
 def _close(a, b, rel):
@@ -496,37 +676,22 @@ def _check_events(system, trace, cb, tol, rel, viol):
 # ---------------------------------------------------------------------------- sampled
 
 
-def _check_sampled(system, trace, cb, sem, viol, rel, owners):
+def _check_sampled(system, trace, cb, sem, viol, rel, owners, held=None):
     """Rule 4; one `SegmentCheck` per run of hold steps with one jump count.
 
     Two passes: the hold step into every instant and the urgency after its
-    jumps (the declaration's callbacks, sample by sample), then the
-    residuals of all regular samples at once and the violations and
-    segments in sample order. The last state of an instant is one array for
-    its urgency check and the hold step from it, so that a model
-    remembering work per state array (docs/design.md §4) does it once.
+    jumps (`_hold_pass`, the declaration's callbacks, sample by sample; or
+    ``held``, that pass done for several traces at once by
+    `check_solutions`), then the residuals of all regular samples at once
+    and the violations and segments in sample order.
     """
     t, j, x, modes = trace.t, trace.j, trace.x, trace.modes
-    n = t.size
-    ts, stol = float(sem["ts"]), float(sem["surface_tol"])
+    ts = float(sem["ts"])
     t0 = float(t[0])
-    # groups of samples at one instant: the regular sample, then the post-jump ones
-    starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
-    ends = np.r_[starts[1:], n] - 1
-    finished = trace.status == "finished"
-    # refs[g - 1]: the hold step into instant g from the last state of instant g - 1
-    refs = np.empty((starts.size - 1, x.shape[1]))
-    last = None
-    for g, (a, b) in enumerate(zip(starts, ends)):
-        if g:
-            p = ends[g - 1]
-            mp = np.array(modes[p])
-            S = _sides(cb, t[p], last, mp, stol)
-            refs[g - 1] = cb.hold_step(float(t[p]), float(t[a] - t[p]), last, mp, S, sem)
-        last = np.array(x[b])
-        # urgency: after the jumps of this instant no guard holds
-        if b < n - 1 or finished:
-            _urgent(system, cb, float(t[b]), last, modes[b], b, viol)
+    starts, ends = _instants(t)
+    refs, urgency = _hold_pass(system, trace, cb, sem, starts, ends) if held is None else held
+    for args in urgency:
+        viol.add(*args)
     res = np.abs(x[starts[1:]] - refs) / (rel * (1.0 + np.abs(refs)))
     finite = np.isfinite(res)
     # the worst component of a sample, or its first non-finite one
@@ -563,6 +728,48 @@ def _check_sampled(system, trace, cb, sem, viol, rel, owners):
     return segs
 
 
+def _instants(t):
+    """``(starts, ends)``: the first and last sample of each instant of a
+    sampled trace (the regular sample, then the post-jump ones)."""
+    starts = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
+    return starts, np.r_[starts[1:], t.size] - 1
+
+
+def _hold_pass(system, trace, cb, sem, starts, ends):
+    """Rule 4's first pass over one trace: the hold step into every instant
+    from the last state of the instant before, and the urgency after the
+    jumps of every instant. The last state of an instant is one array for
+    its urgency check and the hold step from it, so that a model
+    remembering work per state array (docs/design.md §4) does it once.
+
+    Returns
+    -------
+    refs : ndarray, shape (n_instants - 1, n_state)
+        ``refs[g - 1]``: the hold step into instant ``g``.
+    urgency : list of tuple
+        The urgency violations found, as `_Violations.add` arguments, in
+        sample order.
+    """
+    t, x, modes = trace.t, trace.x, trace.modes
+    n = t.size
+    stol = float(sem["surface_tol"])
+    finished = trace.status == "finished"
+    refs = np.empty((starts.size - 1, x.shape[1]))
+    urgency = []
+    last = None
+    for g, (a, b) in enumerate(zip(starts, ends)):
+        if g:
+            p = ends[g - 1]
+            mp = np.array(modes[p])
+            S = _sides(cb, t[p], last, mp, stol)
+            refs[g - 1] = cb.hold_step(float(t[p]), float(t[a] - t[p]), last, mp, S, sem)
+        last = np.array(x[b])
+        # urgency: after the jumps of this instant no guard holds
+        if b < n - 1 or finished:
+            _urgent(system, cb, float(t[b]), last, modes[b], b, urgency)
+    return refs, urgency
+
+
 def _seg(c):
     return SegmentCheck(start=c["start"], end=c.get("end", c["start"]), j=c["j"], n_samples=int(c["n"]),
                         worst_residual=c["worst"], worst_t=c["wt"], component=c["comp"], agent=c["agent"],
@@ -585,10 +792,11 @@ def _for_copy(held, agent):
     return bool(held[agent.copy] if held.size > 1 else held[0])
 
 
-def _urgent(system, cb, t, x, modes, k, viol):
+def _urgent(system, cb, t, x, modes, k, found):
     """After the last jump at sample ``k``'s instant (state ``x``, ``modes``),
-    no outgoing guard holds (tolerance 0). Each edge's guard is evaluated
-    once for the copies of a family in its source location."""
+    no outgoing guard holds (tolerance 0): each violation is appended to
+    ``found`` as `_Violations.add` arguments. Each edge's guard is
+    evaluated once for the copies of a family in its source location."""
     x = cb._x(x)
     cache, held = {}, {}
     for i, ag in enumerate(system.agents):
@@ -597,9 +805,13 @@ def _urgent(system, cb, t, x, modes, k, viol):
             if h is None:
                 h = held[id(e)] = cb.guard_values(e, t, x, 0.0, cache)
             if _for_copy(h, ag):
-                viol.add("guard", t, ag.label, f"edge {e.name!r} enabled at sample {k} but not taken "
-                                               "(urgent edges fire at the sample)")
+                found.append(_not_taken(t, ag.label, e, k))
                 break
+
+
+def _not_taken(t, label, edge, k):
+    return ("guard", t, label, f"edge {edge.name!r} enabled at sample {k} but not taken "
+                               "(urgent edges fire at the sample)")
 
 
 # ---------------------------------------------------------------------------- continuous

@@ -49,17 +49,18 @@ def test_every_run_checked_is_a_solution_and_a_failing_one_is_left_out(tmp_path,
     assert s["runs_counted"] == 4
 
     # a check that fails (as it would for a trace that is not a solution) takes the run out
-    real = jobs.check_row
+    real = jobs.check_rows
 
-    def fail_run_with_seed_of(trace):
-        row = real(trace)
-        if trace.params["seed"] == first_seed:
-            row["solution_ok"] = False
-        return row
+    def fail_run_with_seed_of(traces):
+        rows = real(traces)
+        for trace, row in zip(traces, rows):
+            if trace.params["seed"] == first_seed:
+                row["solution_ok"] = False
+        return rows
     import csv
     with open(tmp_path / "all" / "runs.csv") as fh:
         first_seed = int(next(csv.DictReader(fh))["seed"])
-    monkeypatch.setattr(jobs, "check_row", fail_run_with_seed_of)
+    monkeypatch.setattr(jobs, "check_rows", fail_run_with_seed_of)
     s2 = run_ensemble(base, runs=4, out=tmp_path / "one", perturb=["seed", "poses=0.1"], workers=1,
                       progress=False, check_rate=1.0)
     assert s2["solution_check"]["failed"] == [0] and s2["solution_failed"] == [0]
