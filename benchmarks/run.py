@@ -10,4 +10,7 @@ if __name__ == "__main__":
     names = sys.argv[1:] or sorted(p.stem for p in HERE.glob("bench_*.py"))
     for name in names:
         print(f"\n== {name} ==")
-        runpy.run_path(str(HERE / f"{name}.py"), run_name="__main__")
+        path = str(HERE / f"{name}.py")
+        # each benchmark parses its own options: it must not see the names given here
+        sys.argv = [path]
+        runpy.run_path(path, run_name="__main__")
