@@ -105,10 +105,10 @@ def _kink_values(kinks, p, t, x):
     return np.concatenate([np.ravel(k(t, x, p)) for k in kinks])
 
 
-def _clear_step(kinks, p, t, x, v, h, h_min, with_time):
-    """The largest of ``h, h/2, ...`` (at least ``h_min``) over which no kink
-    changes sign between ``x - h v``, ``x`` and ``x + h v``."""
-    here = np.sign(_kink_values(kinks, p, t, x))
+def _clear_step(kinks, p, t, x, v, h, h_min, with_time, here):
+    """The largest of ``h, h/16, ...`` (at least ``h_min``) over which no kink
+    changes sign between ``x - h v``, ``x`` and ``x + h v``; ``here``, the
+    signs of the kinks at ``(t, x)``."""
     while h > h_min:
         dt = h if with_time else 0.0
         if (np.all(np.sign(_kink_values(kinks, p, t + dt, x + h * v)) == here)
@@ -118,14 +118,18 @@ def _clear_step(kinks, p, t, x, v, h, h_min, with_time):
     return h
 
 
-def _rates(plan, p, t, x, v, x_scale, with_time, out):
+def _rates(plan, p, t, x, v, x_scale, with_time, out, kink_signs=None):
     """Central differences of the planned surfaces along ``v`` into ``out``
-    (see `surface_rates`), over a step clear of the plan's kinks."""
+    (see `surface_rates`), over a step clear of the plan's kinks
+    (``kink_signs``: their signs at ``(t, x)``, when the caller probes
+    several directions at one state)."""
     fns, picks, kinks = plan
     scale = x_scale / max(1.0, float(np.abs(v).max()))
     h = PROBE_STEP * scale
     if kinks:
-        h = _clear_step(kinks, p, t, x, v, h, MIN_PROBE_STEP * scale, with_time)
+        if kink_signs is None:
+            kink_signs = np.sign(_kink_values(kinks, p, t, x))
+        h = _clear_step(kinks, p, t, x, v, h, MIN_PROBE_STEP * scale, with_time, kink_signs)
     dt = h if with_time else 0.0
     # one pair of probe points for all surfaces, so that a model caching on
     # the state shares its work between them
@@ -228,9 +232,10 @@ def equivalent_sigma(system, p, rhs, t, x, modes, sigma, sliding, plan=None, bou
     # along f_0 at t +- h: callbacks that remember values per instant still
     # hold t's from the flow evaluations above
     bmat = np.empty((m, m))
+    signs = np.sign(_kink_values(plan[2], p, t, x)) if plan[2] else None
     for k in range(m):
-        _rates(plan, p, t, x, cols[k], x_scale, False, bmat[:, k])
-    avec = _rates(plan, p, t, x, f0, x_scale, True, np.empty(m))
+        _rates(plan, p, t, x, cols[k], x_scale, False, bmat[:, k], signs)
+    avec = _rates(plan, p, t, x, f0, x_scale, True, np.empty(m), signs)
     scale = max(1.0, float(np.abs(avec).max()))
     if m == 1:
         if abs(bmat[0, 0]) <= SINGULAR_RTOL * scale:
