@@ -380,19 +380,17 @@ class _Continuous:
                     continue
                 hit = [watched[n] for n in fired]
                 self.watch.stall(t, t_new, hit)
-                if all(w.kind == "scale" for w in hit):
-                    # a time scale left its octave: restart under the new step bound
-                    r.nscales += 1
-                    t, x, first_step = t_new, x_new, None
-                    continue
                 if all(w.kind in ("kink", "scale") for w in hit):
-                    # a kink of the flow: restart there, as at a break
-                    r.nkinks += 1
+                    # nothing discrete changes: restart there, as at a break,
+                    # past a kink or under the bound of a time scale's new octave
+                    if all(w.kind == "scale" for w in hit):
+                        r.nscales += 1
+                    else:
+                        r.nkinks += 1
                     for w in hit:
-                        if w.kind == "scale":
-                            continue
-                        last, row = self._kink_stops.get(w.stall_key, (-np.inf, 0))
-                        self._kink_stops[w.stall_key] = (t_new, row + 1 if t_new - last < self.watch.dwell else 1)
+                        if w.kind == "kink":
+                            last, row = self._kink_stops.get(w.stall_key, (-np.inf, 0))
+                            self._kink_stops[w.stall_key] = (t_new, row + 1 if t_new - last < self.watch.dwell else 1)
                     t, x, first_step = t_new, x_new, None
                     continue
                 r.nevents += 1
