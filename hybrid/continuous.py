@@ -351,6 +351,7 @@ class _Continuous:
                 t_bound = min(r.t1, float(breaks[nb])) if nb < breaks.size else r.t1
                 self._break = t_bound if t_bound < r.t1 else None
                 self._break_left = t_bound - BREAK_LEFT * max(1.0, abs(t_bound))
+                self.leave_outside(t, x)
                 fns, watched = self.events(t, x)
                 kwargs = dict(sem.solve_ivp_kwargs)
                 if first_step is not None:
@@ -517,6 +518,31 @@ class _Continuous:
         if wrong.any():
             r.side_corrections += int(wrong.sum())
             r.sigma[wrong] = np.sign(values[wrong])
+
+    def leave_outside(self, t, x):
+        """Sliding exits found at a segment start (``hybrid/engine.py``,
+        Sliding): every surface slid on whose equivalent value is outside
+        ``[-1, 1]`` there is left on the side that value points to.
+
+        The exit event ``1 - |sigma_eq|`` fires only where it changes sign
+        inside a segment; a value that jumps out where the integration
+        stopped for something else (another agent's crossing or jump, a
+        kink, a time scale, a break) starts the next segment negative and
+        would never fire, and the motion would slide on with the clipped
+        field, which is no Filippov solution. The surfaces left can change
+        the others' joint values, so this repeats until every value left is
+        inside."""
+        r = self.r
+        while self.sliding:
+            seq, _ = self._slide(t, x)
+            out = [(key, v) for key, v in zip(self.sliding, seq) if abs(v) > 1.0]
+            if not out:
+                return
+            for key, v in out:
+                self._leave(key, t)
+                r.sigma[key] = float(np.sign(v))
+                self.watch.sliding_exit(key, t)
+                r.restart_exits += 1
 
     def _on_exit(self, t, x, i, jj):
         r = self.r

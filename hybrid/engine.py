@@ -40,7 +40,10 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   instead of crawling.
 - **Sliding** (``sliding='filippov'``). At a surface crossing both sides'
   ``ds/dt`` decide: crossing, or sliding with the equivalent ``sigma`` until
-  it leaves ``[-1, 1]`` (itself an event); after such an exit the motion
+  it leaves ``[-1, 1]`` (itself an event, and read again at every segment
+  start: a value that jumps out where the integration stopped for something
+  else, another agent's crossing say, exits there,
+  ``trace.stats['restart_exits']``); after such an exit the motion
   continues on the side it left on and does not re-enter sliding at the same
   instant (`Watchdog.sliding_exit`, `Watchdog.just_exited`). A surface
   function that jumps across zero is crossed. The sliding vector field is
@@ -299,6 +302,7 @@ class _Run:
         self.slide_start = {}                 # (agent, slot) -> (start time, surface name)
         self.sigma = np.zeros((system.n_agents, max(1, system.n_slots)))
         self.side_corrections = 0             # sides set to the sign of their surface after a decision
+        self.restart_exits = 0                # sliding exits found at a segment start (Sliding)
         self.agent_times = [[] for _ in range(system.n_agents)]
         self.agent_edges = [[] for _ in range(system.n_agents)]
         self.zeno = None
@@ -413,7 +417,8 @@ class _Run:
                             "probed_events": self.nprobed, "kink_stops": self.nkinks,
                             "scale_stops": self.nscales,
                             "njumps": self.j,
-                            "side_corrections": self.side_corrections, "wall_time_s": wall},
+                            "side_corrections": self.side_corrections,
+                            "restart_exits": self.restart_exits, "wall_time_s": wall},
                      params=to_jsonable(self.p), semantics=self.sem.to_dict(), status=self.status,
                      message=self.message, zeno_detected=self.zeno)
 
