@@ -529,20 +529,35 @@ class _Continuous:
         stopped for something else (another agent's crossing or jump, a
         kink, a time scale, a break) starts the next segment negative and
         would never fire, and the motion would slide on with the clipped
-        field, which is no Filippov solution. The surfaces left can change
-        the others' joint values, so this repeats until every value left is
-        inside."""
+        field, which is no Filippov solution. So is every surface slid on
+        whose function is farther than the side band from zero there (it
+        jumped off zero at that stop: gate_ca where gamma changes sign): the
+        state is off the surface, on the side of its sign. The surfaces
+        left can change the others' joint values, so this repeats until
+        every value left is inside; then every side off sliding is the sign
+        of its surface (`assert_sides`), and one left at zero takes the
+        side its equivalent value points to."""
+        if not self.sliding:
+            return
         r = self.r
+        band = SIDE_BAND * self.sem.event_tol
+        values, _ = self.sys.surface_matrix(t, x, r.p, r.modes)
+        off = [key for key in self.sliding if abs(values[key]) > band]
+        for key in off:
+            self._leave(key, t)
+            r.sigma[key] = float(np.sign(values[key]))
+            r.restart_exits += 1
         while self.sliding:
             seq, _ = self._slide(t, x)
             out = [(key, v) for key, v in zip(self.sliding, seq) if abs(v) > 1.0]
             if not out:
-                return
+                break
             for key, v in out:
                 self._leave(key, t)
                 r.sigma[key] = float(np.sign(v))
                 self.watch.sliding_exit(key, t)
                 r.restart_exits += 1
+        self.assert_sides(t, x)
 
     def _on_exit(self, t, x, i, jj):
         r = self.r

@@ -21,9 +21,10 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    value (:func:`hybrid.filippov.equivalent_sigma`). A surface that never
    leaves the zero band on a segment (just after a sliding exit, say) has
    no side to read: both sides are tried and the better one is kept; so is
-   a run of two or more samples in the zero band (a crossing located at the
-   first, a return or a sliding start at the last: no sample tells the side
-   between), the segment being cut at both ends of the run. A
+   each piece of a run of two or more samples in the zero band (a crossing
+   located at the first, a return or a sliding start at the last, a side
+   corrected at one in between: no sample tells the side between), the
+   segment being cut at every sample of the run. A
    surface function that jumps across zero at a sample (a first-order
    look-ahead of ``LOOKAHEAD * max(1, |t|)`` from it has the new sign) is
    crossed there: that sample is the crossing node.
@@ -1091,11 +1092,13 @@ class _Continuous:
 
 
 def _zero_runs_cut(parts, sign, a, keys):
-    """Parts cut at both ends of every run of two or more samples where a
-    surface sits in the zero band (rule 1): between two samples on the
+    """Parts cut at every sample of every run of two or more samples where
+    a surface sits in the zero band (rule 1): between two samples on the
     surface the motion may have been on either side (a crossing located at
-    the first, a return or a sliding start at the second), which no sample
-    tells, so the side there is unknown and both are tried."""
+    the first, a return or a sliding start at the second, a side corrected
+    at a sample in between), which no sample tells, so the side of each
+    piece between two of them is unknown and both are tried. The engine
+    stores a sample at every stop, so a side changes only at a sample."""
     out = []
     for s0, s1, next_cause, skipped in parts:
         cuts = set()
@@ -1110,7 +1113,7 @@ def _zero_runs_cut(parts, sign, a, keys):
                 while k < zero.size and zero[k]:
                     k += 1
                 if k - r0 >= 2:
-                    cuts.update(c for c in (s0 + r0, s0 + k - 1) if s0 < c < s1)
+                    cuts.update(c for c in range(s0 + r0, s0 + k) if s0 < c < s1)
         bounds = [s0] + sorted(cuts) + [s1]
         for n, (c0, c1) in enumerate(zip(bounds[:-1], bounds[1:])):
             last = n == len(bounds) - 2

@@ -63,3 +63,29 @@ def test_sliding_ends_where_the_equivalent_value_jumps_out_at_another_agents_eve
     assert abs(slides[1][0] - T_BACK) < 1e-7
     assert tr.stats["restart_exits"] == 1
     assert hybrid.check_solution(_system(), tr).ok
+
+
+
+
+def test_a_surface_slid_on_that_is_off_zero_at_a_restart_is_left_on_the_side_of_its_sign():
+    # The rule at a segment start, on the engine's own state: sliding on
+    # s = x at x = -0.3 (the surface function jumped off zero where the
+    # integration stopped for something else: gate_ca where gamma changes
+    # sign, in continuous run 7 of the evidence), with an equivalent value
+    # inside [-1, 1]. Before, the motion stayed "sliding" 0.3 away from its
+    # surface; then its side was set from sigma_eq (+1) against the surface's
+    # sign, a wrong side that no side function watches.
+    from hybrid.continuous import _Continuous
+    from hybrid.engine import _Run
+    loc = hybrid.Location("on", flow=lambda t, x, p, sigma: np.array([0.5 - sigma[0]]),
+                          surfaces=[lambda t, x, p: x[0]], surface_names=["x"])
+    system = hybrid.System([hybrid.Automaton("a", [loc])])
+    r = _Run(system, {}, hybrid.Continuous(), (0.0, 1.0), [0])
+    eng = _Continuous(r, False)
+    eng.sliding.append((0, 0))
+    r.open_slide((0, 0), 0.0)
+    x = np.array([-0.3])
+    assert abs(eng._slide(0.5, x)[0][0]) <= 1.0
+    eng.leave_outside(0.5, x)
+    assert eng.sliding == [] and r.sigma[0, 0] == -1.0
+
