@@ -56,6 +56,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--perturb", action="append", default=None, metavar="SPEC",
                    help="perturbation of the evidence runs: seed | poses=M | headings=A | NAME=LO:HI "
                         f"(repeatable; default: {' '.join(DEFAULT_PERTURB)})")
+    p.add_argument("--check-rate", type=float, default=None, metavar="R",
+                   help="fraction of the evidence runs whose trace is checked to be a solution of the model "
+                        "(as formation ensemble: default 0.02 sampled, 0.1 continuous; 1 checks every run)")
     ex = p.add_mutually_exclusive_group()
     ex.add_argument("--workers", type=int, default=None, metavar="W",
                     help="evidence runs: 1 in this process, W > 1 a Dask LocalCluster (default: one per core)")
@@ -101,8 +104,9 @@ def run(args: argparse.Namespace) -> int:
     runs = DEFAULT_ENSEMBLE_RUNS[semantics] if args.ensemble is None else args.ensemble
     if runs < 0:
         raise common.UsageError(f"--ensemble {runs}: must be an integer >= 0 (0: no evidence section)")
-    if runs == 0 and (args.perturb is not None or args.workers is not None or args.scheduler is not None):
-        raise common.UsageError("--perturb, --workers, --scheduler: only apply with --ensemble N > 0")
+    if runs == 0 and (args.perturb is not None or args.workers is not None or args.scheduler is not None
+                      or args.check_rate is not None):
+        raise common.UsageError("--perturb, --check-rate, --workers, --scheduler: only apply with --ensemble N > 0")
     if runs:  # an ensemble of 10**9 runs is refused with its estimate, before the output folder
         check_campaign_size("--ensemble", runs, sc, semantics, remedy="formation ensemble --yes")
     with common.output_dir(args, KIND) as tmp:
@@ -111,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
             try:
                 ensemble = run_ensemble(sc, runs=runs, out=tmp / "ensemble", semantics=semantics,
                                         perturb=perturb, workers=args.workers, scheduler=args.scheduler,
-                                        progress=common.campaign_progress(args))
+                                        check_rate=args.check_rate, progress=common.campaign_progress(args))
             except SchedulerError as exc:  # bad input, not an output failure (an OSError otherwise)
                 raise common.UsageError(str(exc)) from None
         error = None
