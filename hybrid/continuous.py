@@ -458,6 +458,7 @@ class _Continuous:
                 self._on_exit(t, x, w.agent, w.slot)
             elif w.kind == "side":
                 self._on_side(t, x, w.agent, w.slot)
+
         if not any(w.kind == "surface" for w in hit):
             return kept
         r = self.r
@@ -530,19 +531,18 @@ class _Continuous:
         kink, a time scale, a break) starts the next segment negative and
         would never fire, and the motion would slide on with the clipped
         field, which is no Filippov solution. So is every surface slid on
-        whose function is farther than the side band from zero there (it
-        jumped off zero at that stop: gate_ca where gamma changes sign): the
-        state is off the surface, on the side of its sign. The surfaces
-        left can change the others' joint values, so this repeats until
-        every value left is inside; then every side off sliding is the sign
-        of its surface (`assert_sides`), and one left at zero takes the
-        side its equivalent value points to."""
+        whose function is farther than ``SURFACE_JUMP * event_tol`` from
+        zero there (it jumped off zero at that stop, as a surface at its own
+        event, `_on_surface`: gate_ca where gamma changes sign): the state
+        is off the surface, on the side of its sign (a side is a fact). The
+        surfaces left can change the others' joint values, so this repeats
+        until every value left is inside; a surface left at zero takes the
+        side its equivalent value points to, as at an exit event."""
         if not self.sliding:
             return
         r = self.r
-        band = SIDE_BAND * self.sem.event_tol
         values, _ = self.sys.surface_matrix(t, x, r.p, r.modes)
-        off = [key for key in self.sliding if abs(values[key]) > band]
+        off = [key for key in self.sliding if abs(values[key]) > SURFACE_JUMP * self.sem.event_tol]
         for key in off:
             self._leave(key, t)
             r.sigma[key] = float(np.sign(values[key]))
@@ -557,7 +557,6 @@ class _Continuous:
                 r.sigma[key] = float(np.sign(v))
                 self.watch.sliding_exit(key, t)
                 r.restart_exits += 1
-        self.assert_sides(t, x)
 
     def _on_exit(self, t, x, i, jj):
         r = self.r

@@ -43,7 +43,9 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   it leaves ``[-1, 1]`` (itself an event, and read again at every segment
   start: a value that jumps out where the integration stopped for something
   else, another agent's crossing say, exits there,
-  ``trace.stats['restart_exits']``); after such an exit the motion
+  ``trace.stats['restart_exits']``; so is a surface slid on whose function
+  is farther than ``SURFACE_JUMP * event_tol`` from zero there, which
+  leaves on the side of its sign); after such an exit the motion
   continues on the side it left on and does not re-enter sliding at the same
   instant (`Watchdog.sliding_exit`, `Watchdog.just_exited`). A surface
   function that jumps across zero is crossed. The sliding vector field is
