@@ -30,16 +30,16 @@ CLAIMS = [
     ("sampled_corrected", "zeno_none", "follower[0]", "187/200"),
     ("sampled_corrected", "zeno_none", "follower[1]", "78/200"),
     ("sampled_corrected", "zeno_none", "follower[2]", "122/200"),
-    ("continuous", "no_contact", None, "(99/99)"),
-    ("continuous", "following_z1_le_Delta", "follower[1]", "57/57 (of 99)"),
-    ("continuous", "following_z1_le_Delta", "follower[2]", "93/93 (of 99)"),
-    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "36/99"),
-    ("continuous", "eq11_eps_f_envelope", "follower[0]", "19/99"),
-    ("continuous", "eq11_eps_f_envelope", "follower[1]", "9/57 (of 99)"),
-    ("continuous", "eq11_eps_f_envelope", "follower[2]", "88/93 (of 99)"),
-    ("continuous", "zeno_none", "follower[0]", "99/99, 97/99"),
-    ("continuous", "zeno_none", "follower[1]", "97/99 and 81/99"),
-    ("continuous", "zeno_none", "follower[2]", "and 81/99"),
+    ("continuous", "no_contact", None, "(79/79)"),
+    ("continuous", "following_z1_le_Delta", "follower[1]", "22/22\n  (of 79)"),
+    ("continuous", "following_z1_le_Delta", "follower[2]", "73/73 (of 79)"),
+    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "35/79"),
+    ("continuous", "eq11_eps_f_envelope", "follower[0]", "37/79"),
+    ("continuous", "eq11_eps_f_envelope", "follower[1]", "9/22 (of 79)"),
+    ("continuous", "eq11_eps_f_envelope", "follower[2]", "71/73 (of 79)"),
+    ("continuous", "zeno_none", "follower[0]", "79/79,\n  78/79"),
+    ("continuous", "zeno_none", "follower[1]", "78/79 and 77/79"),
+    ("continuous", "zeno_none", "follower[2]", "and 77/79"),
 ]
 
 
@@ -89,10 +89,13 @@ def test_readme_statuses_and_closest_approaches_are_the_evidence():
     assert sorted(int(r["run"]) for r in failed) == summary["solution_check"]["failed"]
     assert f"picked {len(checked)} of the\n  100 runs" in README
     assert f"{len(checked) - len(failed)} of the {len(checked)} are solutions" in README
-    named = " and ".join(r["run"] for r in failed)
-    assert (f"run {named} is\n  not" if len(failed) == 1 else f"runs {named} are not") in README
-    for r in failed:
-        assert f"{float(r['solution_residual']):.0f} units" in README
+    names = [r["run"] for r in failed]
+    named = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+    assert f"{named} {'is' if len(names) == 1 else 'are'} not" in README
+    # each failed run's worst residual, or that the check's own integration did not complete
+    worst = ", ".join(f"{r['run']}: {float(r['solution_residual']):.0f}" if r["solution_residual"]
+                      else f"{r['run']}: ref. failed" for r in failed)
+    assert f"(worst residual {worst}\n" in README
     lam = 0.5
     at_lambda = sum(abs(float(r["min_separation"]) - lam) < 1e-12 for r in rows)
     assert f"in {at_lambda}/{len(rows)} runs" in README
