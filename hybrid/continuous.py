@@ -458,7 +458,6 @@ class _Continuous:
                 self._on_exit(t, x, w.agent, w.slot)
             elif w.kind == "side":
                 self._on_side(t, x, w.agent, w.slot)
-
         if not any(w.kind == "surface" for w in hit):
             return kept
         r = self.r
