@@ -156,9 +156,7 @@ class _Continuous:
                 # the side their value points to (as at an exit event)
                 for key, v in zip(list(self.sliding), seq):
                     if key in out:
-                        self._leave(key, t)
-                        r.sigma[key] = float(np.sign(v))
-                        self.watch.sliding_exit(key, t)
+                        self._exit(key, t, v)
                 seq, _ = self._slide(t, x)
             if np.all(np.abs(seq) <= 1.0):
                 r.open_slide((i, jj), t)
@@ -552,17 +550,18 @@ class _Continuous:
             if not out:
                 break
             for key, v in out:
-                self._leave(key, t)
-                r.sigma[key] = float(np.sign(v))
-                self.watch.sliding_exit(key, t)
+                self._exit(key, t, v)
                 r.restart_exits += 1
 
     def _on_exit(self, t, x, i, jj):
-        r = self.r
-        seq = self._slide(t, x)[0][self.sliding.index((i, jj))]
-        self._leave((i, jj), t)
-        r.sigma[i, jj] = float(np.sign(seq)) or 1.0
-        self.watch.sliding_exit((i, jj), t)
+        self._exit((i, jj), t, self._slide(t, x)[0][self.sliding.index((i, jj))])
+
+    def _exit(self, key, t, seq):
+        """Leave sliding on ``key`` at ``t`` on the side its equivalent value
+        ``seq`` points to (``+1`` at zero), not to re-enter at that instant."""
+        self._leave(key, t)
+        self.r.sigma[key] = float(np.sign(seq)) or 1.0
+        self.watch.sliding_exit(key, t)
 
     def _fire_edges(self, t, x, hit):
         """Guard atoms: urgent edges, then the surfaces of changed locations."""
