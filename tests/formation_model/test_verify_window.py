@@ -11,7 +11,8 @@ sample, by about 1e2. Two facts, independent of the check's verdict, say
 that the first number measures the flow and not the trace:
 
 - the reference is converged: the same prediction at reference tolerances
-  1e-7 and 1e-11 agrees to 1 %;
+  1e-7 (the check's default, a tenth of the trace's) and 1e-9 agrees to
+  1 % (to 1e-11 too, when written, in 45 s instead of 1 s);
 - the flow amplifies: moving the window's first state by one unit of
   tolerance in one component moves the prediction ten samples on by about
   a thousand units (950-1260 for follower 1's position and heading when
@@ -57,7 +58,7 @@ def test_ten_samples_ahead_the_residual_is_the_flows_amplification(stretch):
     ahead = _worst(stretch, window=10)
     assert ahead > 5 * local                      # 1.6e3 against 1.1e2 when written
     # the reference itself is converged (not the checker's error)
-    fine = _worst(stretch, window=10, ref_rtol=1e-11, ref_atol=1e-11)
+    fine = _worst(stretch, window=10, ref_rtol=1e-9, ref_atol=1e-9)
     assert fine == pytest.approx(ahead, rel=0.01)
     # one unit of tolerance at the first sample moves the prediction 10
     # samples on by far more than one unit (follower 1's position and heading,
