@@ -9,6 +9,16 @@ strictly inside the sliding region, like the paper's "``v_i`` if
 ``eps_f = 0``") and ``ds/dt`` from central differences of ``s`` along those
 vectors, then solves the small linear system.
 
+The differences are of order 4 (the five-point stencil, ``(8 (s(h) - s(-h))
+- (s(2h) - s(-2h))) / 12 h``). An error ``e`` of the rate along the sliding
+field makes ``s`` drift by ``e`` per second while "sliding", and near U3's
+singularity the surfaces curve on a scale of microns: with the order-2
+difference ``(s(h) - s(-h)) / 2h`` the sliding motions on ``gate_ca`` of the
+continuous evidence drifted off their surface by up to 5e-4 (run 0 at
+19.72 s: a rate error of 0.012 out of 640), which rule 6 of
+:mod:`hybrid.verify` rejects (``tests/hybrid/test_sliding_stays_on_surface.py``:
+a surface ``y = A sin(W x)`` slid on, closed form).
+
 The probes keep clear of kinks. A surface function with a kink within the
 probe (where a location's ``kinks`` change sign: a participant's weight
 reaching its clip as the gate of U3 reaches zero, say) gives a central
@@ -17,7 +27,7 @@ differ between the probe directions; the flow then looks non-affine in
 ``sigma``, the sides' rates and the equivalent value disagree, and the
 sliding decision failed again and again (``tests/hybrid/test_filippov_probe.py``).
 So the step shrinks until no kink of the probed agents' locations changes
-sign between the two probe points and the state, down to `MIN_PROBE_STEP`.
+sign between the outer probe points and the state, down to `MIN_PROBE_STEP`.
 
 References
 ----------
@@ -34,8 +44,9 @@ __all__ = ["surface_rates", "side_rates", "equivalent_sigma", "probe_plan", "PRO
            "SINGULAR_RTOL"]
 
 #: Relative step of the central differences of ``s`` (scaled by the state and
-#: the direction): about the cube root of double precision, where truncation
-#: and round-off errors of a central difference balance.
+#: the direction). Round-off bounds a rate's relative error by about ``eps /
+#: PROBE_STEP = 2e-10``; truncation by ``PROBE_STEP^4`` times the surface's
+#: fifth derivative (module docstring).
 PROBE_STEP = 1e-6
 #: Smallest relative step the probe shrinks to near a kink (module
 #: docstring): round-off then bounds a rate's relative error by about
@@ -107,20 +118,20 @@ def _kink_values(kinks, p, t, x):
 
 def _clear_step(kinks, p, t, x, v, h, h_min, with_time, here):
     """The largest of ``h, h/16, ...`` (at least ``h_min``) over which no kink
-    changes sign between ``x - h v``, ``x`` and ``x + h v``; ``here``, the
-    signs of the kinks at ``(t, x)``."""
+    changes sign between ``x - 2h v``, ``x`` and ``x + 2h v`` (the stencil's
+    outer points); ``here``, the signs of the kinks at ``(t, x)``."""
     while h > h_min:
-        dt = h if with_time else 0.0
-        if (np.all(np.sign(_kink_values(kinks, p, t + dt, x + h * v)) == here)
-                and np.all(np.sign(_kink_values(kinks, p, t - dt, x - h * v)) == here)):
+        dt = 2.0 * h if with_time else 0.0
+        if (np.all(np.sign(_kink_values(kinks, p, t + dt, x + 2.0 * h * v)) == here)
+                and np.all(np.sign(_kink_values(kinks, p, t - dt, x - 2.0 * h * v)) == here)):
             return h
         h = max(h / 16.0, h_min)
     return h
 
 
 def _rates(plan, p, t, x, v, x_scale, with_time, out, kink_signs=None):
-    """Central differences of the planned surfaces along ``v`` into ``out``
-    (see `surface_rates`), over a step clear of the plan's kinks
+    """Central differences (order 4) of the planned surfaces along ``v`` into
+    ``out`` (see `surface_rates`), over a step clear of the plan's kinks
     (``kink_signs``: their signs at ``(t, x)``, when the caller probes
     several directions at one state)."""
     fns, picks, kinks = plan
@@ -131,24 +142,22 @@ def _rates(plan, p, t, x, v, x_scale, with_time, out, kink_signs=None):
             kink_signs = np.sign(_kink_values(kinks, p, t, x))
         h = _clear_step(kinks, p, t, x, v, h, MIN_PROBE_STEP * scale, with_time, kink_signs)
     dt = h if with_time else 0.0
-    # one pair of probe points for all surfaces, so that a model caching on
+    # one set of probe points for all surfaces, so that a model caching on
     # the state shares its work between them
-    step = h * v
-    xp, xm = x + step, x - step
-    tp, tm = t + dt, t - dt
-    values = [(fn(tp, xp, p), fn(tm, xm, p)) for fn in fns]
-    two_h = 2.0 * h
+    values = [tuple(fn(t + c * dt, x + (c * h) * v, p) for c in (1.0, -1.0, 2.0, -2.0)) for fn in fns]
+    twelve_h = 12.0 * h
     for n, (f, k) in enumerate(picks):
-        plus, minus = values[f]
-        out[n] = (pick(plus, k) - pick(minus, k)) / two_h
+        p1, m1, p2, m2 = values[f]
+        out[n] = (8.0 * (pick(p1, k) - pick(m1, k)) - (pick(p2, k) - pick(m2, k))) / twelve_h
     return out
 
 
 def surface_rates(system, p, t, x, modes, keys, v, with_time=True, *, plan=None, x_scale=None):
     """Directional derivatives ``ds/dt`` of several surfaces along ``dx/dt = v``.
 
-    Central differences ``(s(t+h, x+h v) - s(t-h, x-h v)) / 2h`` with ``h``
-    scaled to the state and the direction. Each distinct surface function is
+    Central differences of order 4 (module docstring) at ``(t +- h, x +- h v)``
+    and ``(t +- 2h, x +- 2h v)``, with ``h`` scaled to the state and the
+    direction. Each distinct surface function is
     evaluated once per point, so the copies of a family share the cost.
 
     Parameters

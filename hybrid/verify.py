@@ -75,6 +75,18 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    guard of the new modes may hold (urgency): ``'guard'``.
 5. A trace whose status is not ``'finished'`` is checked up to its last
    sample (rule 4's urgency is not asked of its last instant).
+6. **On the surface** (continuous, ``sliding='filippov'``). Every sample of
+   a sliding set lies in the zero band of each surface slid on, else a
+   ``'side'`` violation: the equivalent flow keeps ``s`` where it is, so a
+   motion that drifted off its surface while "sliding" passes rule 1, but
+   a Filippov sliding motion lies on the surface. A sample outside the band
+   whose distance to the surface (linearised: ``|s| |g_i| / |g|^2`` for the
+   gradient ``g``) is within ``factor`` units of rule 1 is on it within the
+   trace's tolerance: near U3's singularity the surfaces' gradients are in
+   the hundreds, and ``|s| = 1e-5`` is a few nanometres. A function that jumps off
+   zero at the last sample of the set (in the band ``LOOKAHEAD * max(1,
+   |t|)`` before it, back along the chord from the previous sample) ends
+   the sliding there, as the engine leaves a surface that jumped.
 """
 
 from __future__ import annotations
@@ -111,6 +123,8 @@ SIDE_BAND = 1e3
 #: Relative step of the look-ahead that tells a surface function jumping across
 #: zero at a sample (rule 2) from a sign change between samples.
 LOOKAHEAD = 1e-7
+#: Relative step of the gradient of a surface slid on (rule 6).
+SURFACE_PROBE = 1e-7
 #: Violations kept per kind (the counts are kept in full).
 MAX_LISTED = 50
 
@@ -338,7 +352,7 @@ def _residual(x, ref, scale, rtol, atol):
 
 def check_solution(system, trace, *, factor=DEFAULT_FACTOR, window=DEFAULT_WINDOW, side_band=SIDE_BAND,
                    zoh_tol=ZOH_TOL, ref_rtol=None, ref_atol=None, owners=None):
-    """Check that ``trace`` is a solution of ``system`` (rules 1-5 of :mod:`hybrid.verify`).
+    """Check that ``trace`` is a solution of ``system`` (rules 1-6 of :mod:`hybrid.verify`).
 
     Parameters
     ----------
@@ -819,7 +833,7 @@ def _not_taken(t, label, edge, k):
 
 
 class _Continuous:
-    """Rules 1-2 over a continuous-time trace."""
+    """Rules 1, 2 and 6 over a continuous-time trace."""
 
     def __init__(self, system, trace, cb, sem, viol, factor, window, band, r_rtol, r_atol, owners):
         self.sys, self.tr, self.cb, self.sem, self.viol = system, trace, cb, sem, viol
@@ -889,6 +903,7 @@ class _Continuous:
             v, used = cb.surfaces(float(tr.t[k]), np.array(tr.x[k]), modes)
             vals.append(v)
         vals = np.array(vals)
+        self._on_surfaces(a, b, vals, sliding)
         keys = [(i, jj) for i, jj in zip(*np.nonzero(used)) if (i, jj) not in sliding]
         sign = np.where(np.abs(vals) > self.band, np.sign(vals), 0.0)
         parts, start = [], a          # parts: (first, last, cause of the next part, skipped keys)
@@ -958,6 +973,60 @@ class _Continuous:
             out.append(self._integrate(s0, s1, modes, sides, sliding, part_cause, slide_names))
             part_cause = next_cause or "crossing"
         return out
+
+    def _on_surfaces(self, a, b, vals, sliding):
+        """Rule 6: every sample ``a..b`` of a sliding set lies in the zero
+        band of each surface slid on (``vals``: the surfaces at those
+        samples), but for a function that jumps off zero at the last one."""
+        tr, sys = self.tr, self.sys
+        modes = tr.modes[a]
+        for i, jj in sliding:
+            name = sys.location(i, modes[i]).surface_names[jj]
+            for k in np.flatnonzero(np.abs(vals[:, i, jj]) > self.band):
+                if a + k == b and b > a and self._jumped_off(b, modes, (i, jj)):
+                    continue
+                units = self._off_surface(a + k, modes, (i, jj), vals[k, i, jj])
+                if units <= self.factor:
+                    continue
+                self.viol.add("side", tr.t[a + k], sys.labels[i],
+                              f"surface {name!r} slid on at s={vals[k, i, jj]:.3g}, {units:.3g} "
+                              f"(atol + rtol |x|) from it > {self.factor:g} (a sliding motion lies on its "
+                              "surface)")
+
+    def _off_surface(self, k, modes, key, value):
+        """How far sample ``k`` is from the surface ``key`` it slides on, in
+        units of rule 1: the nearest point of the linearised surface is
+        ``x - s g / |g|^2`` (``g``, the gradient of ``s`` by central
+        differences of step ``SURFACE_PROBE max(1, |x_i|)``), and the
+        distance ``max_i |s g_i| / |g|^2 / (atol + rtol |x_i|)``."""
+        tr = self.tr
+        t, x = float(tr.t[k]), np.array(tr.x[k])
+        g = np.empty(x.size)
+        for c in range(x.size):
+            h = SURFACE_PROBE * max(1.0, abs(x[c]))
+            up, down = x.copy(), x.copy()
+            up[c] += h
+            down[c] -= h
+            g[c] = (self.cb.surfaces(t, up, modes)[0][key] - self.cb.surfaces(t, down, modes)[0][key]) / (2 * h)
+        norm2 = float(g @ g)
+        if not np.isfinite(norm2) or norm2 == 0.0:
+            return math.inf
+        return float(np.max(np.abs(value * g / norm2) / (self.atol + self.rtol * np.abs(x))))
+
+    def _jumped_off(self, k, modes, key):
+        """Whether surface ``key`` is in the zero band just before sample
+        ``k``: a function that jumped off zero at the sample (where the
+        sliding motion on it ends), probed ``LOOKAHEAD * max(1, |t|)`` back
+        along the chord from sample ``k - 1``."""
+        tr = self.tr
+        t0, t1 = float(tr.t[k - 1]), float(tr.t[k])
+        if t1 <= t0:
+            return False
+        h = min(LOOKAHEAD * max(1.0, abs(t1)), 0.5 * (t1 - t0))
+        x1 = np.array(tr.x[k])
+        back = x1 - (h / (t1 - t0)) * (x1 - np.array(tr.x[k - 1]))
+        values, _ = self.cb.surfaces(t1 - h, back, modes)
+        return bool(abs(values[key]) <= self.band)
 
     def _jumped(self, k, modes, key, new_side):
         """Whether surface ``key`` takes ``new_side`` just after sample ``k``: a
