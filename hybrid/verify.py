@@ -84,9 +84,10 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    gradient ``g``) is within ``factor`` units of rule 1 is on it within the
    trace's tolerance: near U3's singularity the surfaces' gradients are in
    the hundreds, and ``|s| = 1e-5`` is a few nanometres. A function that jumps off
-   zero at the last sample of the set (in the band ``LOOKAHEAD * max(1,
-   |t|)`` before it, back along the chord from the previous sample) ends
-   the sliding there, as the engine leaves a surface that jumped.
+   zero at the last sample of the set (on the surface so measured
+   ``LOOKAHEAD * max(1, |t|)`` before it, back along the chord from the
+   previous sample) ends the sliding there, as the engine leaves a surface
+   that jumped (``gate_ca`` where ``gamma`` changes sign).
 """
 
 from __future__ import annotations
@@ -985,7 +986,8 @@ class _Continuous:
             for k in np.flatnonzero(np.abs(vals[:, i, jj]) > self.band):
                 if a + k == b and b > a and self._jumped_off(b, modes, (i, jj)):
                     continue
-                units = self._off_surface(a + k, modes, (i, jj), vals[k, i, jj])
+                units = self._off_surface(float(tr.t[a + k]), np.array(tr.x[a + k]), modes, (i, jj),
+                                          vals[k, i, jj])
                 if units <= self.factor:
                     continue
                 self.viol.add("side", tr.t[a + k], sys.labels[i],
@@ -993,14 +995,13 @@ class _Continuous:
                               f"(atol + rtol |x|) from it > {self.factor:g} (a sliding motion lies on its "
                               "surface)")
 
-    def _off_surface(self, k, modes, key, value):
-        """How far sample ``k`` is from the surface ``key`` it slides on, in
-        units of rule 1: the nearest point of the linearised surface is
-        ``x - s g / |g|^2`` (``g``, the gradient of ``s`` by central
-        differences of step ``SURFACE_PROBE max(1, |x_i|)``), and the
-        distance ``max_i |s g_i| / |g|^2 / (atol + rtol |x_i|)``."""
-        tr = self.tr
-        t, x = float(tr.t[k]), np.array(tr.x[k])
+    def _off_surface(self, t, x, modes, key, value):
+        """How far ``(t, x)`` is from the surface ``key`` slid on (``value``:
+        its function there), in units of rule 1: the nearest point of the
+        linearised surface is ``x - s g / |g|^2`` (``g``, the gradient of
+        ``s`` by central differences of step ``SURFACE_PROBE max(1,
+        |x_i|)``), and the distance ``max_i |s g_i| / |g|^2 / (atol + rtol
+        |x_i|)``."""
         g = np.empty(x.size)
         for c in range(x.size):
             h = SURFACE_PROBE * max(1.0, abs(x[c]))
@@ -1014,10 +1015,11 @@ class _Continuous:
         return float(np.max(np.abs(value * g / norm2) / (self.atol + self.rtol * np.abs(x))))
 
     def _jumped_off(self, k, modes, key):
-        """Whether surface ``key`` is in the zero band just before sample
-        ``k``: a function that jumped off zero at the sample (where the
-        sliding motion on it ends), probed ``LOOKAHEAD * max(1, |t|)`` back
-        along the chord from sample ``k - 1``."""
+        """Whether the motion is on surface ``key`` just before sample ``k``
+        (in the zero band, or within ``factor`` units of it as in
+        `_off_surface`): a function that jumped off zero at the sample (where
+        the sliding motion on it ends), probed ``LOOKAHEAD * max(1, |t|)``
+        back along the chord from sample ``k - 1``."""
         tr = self.tr
         t0, t1 = float(tr.t[k - 1]), float(tr.t[k])
         if t1 <= t0:
@@ -1026,7 +1028,8 @@ class _Continuous:
         x1 = np.array(tr.x[k])
         back = x1 - (h / (t1 - t0)) * (x1 - np.array(tr.x[k - 1]))
         values, _ = self.cb.surfaces(t1 - h, back, modes)
-        return bool(abs(values[key]) <= self.band)
+        v = values[key]
+        return bool(abs(v) <= self.band or self._off_surface(t1 - h, back, modes, key, v) <= self.factor)
 
     def _jumped(self, k, modes, key, new_side):
         """Whether surface ``key`` takes ``new_side`` just after sample ``k``: a
