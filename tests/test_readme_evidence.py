@@ -30,16 +30,16 @@ CLAIMS = [
     ("sampled_corrected", "zeno_none", "follower[0]", "187/200"),
     ("sampled_corrected", "zeno_none", "follower[1]", "78/200"),
     ("sampled_corrected", "zeno_none", "follower[2]", "122/200"),
-    ("continuous", "no_contact", None, "(79/79)"),
-    ("continuous", "following_z1_le_Delta", "follower[1]", "22/22\n  (of 79)"),
-    ("continuous", "following_z1_le_Delta", "follower[2]", "73/73 (of 79)"),
-    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "35/79"),
-    ("continuous", "eq11_eps_f_envelope", "follower[0]", "37/79"),
-    ("continuous", "eq11_eps_f_envelope", "follower[1]", "9/22 (of 79)"),
-    ("continuous", "eq11_eps_f_envelope", "follower[2]", "71/73 (of 79)"),
-    ("continuous", "zeno_none", "follower[0]", "79/79,\n  78/79"),
-    ("continuous", "zeno_none", "follower[1]", "78/79 and 77/79"),
-    ("continuous", "zeno_none", "follower[2]", "and 77/79"),
+    ("continuous", "no_contact", None, "(62/62)"),
+    ("continuous", "following_z1_le_Delta", "follower[1]", "17/17\n  (of 62)"),
+    ("continuous", "following_z1_le_Delta", "follower[2]", "58/58 (of 62)"),
+    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "30/62"),
+    ("continuous", "eq11_eps_f_envelope", "follower[0]", "31/62"),
+    ("continuous", "eq11_eps_f_envelope", "follower[1]", "8/17 (of 62)"),
+    ("continuous", "eq11_eps_f_envelope", "follower[2]", "56/58 (of 62)"),
+    ("continuous", "zeno_none", "follower[0]", "62/62,\n  62/62"),
+    ("continuous", "zeno_none", "follower[1]", "62/62 and 60/62"),
+    ("continuous", "zeno_none", "follower[2]", "and 60/62"),
 ]
 
 
@@ -87,7 +87,7 @@ def test_readme_statuses_and_closest_approaches_are_the_evidence():
     failed = [r for r in checked if r["solution_ok"] == "false"]
     summary = json.loads((ROOT / "docs" / "evidence" / "continuous" / "summary.json").read_text())
     assert sorted(int(r["run"]) for r in failed) == summary["solution_check"]["failed"]
-    assert f"picked {len(checked)} of the\n  100 runs" in README
+    assert f"picked {len(checked)} of the\n  {len(rows)} runs" in README
     assert f"{len(checked) - len(failed)} of the {len(checked)} are solutions" in README
     names = [r["run"] for r in failed]
     named = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
