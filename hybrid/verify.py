@@ -976,9 +976,10 @@ class _Continuous:
         return out
 
     def _on_surfaces(self, a, b, vals, sliding):
-        """Rule 6: every sample ``a..b`` of a sliding set lies in the zero
-        band of each surface slid on (``vals``: the surfaces at those
-        samples), but for a function that jumps off zero at the last one."""
+        """Rule 6: every sample ``a..b`` of a sliding set lies on each
+        surface slid on, in the zero band or within ``factor`` units of it
+        (`_off_surface`; ``vals``: the surfaces at those samples), but for a
+        function that jumps off zero at the last one (`_jumped_off`)."""
         tr, sys = self.tr, self.sys
         modes = tr.modes[a]
         for i, jj in sliding:
