@@ -43,7 +43,7 @@ from .space import SpaceError
 __all__ = ["MAX_SWEEP_POINTS", "MAX_SWEEP_RUNS",
            "Chunks", "chunks_of", "execute", "JobRunner", "run_tasks", "dask_session", "SchedulerError",
            "CONNECT_TIMEOUT_S", "HEARTBEAT_TIMEOUT_S", "NO_WORKERS_TIMEOUT_S",
-           "MAX_CAMPAIGN_RUNS", "check_campaign_size", "estimate_campaign"]
+           "MAX_CAMPAIGN_RUNS", "WORKER_ENVIRON_UNSET", "check_campaign_size", "estimate_campaign"]
 
 #: Seconds to wait for ``--scheduler ADDRESS`` before giving up: a reachable
 #: scheduler answers in milliseconds; an unreachable one must fail fast.
@@ -84,6 +84,16 @@ MAX_SWEEP_RUNS = 2_000
 #: 2-core machine: sampled runs in batches of 32 (60 s, 3 followers: ~0.1 s),
 #: continuous runs one by one (7-56 s, ~20 s typical).
 SECONDS_PER_SAMPLE_FOLLOWER = {"sampled": 5e-6, "continuous": 1e-3}
+#: What Dask's nanny would set in every worker it spawns and the local
+#: cluster leaves unset (``distributed.nanny.pre-spawn-environ``; a value
+#: the user exported is kept). ``MALLOC_TRIM_THRESHOLD_`` set at all turns
+#: off glibc's dynamic mmap threshold, so every array above 128 KiB (a 60 s
+#: ``paper`` signal of 3 followers is 144 KB) is mapped and unmapped afresh:
+#: the reduction of 64 sampled ``paper`` runs took 1.55 s of CPU with Dask's
+#: 65536 against 0.97 s without (3 alternations, 2-core x86_64, issue 19).
+#: A worker's memory stays bounded by its chunk (:func:`campaigns.jobs.chunk_size_for`),
+#: as in this process.
+WORKER_ENVIRON_UNSET = ("MALLOC_TRIM_THRESHOLD_",)
 #: Bytes a finished run holds in the client: its ``runs.csv`` row (about a
 #: hundred verdict columns as Python objects) in the list the outputs are built from.
 BYTES_PER_RUN = 20_000
@@ -248,6 +258,7 @@ def _client(workers, scheduler):
         fails to allocate exabytes).
     """
     _configure_dask()
+    import dask
     from dask.distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -259,8 +270,11 @@ def _client(workers, scheduler):
     try:
         # The scheduler serves HTTP whatever dashboard_address says (None: the default :8787, and a
         # UserWarning on stderr when another cluster of this machine holds it): a free local port.
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
-                               silence_logs=logging.ERROR)
+        # The nanny reads its pre-spawn environment when it is made: None drops a variable from it.
+        unset = {f"distributed.nanny.pre-spawn-environ.{name}": None for name in WORKER_ENVIRON_UNSET}
+        with dask.config.set(unset):
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
         return Client(cluster), cluster
     except BaseException:
         # Ctrl-C during start-up: the half-built cluster is not ours to name yet, but Dask's
