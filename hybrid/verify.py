@@ -698,8 +698,9 @@ def _check_sampled(system, trace, cb, sem, viol, rel, owners, held=None):
     Two passes: the hold step into every instant and the urgency after its
     jumps (`_hold_pass`, the declaration's callbacks, sample by sample; or
     ``held``, that pass done for several traces at once by
-    `check_solutions`), then the residuals of all regular samples at once
-    and the violations and segments in sample order.
+    `check_solutions`), then the comparisons of all instants at once (the
+    grid, the held jump count and modes, the residuals), the violations in
+    sample order and the segments from where the jump count changes.
     """
     t, j, x, modes = trace.t, trace.j, trace.x, trace.modes
     ts = float(sem["ts"])
@@ -710,36 +711,46 @@ def _check_sampled(system, trace, cb, sem, viol, rel, owners, held=None):
         viol.add(*args)
     res = np.abs(x[starts[1:]] - refs) / (rel * (1.0 + np.abs(refs)))
     finite = np.isfinite(res)
-    # the worst component of a sample, or its first non-finite one
-    worst = np.where(finite.all(axis=1), np.argmax(res, axis=1), np.argmax(~finite, axis=1)).tolist()
+    # the worst component of a sample, or its first non-finite one, and its residual
+    worst = np.where(finite.all(axis=1), np.argmax(res, axis=1), np.argmax(~finite, axis=1))
+    rows = np.arange(worst.size)
+    r = np.where(finite[rows, worst], res[rows, worst], math.inf)
+    # instant g's grid time, t0 + g ts (the engine's float arithmetic, elementwise) up to t[-1]
     t_end = float(t[-1])
-    segs, cur = [], None
-    for g, a in enumerate(starts.tolist()):
-        k_t = min(t0 + g * ts, t_end) if g else t0
-        if t[a] != k_t and not (abs(t[a] - k_t) <= 1e-9 * ts):
-            viol.add("zoh", t[a], None, f"sample {a} at t={float(t[a])!r} is not on the grid t0 + {g} ts = {k_t!r}")
+    k_t = np.minimum(t0 + np.arange(starts.size) * ts, t_end)
+    k_t[0] = t0
+    ta = t[starts]
+    off_grid = (ta != k_t) & ~(np.abs(ta - k_t) <= 1e-9 * ts)
+    a_, p_ = starts[1:], ends[:-1]
+    unheld = (j[a_] != j[p_]) | np.any(modes[a_] != modes[p_], axis=1)
+    for g in np.flatnonzero(off_grid | np.r_[False, unheld | (r > 1.0)]).tolist():
+        a = int(starts[g])
+        if off_grid[g]:
+            viol.add("zoh", t[a], None, f"sample {a} at t={float(t[a])!r} is not on the grid t0 + {g} ts = "
+                                        f"{float(k_t[g])!r}")
         if not g:
             continue
-        p, comp, ref = ends[g - 1], worst[g - 1], refs[g - 1]
-        r = float(res[g - 1, comp]) if finite[g - 1, comp] else math.inf
-        if j[a] != j[p] or not np.array_equal(modes[a], modes[p]):
+        p, comp = int(ends[g - 1]), int(worst[g - 1])
+        if unheld[g - 1]:
             viol.add("zoh", t[a], None, f"regular sample {a}: jump count or modes differ from the held ones")
-        if r > 1.0:
-            agent = _owner(system, owners, comp)
-            viol.add("zoh", t[a], agent, f"regular sample {a}: differs from the hold step from "
-                                         f"t={float(t[p])!r} by "
-                                         f"{abs(float(x[a][comp]) - float(ref[comp])):.3g} at x[{comp}] "
-                                         f"(residual {r:.3g} zoh_tol (1 + |x|))")
-        if cur is None or cur["j"] != int(j[a]):
-            if cur is not None:
-                segs.append(_seg(cur))
-            cur = {"start": float(t[p]), "j": int(j[a]), "n": 1, "worst": 0.0, "wt": float(t[p]),
-                   "comp": None, "agent": None, "cause": "hold"}
-        cur["n"] += 1
-        cur["end"] = float(t[a])
-        if r > cur["worst"]:
-            cur.update(worst=r, wt=float(t[a]), comp=comp, agent=_owner(system, owners, comp))
-    if cur is not None:
+        if r[g - 1] > 1.0:
+            viol.add("zoh", t[a], _owner(system, owners, comp),
+                     f"regular sample {a}: differs from the hold step from t={float(t[p])!r} by "
+                     f"{abs(float(x[a][comp]) - float(refs[g - 1][comp])):.3g} at x[{comp}] "
+                     f"(residual {float(r[g - 1]):.3g} zoh_tol (1 + |x|))")
+    # a segment: the instants 1.. whose regular sample has one jump count, from the last sample before them
+    if starts.size < 2:
+        return []
+    ja = j[a_]
+    firsts = np.flatnonzero(np.r_[True, ja[1:] != ja[:-1]])
+    segs = []
+    for lo, hi in zip(firsts.tolist(), np.r_[firsts[1:], ja.size].tolist()):
+        cur = {"start": float(t[p_[lo]]), "j": int(ja[lo]), "n": 1 + hi - lo, "end": float(t[a_[hi - 1]]),
+               "worst": 0.0, "wt": float(t[p_[lo]]), "comp": None, "agent": None, "cause": "hold"}
+        k = lo + int(np.argmax(r[lo:hi]))
+        if r[k] > 0.0:
+            comp = int(worst[k])
+            cur.update(worst=float(r[k]), wt=float(t[a_[k]]), comp=comp, agent=_owner(system, owners, comp))
         segs.append(_seg(cur))
     return segs
 
