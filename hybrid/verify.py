@@ -128,6 +128,9 @@ LOOKAHEAD = 1e-7
 SURFACE_PROBE = 1e-7
 #: Violations kept per kind (the counts are kept in full).
 MAX_LISTED = 50
+#: Instants whose last samples `check_solutions` gathers from its traces at
+#: once (a block of ``GATHER_INSTANTS x traces x n_state`` floats).
+GATHER_INSTANTS = 256
 
 
 @dataclass(frozen=True)
@@ -550,22 +553,25 @@ class _BatchHold:
         sizes = np.array([tr.t.size for tr in traces])
         finished = np.array([tr.status == "finished" for tr in traces])
         t = traces[0].t[bounds[0][0]]                      # the shared instant times
-        refs = [np.empty((ends.shape[1] - 1, tr.x.shape[1])) for tr in traces]
+        n_inst = ends.shape[1]
+        refs = np.empty((max(0, n_inst - 1), m, traces[0].x.shape[1]))
         urgency = [[] for _ in traces]
         X = M = None
-        for g in range(ends.shape[1]):
+        for g in range(n_inst):
             if g:
                 S = self.sides(float(t[g - 1]), X, M, stol)
-                R = self.hold_step(float(t[g - 1]), float(t[g] - t[g - 1]), X, M, S)
-                for i in range(m):
-                    refs[i][g - 1] = R[i]
+                refs[g - 1] = self.hold_step(float(t[g - 1]), float(t[g] - t[g - 1]), X, M, S)
+            if g % GATHER_INSTANTS == 0:
+                # the last samples of the next instants of every trace, gathered together (not row by row)
+                block = ends[:, g:g + GATHER_INSTANTS]
+                XB = np.stack([tr.x[e] for tr, e in zip(traces, block)], axis=1)
+                MB = np.stack([tr.modes[e] for tr, e in zip(traces, block)], axis=1)
             b = ends[:, g]
-            X = np.array([tr.x[k] for tr, k in zip(traces, b)])
-            M = np.array([tr.modes[k] for tr, k in zip(traces, b)])
+            X, M = XB[g % GATHER_INSTANTS], MB[g % GATHER_INSTANTS]
             # urgency: after the jumps of this instant no guard holds (rule 5: not at a last sample
             # of a run that did not finish)
             self.urgent(float(t[g]), X, M, b, (b < sizes - 1) | finished, urgency)
-        return list(zip(refs, urgency))
+        return [(np.ascontiguousarray(refs[:, i]), urgency[i]) for i in range(m)]
 
     def sides(self, t, X, M, stol):
         """`_sides` of every row: the signs of its locations' surfaces off
