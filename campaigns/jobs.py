@@ -59,13 +59,16 @@ __all__ = ["CampaignSpec", "RunRecord", "scenario_of_run", "run_chunk", "reduce_
 SPEC_VERSION = 2
 #: Default fraction of runs whose trace is checked to be a solution of the
 #: model (``formation_model.verify_trace``; docs/design.md §6 and §11), by
-#: semantics. The check costs more than a run: a sampled ``paper`` run in a
-#: batch takes ~0.1 s of a worker and its check ~1.5 s (every sample re-derived
-#: with the plain plant); a continuous run takes 5-20 s (median 15 s in
-#: docs/evidence/continuous, loaded) and with its check 30-160 s (the Filippov
-#: flow inside DOP853, every sample from the one before it). Hence a stated
-#: random subset.
-CHECK_RATE = {"sampled": 0.02, "continuous": 0.1}
+#: semantics. The check costs more than a run, hence a stated random subset.
+#: Sampled: the picked runs of a chunk are checked together
+#: (:func:`check_rows`), at a cost mostly per instant, not per run: in a
+#: chunk of 256 ``paper`` runs whose batch took 8.5 s of CPU, checking 5, 26
+#: and 51 of them took 1.9, 2.5 and 3.6 s (2-core x86_64, issue 19), so a
+#: tenth costs ~2 ms a run more than a fiftieth and checks five times as
+#: many. Continuous: a run takes 5-20 s (median 15 s in
+#: docs/evidence/continuous, loaded) and with its check 30-160 s (the
+#: Filippov flow re-integrated, every sample from the one before it).
+CHECK_RATE = {"sampled": 0.1, "continuous": 0.1}
 #: Residual bound of the check in campaigns, in units of the trace's ``atol +
 #: rtol |x|`` (continuous; sampled steps are compared to round-off): the
 #: model's own, the one ``formation verify`` uses (the reason is there).
