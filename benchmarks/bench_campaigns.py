@@ -14,9 +14,10 @@ Rows (``what``, ``now``, ``reference`` measured in the same run, ``target``, ``m
   the engine alone, with the chunk reduction (:mod:`campaigns.monitor`; its
   ``formation_model.signals`` part apart) and with the trace-by-trace
   reduction (``campaigns.jobs.reduce_trace``), and
-  the solution check of one run (``formation_model.verify_trace``) and of 5
-  together (``formation_model.verify_traces``, as a chunk of 256 checks its
-  picked runs), with its share of a run at ``campaigns.jobs.CHECK_RATE``;
+  the solution check of one run (``formation_model.verify_trace``) and of
+  the runs a chunk picks at ``campaigns.jobs.CHECK_RATE`` together
+  (``formation_model.verify_traces``, as a chunk checks them), with its share
+  of a run of the chunk;
 - the same with 2 local workers: ratio to one worker (target >= 1.8x);
 - ``formation --help`` and ``formation check paper`` (whole process, best
   of 3; reference: ``check`` with an empty result cache);
@@ -68,7 +69,7 @@ def _chunk_reference(runs=64):
     """Runs/s of one in-process chunk: engine alone, + chunk reduction, + trace-by-trace reduction."""
     from campaigns import monitor
     from campaigns.ensemble import ensemble_spec
-    from campaigns.jobs import CHECK_FACTOR, CHECK_RATE, reduce_trace, scenario_of_run
+    from campaigns.jobs import CHECK_FACTOR, CHECK_RATE, SAMPLED_CHUNK_RUNS, reduce_trace, scenario_of_run
     from formation_model import scenario, signals, simulate_batch, verify_trace, verify_traces
 
     base = scenario.load("paper", overrides={"semantics": "sampled"})
@@ -92,14 +93,15 @@ def _chunk_reference(runs=64):
     t = time.perf_counter()
     verify_trace(traces[0], factor=CHECK_FACTOR)
     check = time.perf_counter() - t
-    # a chunk checks its picked runs together (campaigns.jobs.check_rows): 2 % of a chunk of 256 is ~5
-    together = 5
+    # a chunk checks its picked runs together (campaigns.jobs.check_rows): CHECK_RATE of a chunk of
+    # SAMPLED_CHUNK_RUNS, at most the runs simulated here
+    together = min(runs, max(1, round(SAMPLED_CHUNK_RUNS * CHECK_RATE["sampled"])))
     t = time.perf_counter()
     verify_traces(traces[:together], factor=CHECK_FACTOR)
     check_k = time.perf_counter() - t
     return {"engine": runs / engine, "monitor": runs / (engine + chunk), "reduce_trace": runs / (engine + per_trace),
             "reduce_ms": (1e3 * chunk / runs, 1e3 * per_trace / runs, 1e3 * sig / runs),
-            "check": (check, check_k, together, 1e3 * check_k / together * CHECK_RATE["sampled"])}
+            "check": (check, check_k, together, 1e3 * check_k / SAMPLED_CHUNK_RUNS, SAMPLED_CHUNK_RUNS)}
 
 
 def _report_time(folder):
@@ -149,7 +151,7 @@ def main():
             f"+ reduce_trace {ref['reduce_trace']:.1f} runs/s (reduction {ref['reduce_ms'][0]:.1f} ms/run, "
             f"signals {ref['reduce_ms'][2]:.1f} of it, vs {ref['reduce_ms'][1]:.1f}); "
             f"solution check of one run {ref['check'][0]:.2f} s, of {ref['check'][2]} together "
-            f"{ref['check'][1]:.2f} s ({ref['check'][3]:.0f} ms a run at the check rate)",
+            f"{ref['check'][1]:.2f} s ({ref['check'][3]:.0f} ms a run of a chunk of {ref['check'][4]})",
             ">= 40 runs/s", r1 >= 40)
         w2, _ = _cli(*ens, "--workers", 2, "--out", tmp / "w2")
         r2 = runs / w2
