@@ -87,3 +87,32 @@ def test_continuous_run_is_a_solution(tmp_path, capsys):
     assert main(["verify", str(path), "--json"]) == 1
     doc = json.loads(capsys.readouterr().out)
     assert doc["counts"]["residual"] >= 1 and doc["worst_residual"] > 1000.0
+
+
+def test_continuous_segment_altered_by_1e_3_is_not_a_solution(tmp_path, capsys):
+    # issue 16: a stored segment (between two jumps) whose states are altered by 1e-3
+    # (relative) is refused. Within a segment such an alteration sits at the solver's own error
+    # (the test above), but the jumps that bound it no longer join: each post-jump state must
+    # equal the reset of its pre-jump state to round-off (zoh_tol). The paper run's first jumps:
+    # followers 0 and 2 enter avoidance at 10.565 s and leave it at 10.735 s (segment j = 2).
+    out = tmp_path / "run"
+    assert main(["simulate", "paper", "--semantics", "continuous", "--duration", "11", "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["verify", str(out)]) == 0
+    tr = hybrid.Trace.load(out / "trace.npz")
+    assert [(e.agent, e.edge) for e in tr.events] == [
+        ("follower[0]", "rendezvous->avoidance"), ("follower[2]", "rendezvous->avoidance"),
+        ("follower[0]", "avoidance->rendezvous"), ("follower[2]", "avoidance->rendezvous")]
+    seg = tr.j == 2
+    assert seg.sum() > 10 and tr.j.max() > 2       # jumps on both sides of it
+    x = tr.x.copy()
+    x[seg] *= 1.0 + 1e-3
+    path = tmp_path / "altered.npz"
+    _altered(tr, x).save(path)
+    capsys.readouterr()
+    assert main(["verify", str(path), "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    resets = [v for v in doc["violations"] if v["kind"] == "reset"]
+    # into the segment at 10.565 s and out of it at 10.735 s
+    assert len(resets) == 2 and resets[0]["t"] < resets[1]["t"]
+    assert all("post-jump state differs from the pre-jump state" in v["detail"] for v in resets)
