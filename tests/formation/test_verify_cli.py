@@ -3,6 +3,7 @@
 import dataclasses
 import json
 
+import numpy as np
 import pytest
 
 import hybrid
@@ -95,20 +96,25 @@ def test_continuous_segment_altered_by_1e_3_is_not_a_solution(tmp_path, capsys):
     # (the test above), but the jumps that bound it no longer join: each post-jump state must
     # equal the reset of its pre-jump state to round-off (zoh_tol). The paper run's first jumps:
     # followers 0 and 2 enter avoidance at 10.565 s and leave it at 10.735 s (segment j = 2).
+    # The trace from 10.4 s is checked (a trace's check starts at its first sample).
     out = tmp_path / "run"
     assert main(["simulate", "paper", "--semantics", "continuous", "--duration", "11", "--out", str(out)]) == 0
-    capsys.readouterr()
-    assert main(["verify", str(out)]) == 0
     tr = hybrid.Trace.load(out / "trace.npz")
     assert [(e.agent, e.edge) for e in tr.events] == [
         ("follower[0]", "rendezvous->avoidance"), ("follower[2]", "rendezvous->avoidance"),
         ("follower[0]", "avoidance->rendezvous"), ("follower[2]", "avoidance->rendezvous")]
-    seg = tr.j == 2
-    assert seg.sum() > 10 and tr.j.max() > 2       # jumps on both sides of it
-    x = tr.x.copy()
+    k0 = int(np.searchsorted(tr.t, 10.4))
+    tail = dataclasses.replace(tr, t=tr.t[k0:], j=tr.j[k0:], x=tr.x[k0:], modes=tr.modes[k0:])
+    honest = tmp_path / "tail.npz"
+    tail.save(honest)
+    capsys.readouterr()
+    assert main(["verify", str(honest)]) == 0
+    seg = tail.j == 2
+    assert seg.sum() > 10 and tail.j.max() > 2 and tail.j[0] < 2    # jumps on both sides of it
+    x = tail.x.copy()
     x[seg] *= 1.0 + 1e-3
     path = tmp_path / "altered.npz"
-    _altered(tr, x).save(path)
+    _altered(tail, x).save(path)
     capsys.readouterr()
     assert main(["verify", str(path), "--json"]) == 1
     doc = json.loads(capsys.readouterr().out)
