@@ -63,12 +63,14 @@ SPEC_VERSION = 2
 #: Sampled: the picked runs of a chunk are checked together
 #: (:func:`check_rows`), at a cost mostly per instant, not per run: in a
 #: chunk of 256 ``paper`` runs whose batch took 8.5 s of CPU, checking 5, 26
-#: and 51 of them took 1.9, 2.5 and 3.6 s (2-core x86_64, issue 19), so a
-#: tenth costs ~2 ms a run more than a fiftieth and checks five times as
-#: many. Continuous: a run takes 5-20 s (median 15 s in
+#: and 51 of them took 1.9, 2.5 and 3.6 s (2-core x86_64, issue 19), so for
+#: large campaigns ``--check-rate 0.1`` costs ~2 ms a run more than the
+#: default and checks five times as many runs; a small campaign's chunk
+#: pays a whole check for its first pick (the default 0.1 made three test
+#: files of campaigns 20 % slower). Continuous: a run takes 5-20 s (median 15 s in
 #: docs/evidence/continuous, loaded) and with its check 30-160 s (the
 #: Filippov flow re-integrated, every sample from the one before it).
-CHECK_RATE = {"sampled": 0.1, "continuous": 0.1}
+CHECK_RATE = {"sampled": 0.02, "continuous": 0.1}
 #: Residual bound of the check in campaigns, in units of the trace's ``atol +
 #: rtol |x|`` (continuous; sampled steps are compared to round-off): the
 #: model's own, the one ``formation verify`` uses (the reason is there).

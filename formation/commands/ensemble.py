@@ -56,7 +56,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, metavar="S", help="campaign seed (default 0)")
     p.add_argument("--check-rate", type=float, default=None, metavar="R",
                    help="fraction of runs whose trace is checked to be a solution of the model (default "
-                        "0.1; 1 checks every run); failing runs are left out")
+                        "0.02 sampled, 0.1 continuous; 1 checks every run); failing runs are left out")
     p.add_argument("--confidence", type=float, default=0.95, help="confidence of the intervals (default 0.95)")
     p.add_argument("--half-width", type=float, default=None, metavar="H",
                    help="stop early once every interval is narrower than 2H (Bonferroni over fixed looks)")

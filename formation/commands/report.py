@@ -58,7 +58,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                         f"(repeatable; default: {' '.join(DEFAULT_PERTURB)})")
     p.add_argument("--check-rate", type=float, default=None, metavar="R",
                    help="fraction of the evidence runs whose trace is checked to be a solution of the model "
-                        "(as formation ensemble: default 0.1; 1 checks every run)")
+                        "(as formation ensemble: default 0.02 sampled, 0.1 continuous; 1 checks every run)")
     ex = p.add_mutually_exclusive_group()
     ex.add_argument("--workers", type=int, default=None, metavar="W",
                     help="evidence runs: 1 in this process, W > 1 a Dask LocalCluster (default: one per core)")
