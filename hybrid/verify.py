@@ -571,7 +571,8 @@ class _BatchHold:
             # urgency: after the jumps of this instant no guard holds (rule 5: not at a last sample
             # of a run that did not finish)
             self.urgent(float(t[g]), X, M, b, (b < sizes - 1) | finished, urgency)
-        return [(np.ascontiguousarray(refs[:, i]), urgency[i]) for i in range(m)]
+        # each trace's hold steps a view of the one array (no second copy of them all)
+        return [(refs[:, i], urgency[i]) for i in range(m)]
 
     def sides(self, t, X, M, stol):
         """`_sides` of every row: the signs of its locations' surfaces off
