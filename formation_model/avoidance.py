@@ -22,8 +22,8 @@ and ``radius - meeting_band``) and the gain reaching ``omega_max``
 (:func:`saturation_margin`).
 
 Time scale (how fast U3 may change, which bounds continuous time's steps):
-``d_ci / (2 v_max (1 + d_max))`` (:func:`time_scale`), vanishing at the
-singularity ``d_ci = 0``.
+``d_ci / (2 v_max (1 + d_max))``, shorter while a participant fades in or
+out (:func:`time_scale`), vanishing at the singularity ``d_ci = 0``.
 
 Discontinuity surfaces of the ``avoidance`` location: ``sin(gamma_i)`` for
 ``sign(gamma_i)`` (zero at ``gamma_i = 0`` and, repelling, at ``+-pi``) and
@@ -141,37 +141,65 @@ def kinks(sq, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, literal)
     return out
 
 
-def time_scale(d_c, v_max, d_max):
+@compiled
+def time_scale(sq, radius, band, d_c, v_max, d_max):
     """Time scale of U3 [s] (``hybrid.Location(time_scale=...)``): ``d_ci /
-    (2 v_max (1 + d_max))``.
+    (2 V (1 + sum_j (d_ij + d_ci) / meeting_band))``, ``V = v_max (1 +
+    d_max)``, the sum over the robots and obstacles ``j`` inside the fading
+    band ``r_exit - meeting_band < d_ij < r_exit``.
 
-    The time in which the robot and its meeting point (section 3.4), each at
-    most at the speed bound ``v_max (1 + d_max)`` of eq. 1, could meet. The
-    bearing ``gamma_bar_i`` of the meeting point turns at a rate up to the
-    inverse of this, and U3 reads it through ``sign(gamma_i)``, its gate and
-    the gain ``rho_ca`` of eq. 19: near ``d_ci = 0``, the singularity, U3
-    changes by O(1) over this time. A distance over a speed, it falls no
-    faster than time passes (``hybrid.Location``, rule 8) while the weights
-    of the participants stay constant (a weight changing within
-    ``meeting_band`` moves the meeting point faster). It also vanishes
-    where the meeting point collapses onto a robot whose last participant
-    fades out at the exit radius (``meeting_band``), where the bearing stays
+    The time in which the meeting point (section 3.4) could reach the robot.
+    Every robot moves at most at ``V`` (eq. 1), so an offset ``u_j = p_j -
+    p_i`` changes at most at ``2 V`` and a weight ``w_j = clip((r_exit -
+    d_ij) / meeting_band, 0, 1)`` at ``2 V / meeting_band`` inside the band
+    (0 elsewhere). The offset of the meeting point ``c - p_i = sum_j w_j u_j
+    / (1 + W)``, ``W = sum_j w_j``, then moves at most at ``2 V (W + sum_j
+    (|u_j| + d_ci) / meeting_band) / (1 + W)``, below the speed this scale
+    divides ``d_ci`` by: the bearing ``gamma_bar_i`` of the meeting point
+    turns by at most a radian over the scale. U3 reads it through
+    ``sign(gamma_i)``, its gate and the gain ``rho_ca`` of eq. 19: near
+    ``d_ci = 0``, the singularity, U3 changes by O(1) over this time. Outside
+    the band the scale is a distance over a speed, which falls no faster
+    than time passes (``hybrid.Location``, rule 8); it drops where a
+    participant enters the band, at a kink of U3 (:func:`kinks`), where
+    continuous time stops and reads the scale again. Without the band's term
+    the meeting point outran the scale by ``~2 r_exit / meeting_band``
+    (``tests/formation_model/test_time_scale_band.py``). The scale also
+    vanishes where the meeting point collapses onto a robot whose last
+    participant fades out at the exit radius, where the bearing stays
     smooth: continuous time steps over such a passage once the scale is
     below its floor (``hybrid/engine.py``, Time scales).
 
     Parameters
     ----------
-    d_c : ndarray, shape (B, n)
-        Distance to the meeting point [m].
-    v_max, d_max : ndarray, shape (B,)
-        [m/s], [-].
+    sq : ndarray, shape (B, n, N + n_o)
+        Squared distances, as :func:`kinks` reads them [m^2].
+    radius, d_c : ndarray, shape (B, n)
+        Participation radius and distance to the meeting point [m].
+    band, v_max, d_max : ndarray, shape (B,)
+        [m], [m/s], [-].
 
     Returns
     -------
     ndarray, shape (B, n)
         [s].
     """
-    return d_c / (2.0 * v_max * (1.0 + d_max))[:, None]
+    B, n, cols = sq.shape
+    out = np.empty((B, n))
+    for b in range(B):
+        speed = 2.0 * v_max[b] * (1.0 + d_max[b])
+        for i in range(n):
+            rate = 1.0
+            if band[b] > 0.0:
+                r = radius[b, i]
+                for j in range(cols):
+                    if j == i + 1:
+                        continue
+                    d = math.sqrt(sq[b, i, j])
+                    if r - band[b] < d < r:
+                        rate += (d + d_c[b, i]) / band[b]
+            out[b, i] = d_c[b, i] / (speed * rate)
+    return out
 
 
 @compiled

@@ -662,14 +662,19 @@ class FormationModel:
     @_on_active_runs
     def t_avoidance(self, t, x, p):
         """Time scale of U3 (``hybrid.Location(time_scale=...)``), per follower:
-        :func:`~formation_model.avoidance.time_scale` of ``d_ci``.
+        :func:`~formation_model.avoidance.time_scale` of ``d_ci`` and the
+        distances of the participants fading in or out.
 
         Returns
         -------
         ndarray, shape (n,) or (B, n)
             [s].
         """
-        return self._out(x, time_scale(self._avoid(t, x)[1], self._kink_prm[0], self._kink_prm[3]))
+        clear, P, sq = self._clear(t, x)
+        if sq is None:
+            sq = self.neighbours.sq_distances(P)
+        return self._out(x, time_scale(sq, self._r_exit, self._bands, self._avoid(t, x)[1], self._kink_prm[0],
+                                       self._kink_prm[3]))
 
     @_on_active_runs
     def all_surfaces(self, t, x, p, modes):
