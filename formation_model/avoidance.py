@@ -22,8 +22,9 @@ and ``radius - meeting_band``) and the gain reaching ``omega_max``
 (:func:`saturation_margin`).
 
 Time scale (how fast U3 may change, which bounds continuous time's steps):
-``d_ci / (2 v_max (1 + d_max))``, shorter while a participant fades in or
-out (:func:`time_scale`), vanishing at the singularity ``d_ci = 0``.
+the time in which the bearing of the meeting point, or while the gain is
+not saturated ``d_ci``, may change by O(1) (:func:`time_scale`), vanishing
+where the participants' pulls cancel, the singularity of U3.
 
 Discontinuity surfaces of the ``avoidance`` location: ``sin(gamma_i)`` for
 ``sign(gamma_i)`` (zero at ``gamma_i = 0`` and, repelling, at ``+-pi``) and
@@ -46,6 +47,7 @@ import math
 import numpy as np
 
 from . import constants
+from .geometry import participation_weight
 from .scalar import compiled, divide, minimum
 
 __all__ = ["u3", "saturation_margin", "kinks", "time_scale", "surfaces", "avoidance_control", "z2"]
@@ -142,63 +144,105 @@ def kinks(sq, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, literal)
 
 
 @compiled
-def time_scale(sq, radius, band, d_c, v_max, d_max):
-    """Time scale of U3 [s] (``hybrid.Location(time_scale=...)``): ``d_ci /
-    (2 V (1 + sum_j (d_ij + d_ci) / meeting_band))``, ``V = v_max (1 +
-    d_max)``, the sum over the robots and obstacles ``j`` inside the fading
-    band ``r_exit - meeting_band < d_ij < r_exit``.
+def time_scale(P, O, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, literal):
+    """Time scale of U3 of every follower [s] (``hybrid.Location(time_scale=...)``).
 
-    The time in which the meeting point (section 3.4) could reach the robot.
-    Every robot moves at most at ``V`` (eq. 1), so an offset ``u_j = p_j -
-    p_i`` changes at most at ``2 V`` and a weight ``w_j = clip((r_exit -
-    d_ij) / meeting_band, 0, 1)`` at ``2 V / meeting_band`` inside the band
-    (0 elsewhere). The offset of the meeting point ``c - p_i = sum_j w_j u_j
-    / (1 + W)``, ``W = sum_j w_j``, then moves at most at ``2 V (W + sum_j
-    (|u_j| + d_ci) / meeting_band) / (1 + W)``, below the speed this scale
-    divides ``d_ci`` by: the bearing ``gamma_bar_i`` of the meeting point
-    turns by at most a radian over the scale. U3 reads it through
-    ``sign(gamma_i)``, its gate and the gain ``rho_ca`` of eq. 19: near
-    ``d_ci = 0``, the singularity, U3 changes by O(1) over this time. Outside
-    the band the scale is a distance over a speed, which falls no faster
-    than time passes (``hybrid.Location``, rule 8); it drops where a
-    participant enters the band, at a kink of U3 (:func:`kinks`), where
-    continuous time stops and reads the scale again. Without the band's term
-    the meeting point outran the scale by ``~2 r_exit / meeting_band``
-    (``tests/formation_model/test_time_scale_band.py``). The scale also
-    vanishes where the meeting point collapses onto a robot whose last
-    participant fades out at the exit radius, where the bearing stays
-    smooth: continuous time steps over such a passage once the scale is
-    below its floor (``hybrid/engine.py``, Time scales).
+    U3 reads the meeting point (section 3.4) through the bearing
+    ``gamma_bar_i`` (``sign(gamma_i)`` and the gate of eq. 19) and, while
+    its gain is not saturated at ``omega_max``, through ``rho_ca = v_max (1
+    + d_max) / d_ci``; the scale is the time in which either may change by
+    O(1), from the speed bound ``V = v_max (1 + d_max)`` of every robot (eq.
+    1). With ``u_j = p_j - p_i``, the weights ``w_j = clip((r_exit - d_ij) /
+    meeting_band, 0, 1)``, ``W = sum_j w_j`` and ``r = sum_j w_j u_j =
+    (1 + W) (c - p_i)``: an offset changes at most at ``2 V``, a weight
+    inside the fading band ``r_exit - meeting_band < d_ij < r_exit`` at ``2 V
+    / meeting_band`` (0 elsewhere), so
+
+        |d gamma_bar_i / dt| <= 2 V (W + sum_band |u_j x r| / (|r| meeting_band)) / |r|
+        |d d_ci / dt| / d_ci <= 2 V (W + sum_band (d_ij + d_ci) / meeting_band) / ((1 + W) d_ci)
+
+    and the scale is the inverse of the larger (the second only where the
+    gain is not saturated, :func:`saturation_margin` negative). A weight
+    moving along ``r`` does not turn the bearing: the last participant
+    fading out, or the first fading in, leaves it smooth while ``d_ci`` and
+    the saturated gain's argument vanish; beyond the participation radius
+    (``W = 0``, the continuous extension of :func:`formation_model.geometry.fading_meeting`)
+    the bearing is the nearest's, turning at most at ``2 V / d_nearest``.
+    The scale vanishes where the participants' pulls cancel (``|r| -> 0``
+    with ``W > 0``: the meeting point on the robot, ``gamma_bar_i``
+    undefined), the singularity of U3. Outside the band it is a distance
+    over a speed, which falls no faster than time passes (``hybrid.Location``,
+    rule 8); it drops where a participant enters the band or the gain leaves
+    saturation, at kinks of U3 (:func:`kinks`), where continuous time stops
+    and reads the scale again. ``tests/formation_model/test_time_scale_band.py``
+    holds both rates to the scale by central differences of the meeting
+    point's definition: ``d_ci / (2 V)`` alone was short of the fading
+    band's rate by ``~2 r_exit / meeting_band`` (in run 11 of the continuous
+    evidence the meeting point moved 0.09 m in 3.3 ms and one 6 ms step left
+    the trace 2835 tolerances off), and vanished at every exit, where the
+    bearing is smooth.
 
     Parameters
     ----------
-    sq : ndarray, shape (B, n, N + n_o)
-        Squared distances, as :func:`kinks` reads them [m^2].
+    P : ndarray, shape (B, N, 2)
+        Robot positions, leader first [m].
+    O : ndarray, shape (1, n_o, 2) or (B, n_o, 2)
+        Obstacles, shared or per run [m].
     radius, d_c : ndarray, shape (B, n)
         Participation radius and distance to the meeting point [m].
-    band, v_max, d_max : ndarray, shape (B,)
-        [m], [m/s], [-].
+    band, v_max, rho_2, d_min, d_max, omega_max : ndarray, shape (B,)
+        Per run.
+    literal : ndarray of bool, shape (B,)
+        The ``denominator`` variant is ``literal``.
 
     Returns
     -------
     ndarray, shape (B, n)
         [s].
     """
-    B, n, cols = sq.shape
+    B, N = P.shape[0], P.shape[1]
+    n, n_o = N - 1, O.shape[1]
     out = np.empty((B, n))
     for b in range(B):
+        ob = 0 if O.shape[0] == 1 else b
         speed = 2.0 * v_max[b] * (1.0 + d_max[b])
         for i in range(n):
-            rate = 1.0
+            r = radius[b, i]
+            xi, yi = P[b, i + 1, 0], P[b, i + 1, 1]
+            rx, ry, W, best = 0.0, 0.0, 0.0, math.inf
+            for j in range(N + n_o):
+                if j == i + 1:
+                    continue
+                dx, dy = (P[b, j, 0] - xi, P[b, j, 1] - yi) if j < N else (O[ob, j - N, 0] - xi,
+                                                                           O[ob, j - N, 1] - yi)
+                d = math.hypot(dx, dy)
+                w = participation_weight(d, r, band[b])
+                rx += w * dx
+                ry += w * dy
+                W += w
+                best = min(best, d)
+            if W == 0.0:
+                out[b, i] = best / speed
+                continue
+            norm = math.hypot(rx, ry)
+            if norm == 0.0:
+                out[b, i] = 0.0
+                continue
+            turn, grow = W, W
             if band[b] > 0.0:
-                r = radius[b, i]
-                for j in range(cols):
+                for j in range(N + n_o):
                     if j == i + 1:
                         continue
-                    d = math.sqrt(sq[b, i, j])
+                    dx, dy = (P[b, j, 0] - xi, P[b, j, 1] - yi) if j < N else (O[ob, j - N, 0] - xi,
+                                                                               O[ob, j - N, 1] - yi)
+                    d = math.hypot(dx, dy)
                     if r - band[b] < d < r:
-                        rate += (d + d_c[b, i]) / band[b]
-            out[b, i] = d_c[b, i] / (speed * rate)
+                        turn += abs(dx * ry - dy * rx) / norm / band[b]
+                        grow += (d + d_c[b, i]) / band[b]
+            rate = speed * turn / norm
+            if saturation_margin(d_c[b, i], v_max[b], rho_2[b], d_min[b], d_max[b], omega_max[b], literal[b]) < 0.0:
+                rate = max(rate, speed * grow / ((1.0 + W) * d_c[b, i]))
+            out[b, i] = 1.0 / rate
     return out
 
 

@@ -662,19 +662,16 @@ class FormationModel:
     @_on_active_runs
     def t_avoidance(self, t, x, p):
         """Time scale of U3 (``hybrid.Location(time_scale=...)``), per follower:
-        :func:`~formation_model.avoidance.time_scale` of ``d_ci`` and the
-        distances of the participants fading in or out.
+        :func:`~formation_model.avoidance.time_scale` of the positions and ``d_ci``.
 
         Returns
         -------
         ndarray, shape (n,) or (B, n)
             [s].
         """
-        clear, P, sq = self._clear(t, x)
-        if sq is None:
-            sq = self.neighbours.sq_distances(P)
-        return self._out(x, time_scale(sq, self._r_exit, self._bands, self._avoid(t, x)[1], self._kink_prm[0],
-                                       self._kink_prm[3]))
+        P = self._clear(t, x)[1]
+        return self._out(x, time_scale(P, self.neighbours.obstacle_sets, self._r_exit, self._bands,
+                                       self._avoid(t, x)[1], *self._kink_prm))
 
     @_on_active_runs
     def all_surfaces(self, t, x, p, modes):

@@ -371,15 +371,20 @@ class _Continuous:
                     r.nprobed += 1
                 self._store(sol, t, t_eval, t_new, x_new)
                 self.progress.update(t_new - r.t0, t_new, f", nfev={r.nfev}")
-                if not fired:
-                    if t_bound >= r.t1:
-                        return
+                if not fired and t_bound >= r.t1:
+                    return
+                hit = [watched[n] for n in fired]
+                # a stop for a break, kink or scale changes nothing discrete unless a
+                # guard holds there: one of its atoms crossed at the same root, a few
+                # ulps later, and restarting would disarm it (hybrid/engine.py, Kinks)
+                quiet = all(w.kind in ("kink", "scale") for w in hit)
+                urgent = quiet and self._edge_enabled(t_new, x_new)
+                if not fired and not urgent:
                     # a break of the flow in time: restart there, nothing discrete changes
                     t, x, first_step = t_new, x_new, None
                     continue
-                hit = [watched[n] for n in fired]
                 self.watch.stall(t, t_new, hit)
-                if all(w.kind in ("kink", "scale") for w in hit):
+                if quiet and not urgent:
                     # nothing discrete changes: restart there, as at a break,
                     # past a kink or under the bound of a time scale's new octave
                     if all(w.kind == "scale" for w in hit):
@@ -396,7 +401,7 @@ class _Continuous:
                 before = self._discrete_state()
                 t_prev, t, x = t, t_new, x_new
                 kept = self._on_events(t, x, hit, watched)
-                x = self._fire_edges(t, x, hit)
+                x = self._fire_edges(t, x, hit, (hit[0].kind if hit else "break") if urgent else None)
                 self.assert_sides(t, x)
                 # the solver's step at the root (from its last node): the
                 # first step of the restart after a second idle stop of a
@@ -563,12 +568,20 @@ class _Continuous:
         self.r.sigma[key] = float(np.sign(seq)) or 1.0
         self.watch.sliding_exit(key, t)
 
-    def _fire_edges(self, t, x, hit):
-        """Guard atoms: urgent edges, then the surfaces of changed locations."""
+    def _edge_enabled(self, t, x):
+        """Whether some agent has an enabled edge at ``(t, x)`` (guards with
+        the tolerance ``event_tol`` of `_fire_edges`)."""
+        return bool(self.ev.candidates(self.r.modes, t, x, self.sem.event_tol, self.ev.first_cache()))
+
+    def _fire_edges(self, t, x, hit, stop=None):
+        """Guard atoms: urgent edges, then the surfaces of changed locations.
+        ``stop`` names a stop of no event of its own (``'kink'``, ``'scale'``,
+        ``'break'``) where a guard holds: the predicate of its events."""
         r = self.r
         atoms = [w for w in hit if w.kind == "atom"]
         x_before = x
-        x, changed = r.fire(t, x, self.sem.event_tol, atoms[0].atom_name if atoms else "surface", self.ev)
+        label = stop or (atoms[0].atom_name if atoms else "surface")
+        x, changed = r.fire(t, x, self.sem.event_tol, label, self.ev)
         if changed:
             reset = not np.array_equal(x_before, x)
             self.init_surfaces(t, x, range(self.sys.n_agents) if reset else sorted(changed))

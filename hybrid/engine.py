@@ -95,7 +95,12 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   (``Location(kinks=...)``: where a flow is continuous but not smooth) are
   watched like surfaces; a stop at one changes nothing discrete (no jump,
   no side, not an idle stop) and the solver restarts there, so no step spans
-  a kink (``trace.stats['kink_stops']``). A kink that stops it
+  a kink (``trace.stats['kink_stops']``). At a stop for a kink, a time
+  scale or a break where some guard holds (with ``event_tol``, as at an
+  event) the urgent edges fire (predicate ``'kink'``, ``'scale'`` or
+  ``'break'``): a guard that is the kink's function written otherwise (the
+  formation's exit radius) crosses at the same root a few ulps later, and
+  the restart would disarm it (Crossings only) with the edge enabled. A kink that stops it
   `KINK_REPEATS` times in a row within the Zeno dwell (a motion along it) is
   not watched until the dwell has passed.
 - **Time scales** (continuous). The ``time_scale`` of the current

@@ -56,7 +56,9 @@ class Event:
     predicate : str
         The atom whose crossing triggered the check (``'initial'`` at
         ``t0``, ``'sample'`` in sampled semantics, ``'cascade'`` when the edge
-        was enabled by another jump at the same instant).
+        was enabled by another jump at the same instant, ``'kink'``,
+        ``'scale'`` or ``'break'`` for a guard found holding at such a stop of
+        continuous time, ``hybrid/engine.py``).
     """
 
     t: float

@@ -88,6 +88,12 @@ Rules (numbered as the docstring of `check_solution` refers to them):
    ``LOOKAHEAD * max(1, |t|)`` before it, back along the chord from the
    previous sample) ends the sliding there, as the engine leaves a surface
    that jumped (``gate_ca`` where ``gamma`` changes sign).
+7. **Urgency** (continuous). At every sample that no jump follows at its
+   instant (and, by rule 5, not at the last sample of a run that did not
+   finish), no outgoing guard of an agent's location holds with every atom
+   farther than the zero band (``side_band * event_tol``) inside it: an
+   urgent edge fires at the crossing of its guard, so a guard held beyond
+   the band while flowing was crossed without firing: ``'guard'``.
 """
 
 from __future__ import annotations
@@ -356,7 +362,7 @@ def _residual(x, ref, scale, rtol, atol):
 
 def check_solution(system, trace, *, factor=DEFAULT_FACTOR, window=DEFAULT_WINDOW, side_band=SIDE_BAND,
                    zoh_tol=ZOH_TOL, ref_rtol=None, ref_atol=None, owners=None):
-    """Check that ``trace`` is a solution of ``system`` (rules 1-6 of :mod:`hybrid.verify`).
+    """Check that ``trace`` is a solution of ``system`` (rules 1-7 of :mod:`hybrid.verify`).
 
     Parameters
     ----------
@@ -432,6 +438,7 @@ def _check(system, trace, factor, window, side_band, zoh_tol, ref_rtol, ref_atol
         r_atol = atol / 10.0 if ref_atol is None else float(ref_atol)
         segs = _Continuous(system, trace, cb, sem, viol, factor, window, side_band * float(sem["event_tol"]),
                            r_rtol, r_atol, owners).run()
+        _check_urgency(system, trace, cb, side_band * float(sem["event_tol"]), viol)
         tolerances = {"rtol": rtol, "atol": atol, "ref_rtol": r_rtol, "ref_atol": r_atol, "ref_method": "DOP853",
                       "window": window, "side_band": side_band * float(sem["event_tol"]), "zoh_tol": zoh_tol,
                       "event_tol": float(sem["event_tol"])}
@@ -849,6 +856,22 @@ def _not_taken(t, label, edge, k):
 
 
 # ---------------------------------------------------------------------------- continuous
+
+
+def _check_urgency(system, trace, cb, band, viol):
+    """Rule 7: no guard held beyond the zero band ``band`` at a sample of
+    the flow (one not followed by a jump at its instant)."""
+    t, x, modes = trace.t, trace.x, trace.modes
+    n = t.size
+    jumped = np.r_[t[1:] == t[:-1], False]
+    last = n if trace.status == "finished" else n - 1
+    for k in np.flatnonzero(~jumped[:last]):
+        cache = {}
+        for i, ag in enumerate(system.agents):
+            for e in ag.automaton.outgoing[modes[k, i]]:
+                if cb.guard(e, ag, t[k], np.array(x[k]), -band, cache):
+                    viol.add(*_not_taken(t[k], ag.label, e, int(k)))
+                    break
 
 
 class _Continuous:

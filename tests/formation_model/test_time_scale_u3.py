@@ -3,8 +3,11 @@
 Closed form: one follower with one obstacle well inside the participation
 radius (weight 1) and the leader far away, so the meeting point is the
 midpoint of the two (section 3.4: the mean of the follower and the
-participants) and ``d_c = |p_o - p_i| / 2``; the scale is ``d_c / (2 v_max
-(1 + d_max))`` (``formation_model.avoidance.time_scale``).
+participants) and ``d_c = |p_o - p_i| / 2``. Their offset ``d`` changes at
+most at ``2 v_max (1 + d_max)`` (both robots at the speed bound of eq. 1),
+so the midpoint's bearing turns at most at ``2 v_max (1 + d_max) / d`` and
+``d_c`` changes at most at half that speed: the scale is ``d / (2 v_max (1 +
+d_max))`` (``formation_model.avoidance.time_scale``).
 """
 
 import numpy as np
@@ -31,7 +34,7 @@ def test_the_scale_is_the_meeting_time_of_the_midpoint(v_max, d_max):
     d = np.hypot(OBSTACLE[0] - FOLLOWER[0], OBSTACLE[1] - FOLLOWER[1])
     tau = model.t_avoidance(0.0, x0, None)
     assert tau.shape == (1,)
-    assert tau[0] == pytest.approx((d / 2) / (2 * v_max * (1 + d_max)), rel=1e-12)
+    assert tau[0] == pytest.approx(d / (2 * v_max * (1 + d_max)), rel=1e-12)
 
 
 def test_avoidance_declares_it_and_no_other_location_does():
