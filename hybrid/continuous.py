@@ -28,9 +28,10 @@ class _Watched:
 
     Attributes
     ----------
-    kind : {'atom', 'surface', 'side', 'exit', 'kink', 'scale'}
+    kind : {'atom', 'surface', 'side', 'exit', 'off', 'kink', 'scale'}
         Guard atom crossing, discontinuity surface crossing, the side
-        invariant, the sliding weight leaving ``[-1, 1]``, a kink of the
+        invariant, the sliding weight leaving ``[-1, 1]``, the state leaving
+        the band of a surface slid on, a kink of the
         flow (``Location(kinks=...)``), or a declared time scale leaving the
         octave the step bound was set for (``Location(time_scale=...)``);
         at the last two the integration restarts, nothing discrete changes.
@@ -268,10 +269,19 @@ class _Continuous:
                 return 1.0 - abs(self._slide(t, y)[0][n])
             fns.append(exit_fn)
             watched.append(_Watched("exit", key[0], slot=key[1]))
+            # the surface slid on itself: the state leaving its band (a function
+            # that jumps off zero inside a step, an equivalent flow that drifts)
+            # ends the sliding there (hybrid/engine.py, Sliding)
+            i, jj = key
+            s = self.sys.agents[i].automaton.locations[r.modes[i]].surfaces[jj]
+            g = _member(s, r.p, self.sys.agents[i].copy, memos, id(s))
+            limit = SURFACE_JUMP * self.sem.event_tol
+            fns.append(lambda t, y, g=g: limit - abs(g(t, y)))
+            watched.append(_Watched("off", i, slot=jj))
         for fn, w in zip(fns, watched):
             fn.terminal = True
-            # a side function fires only when the state leaves the band on the wrong side
-            fn.direction = -1 if w.kind == "side" else 0
+            # a side or off-surface function fires only when the state leaves its band
+            fn.direction = -1 if w.kind in ("side", "off") else 0
         return fns, watched
 
     def _scale_watch(self, t0, x0, f0, memos, fns, watched):
@@ -461,6 +471,8 @@ class _Continuous:
                 self._on_exit(t, x, w.agent, w.slot)
             elif w.kind == "side":
                 self._on_side(t, x, w.agent, w.slot)
+            elif w.kind == "off":
+                self._on_off(t, x, w.agent, w.slot)
         if not any(w.kind == "surface" for w in hit):
             return kept
         r = self.r
@@ -504,6 +516,21 @@ class _Continuous:
         r.sigma[i, jj] = 1.0 if ahead > 0 else -1.0
         r.side_corrections += 1
         self.watch.side_flip((i, jj), t)
+
+    def _on_off(self, t, x, i, jj):
+        """The state left the band ``SURFACE_JUMP * event_tol`` of a surface
+        slid on: the sliding ends there, on the side of the surface's sign
+        just after ``t`` (as a surface found off zero at a segment start,
+        `leave_outside`)."""
+        r = self.r
+        if (i, jj) not in self.sliding:
+            return
+        h = LOOKAHEAD * max(1.0, abs(t))
+        ahead = self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i, r.modes[i])[jj]
+        self._leave((i, jj), t)
+        r.sigma[i, jj] = 1.0 if ahead > 0 else -1.0
+        r.off_surface_exits += 1
+        self.watch.sliding_exit((i, jj), t)
 
     def assert_sides(self, t, x):
         """Set the side of every surface away from zero (``|s| > event_tol``)

@@ -45,7 +45,12 @@ Work budget, and the sliding exits) are the methods of one `Watchdog`
   else, another agent's crossing say, exits there,
   ``trace.stats['restart_exits']``; so is a surface slid on whose function
   is farther than ``SURFACE_JUMP * event_tol`` from zero there, which
-  leaves on the side of its sign); after such an exit the motion
+  leaves on the side of its sign; and while sliding, each surface slid on
+  is watched by ``SURFACE_JUMP * event_tol - |s|``: a state that leaves
+  that band inside a segment, a surface function that jumps off zero or an
+  equivalent flow that drifts off, ends the sliding there on the side of
+  the sign of ``s``, ``trace.stats['off_surface_exits']``); after such an
+  exit the motion
   continues on the side it left on and does not re-enter sliding at the same
   instant (`Watchdog.sliding_exit`, `Watchdog.just_exited`). A surface
   function that jumps across zero is crossed. The sliding vector field is
@@ -310,6 +315,7 @@ class _Run:
         self.sigma = np.zeros((system.n_agents, max(1, system.n_slots)))
         self.side_corrections = 0             # sides set to the sign of their surface after a decision
         self.restart_exits = 0                # sliding exits found at a segment start (Sliding)
+        self.off_surface_exits = 0            # sliding ended where the state left its surface (Sliding)
         self.agent_times = [[] for _ in range(system.n_agents)]
         self.agent_edges = [[] for _ in range(system.n_agents)]
         self.zeno = None
@@ -425,7 +431,8 @@ class _Run:
                             "scale_stops": self.nscales,
                             "njumps": self.j,
                             "side_corrections": self.side_corrections,
-                            "restart_exits": self.restart_exits, "wall_time_s": wall},
+                            "restart_exits": self.restart_exits,
+                            "off_surface_exits": self.off_surface_exits, "wall_time_s": wall},
                      params=to_jsonable(self.p), semantics=self.sem.to_dict(), status=self.status,
                      message=self.message, zeno_detected=self.zeno)
 

@@ -18,9 +18,13 @@ finishes its 27 s. Its motion differs from 21.57 s on: there, with the
 engine's time scales but the old probes, follower 0's gate could not be
 decided (a probe of 1e-6 reached the clip of a participant's weight for one
 side and not the other: equivalent value -1.39 against -0.78 from the
-sides' rates), and the configuration of the old stall is not reached. The
-test still accepts a stall only with the singularity as its cause, read
-from the trace.
+sides' rates), and the configuration of the old stall is not reached. Since the
+sliding on a surface also ends where the state leaves it inside a step and
+a guard that holds at a kink stop fires there (hybrid/engine.py, Sliding,
+Kinks), it ends ``stalled`` at 23.78 s, the solver crawling where follower
+0's time scale is below the step floor (its meeting point microns from the
+robot). The test still accepts a stall only with the singularity as its
+cause, read from the trace.
 """
 
 from pathlib import Path
@@ -42,7 +46,8 @@ def test_run13_no_follower_stands_still_with_its_gate_open():
         # a stall is a property of the model only where a follower's meeting
         # point has reached the robot (gamma_bar undefined)
         assert tr.status == "stalled", tr.message
-        named = [i for i in range(n) if f"follower[{i}]:" in tr.message]
+        # named by a surface ("follower[i]:gate_ca") or by its time scale ("follower[i] (avoidance)")
+        named = [i for i in range(n) if f"follower[{i}]:" in tr.message or f"follower[{i}] (" in tr.message]
         assert named, tr.message
         d_c = model._avoid(float(tr.t[-1]), np.array(tr.x[-1]))[1][0]   # one run: row 0
         assert d_c[named[0]] < 1e-3, (tr.message, d_c)
