@@ -144,6 +144,16 @@ def kinks(sq, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, literal)
 
 
 @compiled
+def _offset(P, O, i, j):
+    """``p_j - p_i`` [m] of follower ``i`` (robot ``i + 1``) to robot ``j``
+    (``j < N``, leader first) or obstacle ``j - N`` of one run."""
+    N = P.shape[0]
+    if j < N:
+        return P[j, 0] - P[i + 1, 0], P[j, 1] - P[i + 1, 1]
+    return O[j - N, 0] - P[i + 1, 0], O[j - N, 1] - P[i + 1, 1]
+
+
+@compiled
 def time_scale(P, O, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, literal):
     """Time scale of U3 of every follower [s] (``hybrid.Location(time_scale=...)``).
 
@@ -208,13 +218,11 @@ def time_scale(P, O, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, l
         speed = 2.0 * v_max[b] * (1.0 + d_max[b])
         for i in range(n):
             r = radius[b, i]
-            xi, yi = P[b, i + 1, 0], P[b, i + 1, 1]
             rx, ry, W, best = 0.0, 0.0, 0.0, math.inf
             for j in range(N + n_o):
                 if j == i + 1:
                     continue
-                dx, dy = (P[b, j, 0] - xi, P[b, j, 1] - yi) if j < N else (O[ob, j - N, 0] - xi,
-                                                                           O[ob, j - N, 1] - yi)
+                dx, dy = _offset(P[b], O[ob], i, j)
                 d = math.hypot(dx, dy)
                 w = participation_weight(d, r, band[b])
                 rx += w * dx
@@ -233,8 +241,7 @@ def time_scale(P, O, radius, band, d_c, v_max, rho_2, d_min, d_max, omega_max, l
                 for j in range(N + n_o):
                     if j == i + 1:
                         continue
-                    dx, dy = (P[b, j, 0] - xi, P[b, j, 1] - yi) if j < N else (O[ob, j - N, 0] - xi,
-                                                                               O[ob, j - N, 1] - yi)
+                    dx, dy = _offset(P[b], O[ob], i, j)
                     d = math.hypot(dx, dy)
                     if r - band[b] < d < r:
                         turn += abs(dx * ry - dy * rx) / norm / band[b]
