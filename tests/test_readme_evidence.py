@@ -30,16 +30,16 @@ CLAIMS = [
     ("sampled_corrected", "zeno_none", "follower[0]", "187/200"),
     ("sampled_corrected", "zeno_none", "follower[1]", "78/200"),
     ("sampled_corrected", "zeno_none", "follower[2]", "122/200"),
-    ("continuous", "no_contact", None, "(62/62)"),
-    ("continuous", "following_z1_le_Delta", "follower[1]", "17/17\n  (of 62)"),
-    ("continuous", "following_z1_le_Delta", "follower[2]", "58/58 (of 62)"),
-    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "30/62"),
-    ("continuous", "eq11_eps_f_envelope", "follower[0]", "31/62"),
-    ("continuous", "eq11_eps_f_envelope", "follower[1]", "8/17 (of 62)"),
-    ("continuous", "eq11_eps_f_envelope", "follower[2]", "56/58 (of 62)"),
-    ("continuous", "zeno_none", "follower[0]", "62/62,\n  62/62"),
-    ("continuous", "zeno_none", "follower[1]", "62/62 and 60/62"),
-    ("continuous", "zeno_none", "follower[2]", "and 60/62"),
+    ("continuous", "no_contact", None, "(64/64)"),
+    ("continuous", "following_z1_le_Delta", "follower[1]", "14/14\n  (of 64)"),
+    ("continuous", "following_z1_le_Delta", "follower[2]", "56/56 (of 64)"),
+    ("continuous", "eq15_eps_rdv_envelope", "follower[1]", "34/64"),
+    ("continuous", "eq11_eps_f_envelope", "follower[0]", "25/64"),
+    ("continuous", "eq11_eps_f_envelope", "follower[1]", "8/14 (of 64)"),
+    ("continuous", "eq11_eps_f_envelope", "follower[2]", "56/56 (of 64)"),
+    ("continuous", "zeno_none", "follower[0]", "64/64,\n  64/64"),
+    ("continuous", "zeno_none", "follower[1]", "64/64 and 63/64"),
+    ("continuous", "zeno_none", "follower[2]", "and 63/64"),
 ]
 
 
@@ -90,12 +90,15 @@ def test_readme_statuses_and_closest_approaches_are_the_evidence():
     assert f"picked {len(checked)} of the\n  {len(rows)} runs" in README
     assert f"{len(checked) - len(failed)} of the {len(checked)} are solutions" in README
     names = [r["run"] for r in failed]
-    named = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
-    assert f"{named} {'is' if len(names) == 1 else 'are'} not" in README
-    # each failed run's worst residual, or that the check's own integration did not complete
-    worst = ", ".join(f"{r['run']}: {float(r['solution_residual']):.0f}" if r["solution_residual"]
-                      else f"{r['run']}: ref. failed" for r in failed)
-    assert f"(worst residual {worst}\n" in README
+    if names:
+        named = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+        assert f"{named} {'is' if len(names) == 1 else 'are'} not" in README
+        # each failed run's worst residual, or that the check's own integration did not complete
+        worst = ", ".join(f"{r['run']}: {float(r['solution_residual']):.0f}" if r["solution_residual"]
+                          else f"{r['run']}: ref. failed" for r in failed)
+        assert f"(worst residual {worst}\n" in README
+    worst_ok = max(float(r["solution_residual"]) for r in checked if r["solution_ok"] == "true")
+    assert f"up to {worst_ok:.0f})" in README
     lam = 0.5
     at_lambda = sum(abs(float(r["min_separation"]) - lam) < 1e-12 for r in rows)
     assert f"in {at_lambda}/{len(rows)} runs" in README
