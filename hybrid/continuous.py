@@ -486,6 +486,14 @@ class _Continuous:
                 self.decide(t, x, w.agent, w.slot)
         return kept
 
+    def _ahead(self, t, x, i, jj):
+        """Surface ``jj`` of agent ``i`` just after ``t``: at the first-order
+        look-ahead ``LOOKAHEAD * max(1, |t|)`` along the current flow (its
+        sign beyond a function that jumps at ``t``)."""
+        r = self.r
+        h = LOOKAHEAD * max(1.0, abs(t))
+        return self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i, r.modes[i])[jj]
+
     def _on_surface(self, t, x, i, jj):
         """Decide surface ``jj`` of agent ``i`` at its event; return whether
         it kept its side (no crossing where a root was located: a graze, or
@@ -497,9 +505,7 @@ class _Continuous:
         if abs(v) > self.sem.event_tol * SURFACE_JUMP:
             # the surface function jumped across zero: no sliding decision,
             # take the side it jumped to
-            h = LOOKAHEAD * max(1.0, abs(t))
-            ahead = self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i, r.modes[i])[jj]
-            r.sigma[i, jj] = 1.0 if ahead >= 0 else -1.0
+            r.sigma[i, jj] = 1.0 if self._ahead(t, x, i, jj) >= 0 else -1.0
         else:
             self.decide(t, x, i, jj)
         return (i, jj) not in self.sliding and r.sigma[i, jj] == side
@@ -511,9 +517,7 @@ class _Continuous:
         r = self.r
         # the sign just after t: where the state leaves the band, and beyond
         # a surface function that jumps there
-        h = LOOKAHEAD * max(1.0, abs(t))
-        ahead = self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i, r.modes[i])[jj]
-        r.sigma[i, jj] = 1.0 if ahead > 0 else -1.0
+        r.sigma[i, jj] = 1.0 if self._ahead(t, x, i, jj) > 0 else -1.0
         r.side_corrections += 1
         self.watch.side_flip((i, jj), t)
 
@@ -525,8 +529,7 @@ class _Continuous:
         r = self.r
         if (i, jj) not in self.sliding:
             return
-        h = LOOKAHEAD * max(1.0, abs(t))
-        ahead = self.sys.surface_values(t + h, x + h * self.rhs(t, x), r.p, i, r.modes[i])[jj]
+        ahead = self._ahead(t, x, i, jj)
         self._leave((i, jj), t)
         r.sigma[i, jj] = 1.0 if ahead > 0 else -1.0
         r.off_surface_exits += 1
